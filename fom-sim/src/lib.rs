@@ -1,0 +1,1 @@
+//! fom-sim: nonlinear monopile–soil finite-element model (work in progress, see issue 2).

@@ -1,0 +1,1 @@
+//! rom-train: autoencoder + LSTM reduced-order model trainer (work in progress, see issue 5).
