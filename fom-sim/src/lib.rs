@@ -1,1 +1,12 @@
-//! fom-sim: nonlinear monopile–soil finite-element model (work in progress, see issue 2).
+//! fom-sim: the full-order model of a monopile on nonlinear p-y soil springs.
+//!
+//! This crate is being built in steps (issue 2: the solver; issue 3: load cases and the
+//! dataset pipeline). What exists so far:
+//! - [`io`]: the load-history and response file formats shared by the whole toolchain.
+//! - [`error`]: the one error type.
+
+pub mod error;
+pub mod io;
+
+pub use error::{Error, Result};
+pub use io::{atomic_write, displacement_columns, LoadHistory, Response};
