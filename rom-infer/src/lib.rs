@@ -1,2 +1,64 @@
-//! rom-infer: `no_std` LSTM + decoder inference (work in progress, see issue 4).
+//! # rom-infer
+//!
+//! `no_std`, allocation-free inference for the ssi-rom reduced-order model of a monopile in
+//! nonlinear soil: an LSTM that advances a 4-variable latent state from the mudline loads, and
+//! the autoencoder's decoder that turns the latent into the lateral displacements of all pile
+//! nodes. The arithmetic is the contract in `docs/rom-math.md`; the file format is in
+//! `FORMAT.md`.
+//!
+//! Pipeline position: rom-train fits the model and exports it with [`encode`] (feature `std`);
+//! firmware embeds the file, loads it with [`Model::from_bytes`] and calls [`Model::step`] once
+//! per sample period.
+//!
+//! - [`format`]: the file's wire types, [`Precision`], [`Dims`], [`crc32`], the validator.
+//! - `tensor`: borrowed f32 / int8 views into the file and the dot products.
+//! - [`model`]: [`Model`] (immutable, borrows the file), [`State`] (mutable, 640 B for the study),
+//!   `step`, and the study aliases [`StudyModel`] / [`StudyState`].
+//! - [`error`]: the one [`Error`] type.
+//! - `spec` (feature `std`): [`ModelSpec`], [`encode`], [`decode`], [`ModelSpec::random`],
+//!   [`random_forcing`].
+//!
+//! ```
+//! # #[cfg(feature = "std")] {
+//! use rom_infer::{encode, Dims, ModelSpec, Precision, StudyModel};
+//! // On a microcontroller: `static MODEL: &[u8] = include_bytes!("model.postcard");`
+//! let file = encode(&ModelSpec::random(42, Dims::STUDY), Precision::Int8)?;
+//! let model = StudyModel::from_bytes(&file)?;
+//! let mut state = model.new_state();
+//! for k in 0..100 {
+//!     let t = k as f32 * model.dt_s();
+//!     let forcing = [3.0e6 * libm::sinf(t), 0.0, 0.0, 8.0e7 * libm::sinf(t)]; // N, N, N·m, N·m
+//!     let displacements_m = model.step(&mut state, &forcing);
+//!     assert!(displacements_m.iter().all(|x| x.is_finite()));
+//! }
+//! # }
+//! # Ok::<(), rom_infer::Error>(())
+//! ```
 #![cfg_attr(not(any(test, feature = "std")), no_std)]
+#![forbid(unsafe_code)]
+// No data-dependent panic path in the library (tests may unwrap).
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::indexing_slicing,
+        clippy::panic,
+        clippy::unreachable,
+        clippy::todo,
+        clippy::unimplemented
+    )
+)]
+
+pub mod error;
+pub mod format;
+pub mod model;
+#[cfg(any(test, feature = "std"))]
+mod spec;
+mod tensor;
+
+pub use error::Error;
+pub use format::{crc32, Activation, Dims, Precision, FORMAT_VERSION, MAGIC};
+pub use model::{Model, State, StudyModel, StudyState};
+#[cfg(any(test, feature = "std"))]
+pub use spec::{decode, encode, random_forcing, study_dof_names, ModelSpec};

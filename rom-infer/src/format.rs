@@ -1,0 +1,338 @@
+//! Model file format v1: the serde types that *are* the file, the CRC, and the validating
+//! parser shared by [`crate::Model::from_bytes`] and (with `std`) [`crate::decode`].
+//!
+//! Byte-level description for other writers: `rom-infer/FORMAT.md`. In short, a file is
+//! `postcard(ModelFile) ‖ crc32_le`, where every vector and matrix is a postcard byte string
+//! (varint length + bytes) holding little-endian `f32` or `i8` values, so a loaded model borrows
+//! its weights from the file (flash) and reads them with `f32::from_le_bytes`, free of alignment
+//! requirements.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{postcard_kind, Error};
+use crate::tensor::{F32Slice, Matrix};
+
+/// The first four bytes of every model file.
+pub const MAGIC: [u8; 4] = *b"SSIR";
+/// The format version this build reads and writes.
+pub const FORMAT_VERSION: u16 = 1;
+/// Bytes of the trailing CRC-32.
+pub(crate) const CRC_LEN: usize = 4;
+
+/// CRC-32/ISO-HDLC (the zlib, PNG and Python `zlib.crc32` checksum), bitwise so no table
+/// sits in flash; it runs once per load.
+const CRC32: crc::Crc<u32, crc::NoTable> =
+    crc::Crc::<u32, crc::NoTable>::new(&crc::CRC_32_ISO_HDLC);
+
+/// CRC-32 as stored in the last four bytes of a model file (same value as Python's
+/// `zlib.crc32`).
+///
+/// ```
+/// assert_eq!(rom_infer::crc32(b"123456789"), 0xcbf4_3926);
+/// ```
+pub fn crc32(bytes: &[u8]) -> u32 {
+    CRC32.checksum(bytes)
+}
+
+/// Numeric precision of the weight matrices (biases, scalings and arithmetic are always f32).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Precision {
+    /// Weights as little-endian IEEE-754 f32 (wire tag 0).
+    F32,
+    /// Weights as i8 with one f32 scale per output row: `w[r][k] = scale[r] · q[r][k]`
+    /// (wire tag 1).
+    Int8,
+}
+
+/// Activation of a decoder layer. v1 accepts only the architecture of docs/rom-math.md:
+/// `dec1` tanh, `dec2` identity; the field exists so a later version can add others.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Activation {
+    /// `y = x` (wire tag 0).
+    Identity,
+    /// `y = tanh(x)` (wire tag 1).
+    Tanh,
+}
+
+/// Layer sizes of a model (see docs/rom-math.md, "Sizes").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Dims {
+    /// Forcing channels (`FORCING`).
+    pub forcing: u32,
+    /// Latent variables (`LATENT`).
+    pub latent: u32,
+    /// LSTM cells (`HIDDEN`).
+    pub hidden: u32,
+    /// Decoder hidden width (`DEC_HIDDEN`).
+    pub dec_hidden: u32,
+    /// Output DOFs (`OUTPUT`).
+    pub output: u32,
+}
+
+impl Dims {
+    /// The study's architecture: 4 forcing channels, 4 latent, 45 LSTM cells, decoder
+    /// 4 → 62 (tanh) → 62 (linear).
+    pub const STUDY: Dims = Dims {
+        forcing: 4,
+        latent: 4,
+        hidden: 45,
+        dec_hidden: 62,
+        output: 62,
+    };
+
+    /// The sizes as `usize`, in the order forcing, latent, hidden, dec_hidden, output.
+    pub(crate) fn usizes(&self) -> [(&'static str, usize); 5] {
+        [
+            ("forcing", self.forcing as usize),
+            ("latent", self.latent as usize),
+            ("hidden", self.hidden as usize),
+            ("dec_hidden", self.dec_hidden as usize),
+            ("output", self.output as usize),
+        ]
+    }
+}
+
+/// One weight matrix on the wire: `values` holds `rows × cols` row-major `[out][in]` entries
+/// (4-byte LE f32 each, or 1-byte i8 each for [`Precision::Int8`]); `row_scales` holds one LE f32
+/// per row for int8 and is empty for f32.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub(crate) struct WireMatrix<'a> {
+    pub values: &'a [u8],
+    pub row_scales: &'a [u8],
+}
+
+/// A dense layer on the wire: weight `w` `[out][in]` and bias `b` (`out` LE f32).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub(crate) struct WireDense<'a> {
+    #[serde(borrow)]
+    pub w: WireMatrix<'a>,
+    pub b: &'a [u8],
+}
+
+/// The LSTM on the wire, PyTorch names and gate order (i, f, g, o row blocks).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub(crate) struct WireLstm<'a> {
+    #[serde(borrow)]
+    pub w_ih: WireMatrix<'a>,
+    #[serde(borrow)]
+    pub w_hh: WireMatrix<'a>,
+    pub b: &'a [u8],
+}
+
+/// The whole file except the trailing CRC, field order = wire order.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub(crate) struct ModelFile<'a> {
+    pub magic: [u8; 4],
+    pub version: u16,
+    pub precision: Precision,
+    pub dims: Dims,
+    /// Activations of `dec1` and `dec2`.
+    pub dec_activations: [Activation; 2],
+    pub dt_s: f32,
+    /// `OUTPUT` names separated by `\n`.
+    pub dof_names: &'a str,
+    pub forcing_offset: &'a [u8],
+    pub forcing_scale: &'a [u8],
+    pub latent_offset: &'a [u8],
+    pub latent_scale: &'a [u8],
+    pub output_offset: &'a [u8],
+    pub output_scale: &'a [u8],
+    pub z_init: &'a [u8],
+    #[serde(borrow)]
+    pub lstm: WireLstm<'a>,
+    #[serde(borrow)]
+    pub head: WireDense<'a>,
+    #[serde(borrow)]
+    pub dec1: WireDense<'a>,
+    #[serde(borrow)]
+    pub dec2: WireDense<'a>,
+}
+
+/// A fully validated model file with run-time sizes: what both loaders build on.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Parsed<'a> {
+    pub precision: Precision,
+    pub dims: Dims,
+    pub dt_s: f32,
+    pub dof_names: &'a str,
+    pub forcing_offset: F32Slice<'a>,
+    pub forcing_scale: F32Slice<'a>,
+    pub latent_offset: F32Slice<'a>,
+    pub latent_scale: F32Slice<'a>,
+    pub output_offset: F32Slice<'a>,
+    pub output_scale: F32Slice<'a>,
+    pub z_init: F32Slice<'a>,
+    pub w_ih: Matrix<'a>,
+    pub w_hh: Matrix<'a>,
+    pub b: F32Slice<'a>,
+    pub w_head: Matrix<'a>,
+    pub b_head: F32Slice<'a>,
+    pub w_dec1: Matrix<'a>,
+    pub b_dec1: F32Slice<'a>,
+    pub w_dec2: Matrix<'a>,
+    pub b_dec2: F32Slice<'a>,
+}
+
+/// Smallest byte string worth looking at: magic, a one-byte version and the CRC.
+const MIN_LEN: usize = MAGIC.len() + 1 + CRC_LEN;
+
+/// Checks, in this order: length, magic, version, CRC, postcard body (no trailing bytes),
+/// dimensions (against `expected` if given, then non-zero and overflow-free), activations, DOF
+/// names, every array length, finiteness of every f32, scales > 0, `z_init` ∈ [−1, 1].
+pub(crate) fn parse(bytes: &[u8], expected: Option<Dims>) -> Result<Parsed<'_>, Error> {
+    if bytes.len() < MIN_LEN {
+        return Err(Error::Truncated {
+            len: bytes.len(),
+            min: MIN_LEN,
+        });
+    }
+    let (magic, after_magic) = bytes.split_at_checked(MAGIC.len()).ok_or(Error::BadMagic)?;
+    if magic != MAGIC {
+        return Err(Error::BadMagic);
+    }
+    // The version is read before the CRC so a file from a newer writer says so, rather than
+    // "corrupted".
+    let (version, _) = postcard::take_from_bytes::<u16>(after_magic)
+        .map_err(|e| Error::Decode(postcard_kind(e)))?;
+    if version != FORMAT_VERSION {
+        return Err(Error::UnsupportedVersion {
+            found: version,
+            supported: FORMAT_VERSION,
+        });
+    }
+    let body_len = bytes.len() - CRC_LEN; // cannot underflow: len >= MIN_LEN > CRC_LEN
+    let (body, crc_bytes) = bytes.split_at_checked(body_len).ok_or(Error::Truncated {
+        len: bytes.len(),
+        min: MIN_LEN,
+    })?;
+    let stored = <[u8; 4]>::try_from(crc_bytes)
+        .map(u32::from_le_bytes)
+        .map_err(|_| Error::Truncated {
+            len: bytes.len(),
+            min: MIN_LEN,
+        })?;
+    let computed = crc32(body);
+    if stored != computed {
+        return Err(Error::CrcMismatch { stored, computed });
+    }
+    let (file, rest) = postcard::take_from_bytes::<ModelFile<'_>>(body)
+        .map_err(|e| Error::Decode(postcard_kind(e)))?;
+    if !rest.is_empty() {
+        return Err(Error::TrailingBytes(rest.len()));
+    }
+    validate(&file, expected)
+}
+
+fn validate<'a>(file: &ModelFile<'a>, expected: Option<Dims>) -> Result<Parsed<'a>, Error> {
+    let dims = file.dims;
+    if let Some(exp) = expected {
+        for ((field, want), (_, found)) in exp.usizes().into_iter().zip(dims.usizes()) {
+            if want != found {
+                return Err(Error::DimensionMismatch {
+                    field,
+                    expected: want,
+                    found,
+                });
+            }
+        }
+    }
+    for (field, value) in dims.usizes() {
+        // 2^16 per dimension keeps every byte count below 2^32 (4 · 4·2^16 · 2^16 would not,
+        // but the product checks below catch that) and is far above any model that fits a MCU.
+        if value == 0 || value > u16::MAX as usize {
+            return Err(Error::InvalidDimension { field, value });
+        }
+    }
+    if file.dec_activations[0] != Activation::Tanh {
+        return Err(Error::UnsupportedActivation { layer: "dec1" });
+    }
+    if file.dec_activations[1] != Activation::Identity {
+        return Err(Error::UnsupportedActivation { layer: "dec2" });
+    }
+    if !(file.dt_s.is_finite()) {
+        return Err(Error::NonFinite {
+            field: "dt_s",
+            index: 0,
+        });
+    }
+    if file.dt_s <= 0.0 {
+        return Err(Error::NonPositiveScale {
+            field: "dt_s",
+            index: 0,
+        });
+    }
+    let [(_, forcing), (_, latent), (_, hidden), (_, dec_hidden), (_, output)] = dims.usizes();
+    check_dof_names(file.dof_names, output)?;
+
+    let vec = |field: &'static str, bytes: &'a [u8], n: usize| -> Result<F32Slice<'a>, Error> {
+        let v = F32Slice::new(field, bytes, n)?;
+        v.check_finite(field)?;
+        Ok(v)
+    };
+    let scale = |field: &'static str, bytes: &'a [u8], n: usize| -> Result<F32Slice<'a>, Error> {
+        let v = vec(field, bytes, n)?;
+        v.check_positive(field)?;
+        Ok(v)
+    };
+    let p = file.precision;
+    let gates = hidden.checked_mul(4).ok_or(Error::InvalidDimension {
+        field: "hidden",
+        value: hidden,
+    })?;
+    let lstm_in = forcing + latent; // both <= u16::MAX
+    let z_init = vec("z_init", file.z_init, latent)?;
+    for (index, z) in z_init.iter().enumerate() {
+        if !(-1.0..=1.0).contains(&z) {
+            return Err(Error::OutOfRange {
+                field: "z_init",
+                index,
+            });
+        }
+    }
+    Ok(Parsed {
+        precision: p,
+        dims,
+        dt_s: file.dt_s,
+        dof_names: file.dof_names,
+        forcing_offset: vec("forcing_offset", file.forcing_offset, forcing)?,
+        forcing_scale: scale("forcing_scale", file.forcing_scale, forcing)?,
+        latent_offset: vec("latent_offset", file.latent_offset, latent)?,
+        latent_scale: scale("latent_scale", file.latent_scale, latent)?,
+        output_offset: vec("output_offset", file.output_offset, output)?,
+        output_scale: scale("output_scale", file.output_scale, output)?,
+        z_init,
+        w_ih: Matrix::new("w_ih", p, file.lstm.w_ih, gates, lstm_in)?,
+        w_hh: Matrix::new("w_hh", p, file.lstm.w_hh, gates, hidden)?,
+        b: vec("b", file.lstm.b, gates)?,
+        w_head: Matrix::new("w_head", p, file.head.w, latent, hidden)?,
+        b_head: vec("b_head", file.head.b, latent)?,
+        w_dec1: Matrix::new("w_dec1", p, file.dec1.w, dec_hidden, latent)?,
+        b_dec1: vec("b_dec1", file.dec1.b, dec_hidden)?,
+        w_dec2: Matrix::new("w_dec2", p, file.dec2.w, output, dec_hidden)?,
+        b_dec2: vec("b_dec2", file.dec2.b, output)?,
+    })
+}
+
+/// `output` names separated by single `\n`, each non-empty printable ASCII without spaces.
+fn check_dof_names(names: &str, output: usize) -> Result<(), Error> {
+    let mut count = 0usize;
+    for name in names.split('\n') {
+        if name.is_empty() {
+            return Err(Error::BadDofNames {
+                reason: "empty name",
+            });
+        }
+        if !name.bytes().all(|c| c.is_ascii_graphic()) {
+            return Err(Error::BadDofNames {
+                reason: "name with a character outside printable ASCII",
+            });
+        }
+        count += 1;
+    }
+    if count != output {
+        return Err(Error::BadDofNames {
+            reason: "number of names differs from the output dimension",
+        });
+    }
+    Ok(())
+}
