@@ -336,3 +336,359 @@ fn check_dof_names(names: &str, output: usize) -> Result<(), Error> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{decode, encode, Model, ModelSpec};
+    use proptest::prelude::*;
+
+    const SMALL: Dims = Dims {
+        forcing: 2,
+        latent: 2,
+        hidden: 3,
+        dec_hidden: 3,
+        output: 2,
+    };
+    type Small<'a> = Model<'a, 2, 2, 3, 3, 2>;
+
+    fn small_file(precision: Precision) -> Vec<u8> {
+        encode(&ModelSpec::random(9, SMALL), precision).unwrap()
+    }
+
+    /// `bytes` with its last four bytes replaced by the CRC of the rest: lets a test reach the
+    /// checks behind the CRC.
+    fn reseal(mut bytes: Vec<u8>) -> Vec<u8> {
+        let n = bytes.len() - CRC_LEN;
+        let crc = crc32(&bytes[..n]);
+        bytes[n..].copy_from_slice(&crc.to_le_bytes());
+        bytes
+    }
+
+    /// Serialises a hand-built body with a correct CRC.
+    fn write(file: &ModelFile<'_>) -> Vec<u8> {
+        let mut buf = vec![0u8; 4096];
+        let n = postcard::to_slice(file, &mut buf).unwrap().len();
+        buf.truncate(n);
+        let crc = crc32(&buf);
+        buf.extend_from_slice(&crc.to_le_bytes());
+        buf
+    }
+
+    /// Decodes `bytes`, lets `edit` change the body, and writes it back with a fresh CRC.
+    fn edited<'a>(bytes: &'a [u8], edit: impl FnOnce(&mut ModelFile<'a>)) -> Vec<u8> {
+        let body = &bytes[..bytes.len() - CRC_LEN];
+        let mut file: ModelFile<'a> = postcard::from_bytes(body).unwrap();
+        edit(&mut file);
+        write(&file)
+    }
+
+    #[test]
+    fn the_file_starts_with_magic_and_version_and_ends_with_its_crc() {
+        let f = small_file(Precision::F32);
+        assert_eq!(&f[..4], b"SSIR");
+        assert_eq!(f[4], 1, "version 1 as a one-byte varint");
+        assert_eq!(f[5], 0, "precision F32 = variant 0");
+        let n = f.len() - 4;
+        assert_eq!(
+            u32::from_le_bytes(f[n..].try_into().unwrap()),
+            crc32(&f[..n])
+        );
+        assert_eq!(
+            small_file(Precision::Int8)[5],
+            1,
+            "precision Int8 = variant 1"
+        );
+    }
+
+    #[test]
+    fn every_truncation_is_rejected() {
+        for precision in [Precision::F32, Precision::Int8] {
+            let f = small_file(precision);
+            assert!(Small::from_bytes(&f).is_ok());
+            for len in 0..f.len() {
+                assert!(
+                    Small::from_bytes(&f[..len]).is_err(),
+                    "prefix of {len} bytes accepted"
+                );
+            }
+            let mut longer = f.clone();
+            longer.push(0);
+            assert!(Small::from_bytes(&longer).is_err());
+        }
+    }
+
+    #[test]
+    fn every_single_bit_flip_is_rejected() {
+        for precision in [Precision::F32, Precision::Int8] {
+            let f = small_file(precision);
+            for byte in 0..f.len() {
+                for bit in 0..8 {
+                    let mut g = f.clone();
+                    g[byte] ^= 1 << bit;
+                    let err = Small::from_bytes(&g).unwrap_err();
+                    // Bytes 0..4 are the magic, byte 4 the version (bit 7 makes it the
+                    // non-canonical two-byte varint 0x81 0x00 = 1, which the CRC then catches);
+                    // everything else, the CRC included, must be caught by the CRC.
+                    let expected_kind = match byte {
+                        0..=3 => matches!(err, Error::BadMagic),
+                        4 => matches!(
+                            err,
+                            Error::UnsupportedVersion { .. } | Error::CrcMismatch { .. }
+                        ),
+                        _ => matches!(err, Error::CrcMismatch { .. }),
+                    };
+                    assert!(expected_kind, "byte {byte} bit {bit}: {err:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn short_and_foreign_inputs_name_the_problem() {
+        assert_eq!(
+            Small::from_bytes(&[]).unwrap_err(),
+            Error::Truncated { len: 0, min: 9 }
+        );
+        assert_eq!(
+            Small::from_bytes(b"PK\x03\x04 not a model").unwrap_err(),
+            Error::BadMagic
+        );
+        let mut v2 = small_file(Precision::F32);
+        v2[4] = 2;
+        assert_eq!(
+            Small::from_bytes(&v2).unwrap_err(),
+            Error::UnsupportedVersion {
+                found: 2,
+                supported: 1
+            }
+        );
+    }
+
+    #[test]
+    fn a_hostile_length_behind_a_valid_crc_is_rejected() {
+        let f = small_file(Precision::F32);
+        // Offset 17 = magic 4 + version 1 + precision 1 + 5 one-byte dims + 2 activations + dt 4:
+        // the varint length of `dof_names` ("x1\ny1", 5 bytes). Replace it by 2³² − 1.
+        assert_eq!(f[17], 5);
+        let mut g = f[..17].to_vec();
+        g.extend_from_slice(&[0xff, 0xff, 0xff, 0xff, 0x0f]);
+        g.extend_from_slice(&f[18..]);
+        let g = reseal(g);
+        assert_eq!(
+            Small::from_bytes(&g).unwrap_err(),
+            Error::Decode("unexpected end of data")
+        );
+        // A usize-overflowing varint (ten continuation bytes).
+        let mut h = f[..17].to_vec();
+        h.extend_from_slice(&[0xff; 10]);
+        h.extend_from_slice(&f[18..]);
+        assert!(matches!(
+            Small::from_bytes(&reseal(h)).unwrap_err(),
+            Error::Decode(_)
+        ));
+    }
+
+    #[test]
+    fn each_content_check_fires_behind_a_valid_crc() {
+        let f = small_file(Precision::F32);
+        let nan = f32::NAN.to_le_bytes().repeat(2);
+        let zero = 0.0f32.to_le_bytes().repeat(2);
+        let neg = (-1.0f32).to_le_bytes().repeat(2);
+        let big = 1.5f32.to_le_bytes().repeat(2);
+        let three = [0u8; 12];
+        let cases: Vec<(Vec<u8>, Error)> = vec![
+            (
+                edited(&f, |m| m.forcing_scale = &nan),
+                Error::NonFinite {
+                    field: "forcing_scale",
+                    index: 0,
+                },
+            ),
+            (
+                edited(&f, |m| m.latent_scale = &zero),
+                Error::NonPositiveScale {
+                    field: "latent_scale",
+                    index: 0,
+                },
+            ),
+            (
+                edited(&f, |m| m.output_scale = &neg),
+                Error::NonPositiveScale {
+                    field: "output_scale",
+                    index: 0,
+                },
+            ),
+            (
+                edited(&f, |m| m.z_init = &big),
+                Error::OutOfRange {
+                    field: "z_init",
+                    index: 0,
+                },
+            ),
+            (
+                edited(&f, |m| m.output_offset = &three),
+                Error::BadLength {
+                    field: "output_offset",
+                    expected: 8,
+                    found: 12,
+                },
+            ),
+            (
+                edited(&f, |m| m.lstm.b = &nan),
+                Error::BadLength {
+                    field: "b",
+                    expected: 48,
+                    found: 8,
+                },
+            ),
+            (
+                edited(&f, |m| m.dt_s = 0.0),
+                Error::NonPositiveScale {
+                    field: "dt_s",
+                    index: 0,
+                },
+            ),
+            (
+                edited(&f, |m| m.dt_s = f32::INFINITY),
+                Error::NonFinite {
+                    field: "dt_s",
+                    index: 0,
+                },
+            ),
+            (
+                edited(&f, |m| {
+                    m.dec_activations = [Activation::Tanh, Activation::Tanh]
+                }),
+                Error::UnsupportedActivation { layer: "dec2" },
+            ),
+            (
+                edited(&f, |m| m.dec_activations = [Activation::Identity; 2]),
+                Error::UnsupportedActivation { layer: "dec1" },
+            ),
+            (
+                edited(&f, |m| m.dof_names = "x1"),
+                Error::BadDofNames {
+                    reason: "number of names differs from the output dimension",
+                },
+            ),
+            (
+                edited(&f, |m| m.dof_names = "x1\n"),
+                Error::BadDofNames {
+                    reason: "empty name",
+                },
+            ),
+            (
+                edited(&f, |m| m.dof_names = "x 1\ny1"),
+                Error::BadDofNames {
+                    reason: "name with a character outside printable ASCII",
+                },
+            ),
+            (
+                edited(&f, |m| m.head.w.row_scales = &zero),
+                Error::BadLength {
+                    field: "w_head",
+                    expected: 0,
+                    found: 8,
+                },
+            ),
+            (
+                edited(&f, |m| m.dims.hidden = 0),
+                Error::DimensionMismatch {
+                    field: "hidden",
+                    expected: 3,
+                    found: 0,
+                },
+            ),
+        ];
+        for (i, (bytes, want)) in cases.into_iter().enumerate() {
+            assert_eq!(Small::from_bytes(&bytes).unwrap_err(), want, "case {i}");
+        }
+        // Dimension checks without compiled sizes (the host decoder): zero and absurd sizes.
+        let zero_dim = edited(&f, |m| m.dims.output = 0);
+        assert_eq!(
+            decode(&zero_dim).unwrap_err(),
+            Error::InvalidDimension {
+                field: "output",
+                value: 0
+            }
+        );
+        let huge = edited(&f, |m| m.dims.hidden = u32::MAX);
+        assert_eq!(
+            decode(&huge).unwrap_err(),
+            Error::InvalidDimension {
+                field: "hidden",
+                value: u32::MAX as usize
+            }
+        );
+    }
+
+    #[test]
+    fn int8_checks_row_scales_and_value_count() {
+        let f = small_file(Precision::Int8);
+        let zero = 0.0f32.to_le_bytes().repeat(2);
+        let bad = edited(&f, |m| m.head.w.row_scales = &zero);
+        assert_eq!(
+            Small::from_bytes(&bad).unwrap_err(),
+            Error::NonPositiveScale {
+                field: "w_head",
+                index: 0
+            }
+        );
+        let short = [0u8; 5];
+        let bad = edited(&f, |m| m.head.w.values = &short);
+        assert_eq!(
+            Small::from_bytes(&bad).unwrap_err(),
+            Error::BadLength {
+                field: "w_head",
+                expected: 6,
+                found: 5
+            }
+        );
+    }
+
+    proptest! {
+        #[test]
+        fn random_bytes_are_rejected_without_panicking(bytes in proptest::collection::vec(any::<u8>(), 0..4096)) {
+            prop_assert!(Small::from_bytes(&bytes).is_err());
+            prop_assert!(crate::StudyModel::from_bytes(&bytes).is_err());
+            prop_assert!(decode(&bytes).is_err());
+        }
+
+        #[test]
+        fn random_bodies_behind_magic_version_and_crc_never_panic(body in proptest::collection::vec(any::<u8>(), 0..512)) {
+            let mut bytes = b"SSIR\x01".to_vec();
+            bytes.extend_from_slice(&body);
+            bytes.extend_from_slice(&[0; 4]);
+            let bytes = reseal(bytes);
+            // Whatever the body, the compiled-size loader and the dynamic decoder agree.
+            if let Ok(m) = Small::from_bytes(&bytes) {
+                let (spec, _) = decode(&bytes).unwrap();
+                prop_assert_eq!(spec.dims, m.dims());
+            }
+        }
+
+        #[test]
+        fn mutated_valid_files_never_panic_and_keep_the_latent_clamped(
+            int8 in any::<bool>(),
+            edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..4),
+        ) {
+            let precision = if int8 { Precision::Int8 } else { Precision::F32 };
+            let mut bytes = small_file(precision);
+            let body_len = bytes.len() - CRC_LEN;
+            for (at, value) in edits {
+                bytes[5 + at % (body_len - 5)] = value;
+            }
+            let bytes = reseal(bytes);
+            if let Ok(model) = Small::from_bytes(&bytes) {
+                let mut state = model.new_state();
+                for k in 0..5 {
+                    model.step(&mut state, &[k as f32 * 1.0e6, -2.0e7]);
+                    for z in state.latent() {
+                        prop_assert!(z.is_nan() || (-1.0..=1.0).contains(z));
+                    }
+                }
+            }
+        }
+    }
+}

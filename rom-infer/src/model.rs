@@ -315,3 +315,247 @@ fn copy(out: &mut [f32], v: F32Slice<'_>) {
         *o = x;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{encode, random_forcing, ModelSpec};
+
+    /// Second, straightforward implementation of docs/rom-math.md in f64 with plain indexing,
+    /// sharing nothing with the runtime but the `ModelSpec` it reads.
+    struct Reference {
+        m: ModelSpec,
+        h: Vec<f64>,
+        c: Vec<f64>,
+        z_prev: Vec<f64>,
+        z: Vec<f64>,
+    }
+
+    // Index loops on purpose: the reference should read like the formulas, not like the runtime.
+    #[allow(clippy::needless_range_loop, clippy::manual_memcpy)]
+    impl Reference {
+        fn new(m: &ModelSpec) -> Self {
+            let l = m.dims.latent as usize;
+            let h = m.dims.hidden as usize;
+            let z_prev = (0..l)
+                .map(|j| {
+                    (f64::from(m.z_init[j]) - f64::from(m.latent_offset[j]))
+                        / f64::from(m.latent_scale[j])
+                })
+                .collect();
+            Reference {
+                m: m.clone(),
+                h: vec![0.0; h],
+                c: vec![0.0; h],
+                z_prev,
+                z: m.z_init.iter().map(|&v| f64::from(v)).collect(),
+            }
+        }
+
+        fn step(&mut self, u: &[f32]) -> Vec<f64> {
+            let m = &self.m;
+            let g = |v: &[f32], i: usize| f64::from(v[i]);
+            let (nf, nl, nh, nd, no) = (
+                m.dims.forcing as usize,
+                m.dims.latent as usize,
+                m.dims.hidden as usize,
+                m.dims.dec_hidden as usize,
+                m.dims.output as usize,
+            );
+            let mut v = vec![0.0; nf + nl];
+            for i in 0..nf {
+                v[i] = (f64::from(u[i]) - g(&m.forcing_offset, i)) / g(&m.forcing_scale, i);
+            }
+            for j in 0..nl {
+                v[nf + j] = self.z_prev[j];
+            }
+            let mut a = vec![0.0; 4 * nh];
+            for r in 0..4 * nh {
+                let mut s = g(&m.b, r);
+                for k in 0..nf + nl {
+                    s += g(&m.w_ih, r * (nf + nl) + k) * v[k];
+                }
+                for k in 0..nh {
+                    s += g(&m.w_hh, r * nh + k) * self.h[k];
+                }
+                a[r] = s;
+            }
+            let sig = |x: f64| 1.0 / (1.0 + (-x).exp());
+            for j in 0..nh {
+                let i = sig(a[j]);
+                let f = sig(a[nh + j]);
+                let gg = a[2 * nh + j].tanh();
+                let o = sig(a[3 * nh + j]);
+                self.c[j] = f * self.c[j] + i * gg;
+                self.h[j] = o * self.c[j].tanh();
+            }
+            for l in 0..nl {
+                let mut s = g(&m.b_head, l);
+                for k in 0..nh {
+                    s += g(&m.w_head, l * nh + k) * self.h[k];
+                }
+                let z = (s * g(&m.latent_scale, l) + g(&m.latent_offset, l)).clamp(-1.0, 1.0);
+                self.z[l] = z;
+                self.z_prev[l] = (z - g(&m.latent_offset, l)) / g(&m.latent_scale, l);
+            }
+            let mut d = vec![0.0; nd];
+            for r in 0..nd {
+                let mut s = g(&m.b_dec1, r);
+                for k in 0..nl {
+                    s += g(&m.w_dec1, r * nl + k) * self.z[k];
+                }
+                d[r] = s.tanh();
+            }
+            (0..no)
+                .map(|r| {
+                    let mut s = g(&m.b_dec2, r);
+                    for k in 0..nd {
+                        s += g(&m.w_dec2, r * nd + k) * d[k];
+                    }
+                    s * g(&m.output_scale, r) + g(&m.output_offset, r)
+                })
+                .collect()
+        }
+    }
+
+    /// Largest |runtime − reference| / output_scale over all DOFs and steps, and the same for
+    /// the latent.
+    fn compare(spec: &ModelSpec, precision: Precision, seed: u64, steps: usize) -> (f64, f64) {
+        let file = encode(spec, precision).unwrap();
+        let model = StudyModel::from_bytes(&file).unwrap();
+        let reference_spec = match precision {
+            Precision::F32 => spec.clone(),
+            Precision::Int8 => spec.quantised(),
+        };
+        let mut reference = Reference::new(&reference_spec);
+        let mut state = model.new_state();
+        let u = random_forcing(seed, spec, steps);
+        let (mut worst_x, mut worst_z) = (0.0f64, 0.0f64);
+        for uk in u.chunks_exact(4) {
+            let forcing: [f32; 4] = uk.try_into().unwrap();
+            let x = *model.step(&mut state, &forcing);
+            let xr = reference.step(uk);
+            for ((a, b), s) in x.iter().zip(&xr).zip(&spec.output_scale) {
+                worst_x = worst_x.max((f64::from(*a) - b).abs() / f64::from(*s));
+            }
+            for (a, b) in state.latent().iter().zip(&reference.z) {
+                worst_z = worst_z.max((f64::from(*a) - b).abs());
+            }
+        }
+        (worst_x, worst_z)
+    }
+
+    // Tolerance for runtime (f32) vs reference (f64) on the same weights, in normalised output
+    // units (and latent units): one step's rounding is at most ~ (terms per dot product ≈ 50) ·
+    // 2⁻²⁴ ≈ 3e-6; the forget gate (|f| < 1) makes the recurrence contracting, so errors do not
+    // accumulate beyond that order. Measured worst case over 2000 steps and 4 seeds: 3e-7.
+    // Any arithmetic slip (gate order, a missed clamp or scaling) gives errors of order 0.1–1.
+    const F32_VS_F64_TOL: f64 = 5e-6;
+
+    #[test]
+    fn f32_step_matches_f64_reference() {
+        for seed in 0..4 {
+            let spec = ModelSpec::random(seed, Dims::STUDY);
+            let (x, z) = compare(&spec, Precision::F32, 100 + seed, 2000);
+            assert!(x < F32_VS_F64_TOL, "seed {seed}: output error {x:e}");
+            assert!(z < F32_VS_F64_TOL, "seed {seed}: latent error {z:e}");
+        }
+    }
+
+    #[test]
+    fn int8_step_matches_f64_reference_on_dequantised_weights() {
+        for seed in 0..4 {
+            let spec = ModelSpec::random(seed, Dims::STUDY);
+            let (x, z) = compare(&spec, Precision::Int8, 200 + seed, 2000);
+            assert!(x < F32_VS_F64_TOL, "seed {seed}: output error {x:e}");
+            assert!(z < F32_VS_F64_TOL, "seed {seed}: latent error {z:e}");
+        }
+    }
+
+    #[test]
+    fn clamp_pins_a_saturated_latent_to_the_tanh_range() {
+        // A head bias of ±50 normalised units drives z = ẑ·scale + offset far outside (−1, 1):
+        // the runtime must return exactly ±1 and feed back (±1 − offset)/scale, as the reference
+        // (which clamps in f64) does.
+        let mut spec = ModelSpec::random(11, Dims::STUDY);
+        spec.b_head = vec![50.0, -50.0, 50.0, -50.0];
+        let file = encode(&spec, Precision::F32).unwrap();
+        let model = StudyModel::from_bytes(&file).unwrap();
+        let mut state = model.new_state();
+        for uk in random_forcing(3, &spec, 50).chunks_exact(4) {
+            model.step(&mut state, uk.try_into().unwrap());
+            assert_eq!(state.latent(), &[1.0, -1.0, 1.0, -1.0]);
+            for j in 0..4 {
+                let expected = (state.latent()[j] - spec.latent_offset[j]) / spec.latent_scale[j];
+                assert_eq!(state.fed_back_latent()[j], expected);
+            }
+        }
+        let (x, z) = compare(&spec, Precision::F32, 3, 500);
+        assert!(x < F32_VS_F64_TOL && z < F32_VS_F64_TOL, "{x:e} {z:e}");
+    }
+
+    #[test]
+    fn reset_restores_the_rest_state_and_replays_identically() {
+        let spec = ModelSpec::random(2, Dims::STUDY);
+        let file = encode(&spec, Precision::Int8).unwrap();
+        let model = StudyModel::from_bytes(&file).unwrap();
+        let fresh = model.new_state();
+        assert_eq!(fresh.latent().as_slice(), spec.z_init.as_slice());
+        let u = random_forcing(8, &spec, 300);
+        let run = |state: &mut StudyState| -> Vec<[f32; 62]> {
+            u.chunks_exact(4)
+                .map(|uk| *model.step(state, uk.try_into().unwrap()))
+                .collect()
+        };
+        let mut state = model.new_state();
+        let first = run(&mut state);
+        assert_ne!(state, fresh);
+        model.reset(&mut state);
+        assert_eq!(state, fresh);
+        let second = run(&mut state);
+        // Bit-identical replay: same inputs, same state, deterministic arithmetic.
+        assert!(first
+            .iter()
+            .flatten()
+            .zip(second.iter().flatten())
+            .all(|(a, b)| a.to_bits() == b.to_bits()));
+    }
+
+    #[test]
+    fn a_file_of_other_dimensions_is_rejected_with_the_dimension() {
+        let dims = Dims {
+            hidden: 20,
+            ..Dims::STUDY
+        };
+        let file = encode(&ModelSpec::random(1, dims), Precision::F32).unwrap();
+        assert_eq!(
+            StudyModel::from_bytes(&file).unwrap_err(),
+            Error::DimensionMismatch {
+                field: "hidden",
+                expected: 45,
+                found: 20
+            }
+        );
+        assert!(Model::<4, 4, 20, 62, 62>::from_bytes(&file).is_ok());
+    }
+
+    #[test]
+    fn study_state_is_640_bytes() {
+        assert_eq!(core::mem::size_of::<StudyState>(), 640);
+    }
+
+    #[test]
+    fn accessors_report_the_file() {
+        let spec = ModelSpec::random(4, Dims::STUDY);
+        let file = encode(&spec, Precision::F32).unwrap();
+        let model = StudyModel::from_bytes(&file).unwrap();
+        assert_eq!(model.dims(), Dims::STUDY);
+        assert_eq!(model.dt_s(), spec.dt_s);
+        assert_eq!(model.dof_name(0), Some("x1"));
+        assert_eq!(model.dof_name(61), Some("y31"));
+        assert_eq!(model.dof_name(62), None);
+        assert!(model
+            .dof_names()
+            .eq(spec.dof_names.iter().map(String::as_str)));
+    }
+}

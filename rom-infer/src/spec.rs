@@ -471,3 +471,99 @@ pub fn decode(bytes: &[u8]) -> Result<(ModelSpec, Precision), Error> {
     };
     Ok((spec, p.precision))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn study_names_are_x1_to_x31_then_y1_to_y31() {
+        let n = study_dof_names();
+        assert_eq!(n.len(), 62);
+        assert_eq!((n[0].as_str(), n[30].as_str()), ("x1", "x31"));
+        assert_eq!((n[31].as_str(), n[61].as_str()), ("y1", "y31"));
+    }
+
+    #[test]
+    fn quantisation_error_is_at_most_half_a_step_per_entry() {
+        // Symmetric rounding to the nearest multiple of scale = max|w|/127: every entry within
+        // scale/2 of its original (plus f32 rounding of the product, ≤ 1 ulp of max|w|), and the
+        // largest entry of each row reproduced to that ulp.
+        let spec = ModelSpec::random(21, Dims::STUDY);
+        let q = spec.quantised();
+        let h = 45;
+        for (row, qrow) in spec.w_hh.chunks(h).zip(q.w_hh.chunks(h)) {
+            let max = row.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+            let step = max / 127.0;
+            for (w, wq) in row.iter().zip(qrow) {
+                assert!(
+                    (w - wq).abs() <= 0.5 * step + max * f32::EPSILON,
+                    "{w} {wq}"
+                );
+            }
+        }
+        assert_eq!(q.b, spec.b, "biases stay f32");
+    }
+
+    #[test]
+    fn an_all_zero_row_quantises_to_zeros_with_scale_one() {
+        let (q, s) = quantise(&[0.0, 0.0, 1.0, -0.5], 2);
+        assert_eq!(q, vec![0, 0, 127, (-64i8) as u8]);
+        assert_eq!(s, vec![1.0, 1.0 / 127.0]);
+    }
+
+    #[test]
+    fn encode_rejects_inconsistent_specs() {
+        let mut spec = ModelSpec::random(1, Dims::STUDY);
+        spec.w_hh.pop();
+        assert_eq!(
+            encode(&spec, Precision::F32).unwrap_err(),
+            Error::BadLength {
+                field: "w_hh",
+                expected: 8100,
+                found: 8099
+            }
+        );
+        let mut spec = ModelSpec::random(1, Dims::STUDY);
+        spec.output_scale[3] = -1.0;
+        assert_eq!(
+            encode(&spec, Precision::Int8).unwrap_err(),
+            Error::NonPositiveScale {
+                field: "output_scale",
+                index: 3
+            }
+        );
+        let mut spec = ModelSpec::random(1, Dims::STUDY);
+        spec.dof_names[0] = "x 1".into();
+        assert!(matches!(
+            encode(&spec, Precision::F32).unwrap_err(),
+            Error::BadDofNames { .. }
+        ));
+        let mut spec = ModelSpec::random(1, Dims::STUDY);
+        spec.w_dec2[7] = f32::NAN;
+        assert_eq!(
+            encode(&spec, Precision::F32).unwrap_err(),
+            Error::NonFinite {
+                field: "w_dec2",
+                index: 7
+            }
+        );
+    }
+
+    #[test]
+    fn file_sizes_of_the_study_architecture() {
+        // Closed form: 13 812 weights (w_ih 1440, w_hh 8100, head 180, dec1 248, dec2 3844);
+        // 452 f32 vector entries (forcing 2·4, latent 2·4, output 2·62, z_init 4, biases
+        // 180 + 4 + 62 + 62); 229 name bytes (x1..x9, y1..y9: 2 each, x10..x31, y10..y31: 3 each,
+        // 61 separators); for int8 also 488 row scales (180 + 180 + 4 + 62 + 62 rows).
+        // Overhead: 17 header bytes (magic 4, version 1, precision 1, dims 5, activations 2,
+        // dt 4), 4 CRC bytes and the varint lengths of the 24 byte strings (34 bytes for f32,
+        // 37 for int8, whose row-scale strings are non-empty).
+        let spec = ModelSpec::random(0, Dims::STUDY);
+        let f = encode(&spec, Precision::F32).unwrap();
+        let q = encode(&spec, Precision::Int8).unwrap();
+        assert_eq!(f.len(), 4 * (13_812 + 452) + 229 + 17 + 4 + 34);
+        assert_eq!(q.len(), 13_812 + 4 * (452 + 488) + 229 + 17 + 4 + 37);
+        assert!(q.len() <= 20 * 1024, "int8 study file: {} bytes", q.len());
+    }
+}

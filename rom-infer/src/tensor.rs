@@ -161,7 +161,7 @@ impl<'a> Matrix<'a> {
 
     /// Entry `[r][c]` as the runtime uses it (int8: `scale[r] · q[r][c]`), for decoding a
     /// file back into a host-side spec.
-    #[cfg(feature = "std")]
+    #[cfg(any(test, feature = "std"))]
     pub fn dequantised(&self) -> std::vec::Vec<f32> {
         match *self {
             Matrix::F32 { values, .. } => values.chunks_exact(4).map(le_f32).collect(),
