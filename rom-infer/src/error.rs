@@ -36,6 +36,12 @@ pub enum Error {
     },
     /// postcard could not decode the body (the text names postcard's error kind).
     Decode(&'static str),
+    /// An array (or, as `file`, the byte string itself) does not start at a 4-byte-aligned
+    /// address: embed the file with [`crate::Aligned`], and writers must pad as FORMAT.md says.
+    Misaligned {
+        /// Array name, or `file`.
+        field: &'static str,
+    },
     /// The body decoded but was followed by this many unread bytes before the CRC.
     TrailingBytes(usize),
     /// A dimension is zero or so large that the weight sizes overflow.
@@ -115,6 +121,10 @@ impl fmt::Display for Error {
                 "model file corrupted: CRC-32 stored {stored:#010x}, computed {computed:#010x}"
             ),
             Error::Decode(kind) => write!(f, "model file body does not decode: {kind}"),
+            Error::Misaligned { field } => write!(
+                f,
+                "`{field}` is not 4-byte aligned (embed the model with `rom_infer::Aligned`)"
+            ),
             Error::TrailingBytes(n) => {
                 write!(f, "model file has {n} unexpected bytes between body and CRC")
             }

@@ -2,15 +2,16 @@
 //! parser shared by [`crate::Model::from_bytes`] and (with `std`) [`crate::decode`].
 //!
 //! Byte-level description for other writers: `rom-infer/FORMAT.md`. In short, a file is
-//! `postcard(ModelFile) ‖ crc32_le`, where every vector and matrix is a postcard byte string
-//! (varint length + bytes) holding little-endian `f32` or `i8` values, so a loaded model borrows
-//! its weights from the file (flash) and reads them with `f32::from_le_bytes`, free of alignment
-//! requirements.
+//! `postcard(ModelFile) ‖ crc32_le`, where every vector and matrix is a [`WireBlob`]: a postcard
+//! byte string of 0–3 padding bytes followed by a byte string of little-endian `f32` or `i8`
+//! values that starts at a file offset divisible by 4. A 4-byte-aligned file thus holds its f32
+//! arrays aligned, and a loaded model uses them in place as `&[f32]` (weights stay in flash and
+//! are read with single `VLDR`s instead of byte loads).
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::{postcard_kind, Error};
-use crate::tensor::{F32Slice, Matrix};
+use crate::tensor::{check_positive, f32s, Matrix};
 
 /// The first four bytes of every model file.
 pub const MAGIC: [u8; 4] = *b"SSIR";
@@ -33,6 +34,23 @@ const CRC32: crc::Crc<u32, crc::NoTable> =
 pub fn crc32(bytes: &[u8]) -> u32 {
     CRC32.checksum(bytes)
 }
+
+/// Forces 4-byte alignment on what it wraps, so a model file embedded with `include_bytes!` (whose
+/// bytes have alignment 1) can be used in place:
+///
+/// ```text
+/// static MODEL: &rom_infer::Aligned<[u8]> =
+///     &rom_infer::Aligned(*include_bytes!("model.postcard"));
+/// let model = rom_infer::StudyModel::from_bytes(&MODEL.0)?;
+/// ```
+///
+/// ```
+/// static BYTES: &rom_infer::Aligned<[u8]> = &rom_infer::Aligned([1, 2, 3, 4, 5]);
+/// assert_eq!(BYTES.0.as_ptr() as usize % 4, 0);
+/// assert_eq!(&BYTES.0, &[1, 2, 3, 4, 5]);
+/// ```
+#[repr(C, align(4))]
+pub struct Aligned<B: ?Sized>(pub B);
 
 /// Numeric precision of the weight matrices (biases, scalings and arithmetic are always f32).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -92,13 +110,23 @@ impl Dims {
     }
 }
 
+/// One array on the wire: `pad` (0–3 bytes, zero) makes `data` start at a file offset that is
+/// a multiple of 4; `data` holds the values (LE f32, or i8).
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+pub(crate) struct WireBlob<'a> {
+    pub pad: &'a [u8],
+    pub data: &'a [u8],
+}
+
 /// One weight matrix on the wire: `values` holds `rows × cols` row-major `[out][in]` entries
 /// (4-byte LE f32 each, or 1-byte i8 each for [`Precision::Int8`]); `row_scales` holds one LE f32
 /// per row for int8 and is empty for f32.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 pub(crate) struct WireMatrix<'a> {
-    pub values: &'a [u8],
-    pub row_scales: &'a [u8],
+    #[serde(borrow)]
+    pub values: WireBlob<'a>,
+    #[serde(borrow)]
+    pub row_scales: WireBlob<'a>,
 }
 
 /// A dense layer on the wire: weight `w` `[out][in]` and bias `b` (`out` LE f32).
@@ -106,7 +134,8 @@ pub(crate) struct WireMatrix<'a> {
 pub(crate) struct WireDense<'a> {
     #[serde(borrow)]
     pub w: WireMatrix<'a>,
-    pub b: &'a [u8],
+    #[serde(borrow)]
+    pub b: WireBlob<'a>,
 }
 
 /// The LSTM on the wire, PyTorch names and gate order (i, f, g, o row blocks).
@@ -116,7 +145,8 @@ pub(crate) struct WireLstm<'a> {
     pub w_ih: WireMatrix<'a>,
     #[serde(borrow)]
     pub w_hh: WireMatrix<'a>,
-    pub b: &'a [u8],
+    #[serde(borrow)]
+    pub b: WireBlob<'a>,
 }
 
 /// The whole file except the trailing CRC, field order = wire order.
@@ -131,13 +161,20 @@ pub(crate) struct ModelFile<'a> {
     pub dt_s: f32,
     /// `OUTPUT` names separated by `\n`.
     pub dof_names: &'a str,
-    pub forcing_offset: &'a [u8],
-    pub forcing_scale: &'a [u8],
-    pub latent_offset: &'a [u8],
-    pub latent_scale: &'a [u8],
-    pub output_offset: &'a [u8],
-    pub output_scale: &'a [u8],
-    pub z_init: &'a [u8],
+    #[serde(borrow)]
+    pub forcing_offset: WireBlob<'a>,
+    #[serde(borrow)]
+    pub forcing_scale: WireBlob<'a>,
+    #[serde(borrow)]
+    pub latent_offset: WireBlob<'a>,
+    #[serde(borrow)]
+    pub latent_scale: WireBlob<'a>,
+    #[serde(borrow)]
+    pub output_offset: WireBlob<'a>,
+    #[serde(borrow)]
+    pub output_scale: WireBlob<'a>,
+    #[serde(borrow)]
+    pub z_init: WireBlob<'a>,
     #[serde(borrow)]
     pub lstm: WireLstm<'a>,
     #[serde(borrow)]
@@ -155,29 +192,29 @@ pub(crate) struct Parsed<'a> {
     pub dims: Dims,
     pub dt_s: f32,
     pub dof_names: &'a str,
-    pub forcing_offset: F32Slice<'a>,
-    pub forcing_scale: F32Slice<'a>,
-    pub latent_offset: F32Slice<'a>,
-    pub latent_scale: F32Slice<'a>,
-    pub output_offset: F32Slice<'a>,
-    pub output_scale: F32Slice<'a>,
-    pub z_init: F32Slice<'a>,
+    pub forcing_offset: &'a [f32],
+    pub forcing_scale: &'a [f32],
+    pub latent_offset: &'a [f32],
+    pub latent_scale: &'a [f32],
+    pub output_offset: &'a [f32],
+    pub output_scale: &'a [f32],
+    pub z_init: &'a [f32],
     pub w_ih: Matrix<'a>,
     pub w_hh: Matrix<'a>,
-    pub b: F32Slice<'a>,
+    pub b: &'a [f32],
     pub w_head: Matrix<'a>,
-    pub b_head: F32Slice<'a>,
+    pub b_head: &'a [f32],
     pub w_dec1: Matrix<'a>,
-    pub b_dec1: F32Slice<'a>,
+    pub b_dec1: &'a [f32],
     pub w_dec2: Matrix<'a>,
-    pub b_dec2: F32Slice<'a>,
+    pub b_dec2: &'a [f32],
 }
 
 /// Smallest byte string worth looking at: magic, a one-byte version and the CRC.
 const MIN_LEN: usize = MAGIC.len() + 1 + CRC_LEN;
 
-/// Checks, in this order: length, magic, version, CRC, postcard body (no trailing bytes),
-/// dimensions (against `expected` if given, then non-zero and overflow-free), activations, DOF
+/// Checks, in this order: length, magic, version, CRC, 4-byte alignment of `bytes`, postcard
+/// body (no trailing bytes), dimensions (against `expected` if given, then non-zero and overflow-free), activations, DOF
 /// names, every array length, finiteness of every f32, scales > 0, `z_init` ∈ [−1, 1].
 pub(crate) fn parse(bytes: &[u8], expected: Option<Dims>) -> Result<Parsed<'_>, Error> {
     if bytes.len() < MIN_LEN {
@@ -215,6 +252,9 @@ pub(crate) fn parse(bytes: &[u8], expected: Option<Dims>) -> Result<Parsed<'_>, 
     if stored != computed {
         return Err(Error::CrcMismatch { stored, computed });
     }
+    if (bytes.as_ptr() as usize) % 4 != 0 {
+        return Err(Error::Misaligned { field: "file" });
+    }
     let (file, rest) = postcard::take_from_bytes::<ModelFile<'_>>(body)
         .map_err(|e| Error::Decode(postcard_kind(e)))?;
     if !rest.is_empty() {
@@ -243,10 +283,11 @@ fn validate<'a>(file: &ModelFile<'a>, expected: Option<Dims>) -> Result<Parsed<'
             return Err(Error::InvalidDimension { field, value });
         }
     }
-    if file.dec_activations[0] != Activation::Tanh {
+    let [dec1_act, dec2_act] = file.dec_activations;
+    if dec1_act != Activation::Tanh {
         return Err(Error::UnsupportedActivation { layer: "dec1" });
     }
-    if file.dec_activations[1] != Activation::Identity {
+    if dec2_act != Activation::Identity {
         return Err(Error::UnsupportedActivation { layer: "dec2" });
     }
     if !(file.dt_s.is_finite()) {
@@ -264,14 +305,10 @@ fn validate<'a>(file: &ModelFile<'a>, expected: Option<Dims>) -> Result<Parsed<'
     let [(_, forcing), (_, latent), (_, hidden), (_, dec_hidden), (_, output)] = dims.usizes();
     check_dof_names(file.dof_names, output)?;
 
-    let vec = |field: &'static str, bytes: &'a [u8], n: usize| -> Result<F32Slice<'a>, Error> {
-        let v = F32Slice::new(field, bytes, n)?;
-        v.check_finite(field)?;
-        Ok(v)
-    };
-    let scale = |field: &'static str, bytes: &'a [u8], n: usize| -> Result<F32Slice<'a>, Error> {
-        let v = vec(field, bytes, n)?;
-        v.check_positive(field)?;
+    let vec = |field: &'static str, blob: WireBlob<'a>, n: usize| f32s(field, blob.data, n);
+    let scale = |field: &'static str, blob: WireBlob<'a>, n: usize| -> Result<&'a [f32], Error> {
+        let v = vec(field, blob, n)?;
+        check_positive(field, v)?;
         Ok(v)
     };
     let p = file.precision;
@@ -280,16 +317,7 @@ fn validate<'a>(file: &ModelFile<'a>, expected: Option<Dims>) -> Result<Parsed<'
         value: hidden,
     })?;
     let lstm_in = forcing + latent; // both <= u16::MAX
-    let z_init = vec("z_init", file.z_init, latent)?;
-    for (index, z) in z_init.iter().enumerate() {
-        if !(-1.0..=1.0).contains(&z) {
-            return Err(Error::OutOfRange {
-                field: "z_init",
-                index,
-            });
-        }
-    }
-    Ok(Parsed {
+    let parsed = Parsed {
         precision: p,
         dims,
         dt_s: file.dt_s,
@@ -300,7 +328,7 @@ fn validate<'a>(file: &ModelFile<'a>, expected: Option<Dims>) -> Result<Parsed<'
         latent_scale: scale("latent_scale", file.latent_scale, latent)?,
         output_offset: vec("output_offset", file.output_offset, output)?,
         output_scale: scale("output_scale", file.output_scale, output)?,
-        z_init,
+        z_init: vec("z_init", file.z_init, latent)?,
         w_ih: Matrix::new("w_ih", p, file.lstm.w_ih, gates, lstm_in)?,
         w_hh: Matrix::new("w_hh", p, file.lstm.w_hh, gates, hidden)?,
         b: vec("b", file.lstm.b, gates)?,
@@ -310,7 +338,16 @@ fn validate<'a>(file: &ModelFile<'a>, expected: Option<Dims>) -> Result<Parsed<'
         b_dec1: vec("b_dec1", file.dec1.b, dec_hidden)?,
         w_dec2: Matrix::new("w_dec2", p, file.dec2.w, output, dec_hidden)?,
         b_dec2: vec("b_dec2", file.dec2.b, output)?,
-    })
+    };
+    for (index, z) in parsed.z_init.iter().enumerate() {
+        if !(-1.0..=1.0).contains(z) {
+            return Err(Error::OutOfRange {
+                field: "z_init",
+                index,
+            });
+        }
+    }
+    Ok(parsed)
 }
 
 /// `output` names separated by single `\n`, each non-empty printable ASCII without spaces.
@@ -365,14 +402,9 @@ mod tests {
         bytes
     }
 
-    /// Serialises a hand-built body with a correct CRC.
+    /// Serialises a hand-built body (with alignment padding) and a correct CRC.
     fn write(file: &ModelFile<'_>) -> Vec<u8> {
-        let mut buf = vec![0u8; 4096];
-        let n = postcard::to_slice(file, &mut buf).unwrap().len();
-        buf.truncate(n);
-        let crc = crc32(&buf);
-        buf.extend_from_slice(&crc.to_le_bytes());
-        buf
+        crate::spec::write_file(file).unwrap()
     }
 
     /// Decodes `bytes`, lets `edit` change the body, and writes it back with a fresh CRC.
@@ -466,6 +498,71 @@ mod tests {
     }
 
     #[test]
+    fn arrays_are_aligned_and_a_misaligned_file_or_array_is_rejected() {
+        let f = small_file(Precision::F32);
+        // Every f32 array starts at a file offset divisible by 4.
+        let body = &f[..f.len() - CRC_LEN];
+        let file: ModelFile<'_> = postcard::from_bytes(body).unwrap();
+        for blob in [
+            file.forcing_scale,
+            file.z_init,
+            file.lstm.w_hh.values,
+            file.dec2.b,
+        ] {
+            assert_eq!((blob.data.as_ptr() as usize - f.as_ptr() as usize) % 4, 0);
+            assert!(blob.pad.len() < 4 && blob.pad.iter().all(|&b| b == 0));
+        }
+        // The same bytes one address further on.
+        let mut words = vec![0u32; f.len() / 4 + 2];
+        let shifted = &mut bytemuck::cast_slice_mut::<u32, u8>(&mut words)[1..f.len() + 1];
+        shifted.copy_from_slice(&f);
+        assert_eq!(
+            Small::from_bytes(shifted).unwrap_err(),
+            Error::Misaligned { field: "file" }
+        );
+        assert!(decode(shifted).is_ok(), "the host decoder realigns");
+        // A writer that forgets the padding: one byte removed from the first pad that has any.
+        let first_padded = [
+            file.forcing_offset,
+            file.forcing_scale,
+            file.latent_offset,
+            file.latent_scale,
+        ]
+        .into_iter()
+        .position(|b| !b.pad.is_empty())
+        .unwrap();
+        let names = [
+            "forcing_offset",
+            "forcing_scale",
+            "latent_offset",
+            "latent_scale",
+        ];
+        let mut edited_file = file;
+        let blobs = [
+            &mut edited_file.forcing_offset,
+            &mut edited_file.forcing_scale,
+            &mut edited_file.latent_offset,
+            &mut edited_file.latent_scale,
+        ];
+        for (i, b) in blobs.into_iter().enumerate() {
+            if i == first_padded {
+                b.pad = &b.pad[1..];
+            }
+        }
+        let mut buf = vec![0u8; 4096];
+        let n = postcard::to_slice(&edited_file, &mut buf).unwrap().len();
+        buf.truncate(n);
+        buf.extend_from_slice(&[0; 4]);
+        let bad = reseal(buf);
+        assert_eq!(
+            Small::from_bytes(&bad).unwrap_err(),
+            Error::Misaligned {
+                field: names[first_padded]
+            }
+        );
+    }
+
+    #[test]
     fn a_hostile_length_behind_a_valid_crc_is_rejected() {
         let f = small_file(Precision::F32);
         // Offset 17 = magic 4 + version 1 + precision 1 + 5 one-byte dims + 2 activations + dt 4:
@@ -499,35 +596,35 @@ mod tests {
         let three = [0u8; 12];
         let cases: Vec<(Vec<u8>, Error)> = vec![
             (
-                edited(&f, |m| m.forcing_scale = &nan),
+                edited(&f, |m| m.forcing_scale.data = &nan),
                 Error::NonFinite {
                     field: "forcing_scale",
                     index: 0,
                 },
             ),
             (
-                edited(&f, |m| m.latent_scale = &zero),
+                edited(&f, |m| m.latent_scale.data = &zero),
                 Error::NonPositiveScale {
                     field: "latent_scale",
                     index: 0,
                 },
             ),
             (
-                edited(&f, |m| m.output_scale = &neg),
+                edited(&f, |m| m.output_scale.data = &neg),
                 Error::NonPositiveScale {
                     field: "output_scale",
                     index: 0,
                 },
             ),
             (
-                edited(&f, |m| m.z_init = &big),
+                edited(&f, |m| m.z_init.data = &big),
                 Error::OutOfRange {
                     field: "z_init",
                     index: 0,
                 },
             ),
             (
-                edited(&f, |m| m.output_offset = &three),
+                edited(&f, |m| m.output_offset.data = &three),
                 Error::BadLength {
                     field: "output_offset",
                     expected: 8,
@@ -535,7 +632,7 @@ mod tests {
                 },
             ),
             (
-                edited(&f, |m| m.lstm.b = &nan),
+                edited(&f, |m| m.lstm.b.data = &nan),
                 Error::BadLength {
                     field: "b",
                     expected: 48,
@@ -585,7 +682,7 @@ mod tests {
                 },
             ),
             (
-                edited(&f, |m| m.head.w.row_scales = &zero),
+                edited(&f, |m| m.head.w.row_scales.data = &zero),
                 Error::BadLength {
                     field: "w_head",
                     expected: 0,
@@ -627,7 +724,7 @@ mod tests {
     fn int8_checks_row_scales_and_value_count() {
         let f = small_file(Precision::Int8);
         let zero = 0.0f32.to_le_bytes().repeat(2);
-        let bad = edited(&f, |m| m.head.w.row_scales = &zero);
+        let bad = edited(&f, |m| m.head.w.row_scales.data = &zero);
         assert_eq!(
             Small::from_bytes(&bad).unwrap_err(),
             Error::NonPositiveScale {
@@ -636,7 +733,7 @@ mod tests {
             }
         );
         let short = [0u8; 5];
-        let bad = edited(&f, |m| m.head.w.values = &short);
+        let bad = edited(&f, |m| m.head.w.values.data = &short);
         assert_eq!(
             Small::from_bytes(&bad).unwrap_err(),
             Error::BadLength {

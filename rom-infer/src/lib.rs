@@ -11,7 +11,8 @@
 //! per sample period.
 //!
 //! - [`format`]: the file's wire types, [`Precision`], [`Dims`], [`crc32`], the validator.
-//! - `tensor`: borrowed f32 / int8 views into the file and the dot products.
+//! - `tensor`: borrowed f32 / int8 views into the file and the matrix–vector kernels.
+//! - `activation`: σ and tanh from one branch-free, bit-reproducible f32 exponential.
 //! - [`model`]: [`Model`] (immutable, borrows the file), [`State`] (mutable, 640 B for the study),
 //!   `step`, and the study aliases [`StudyModel`] / [`StudyState`].
 //! - [`error`]: the one [`Error`] type.
@@ -21,7 +22,8 @@
 //! ```
 //! # #[cfg(feature = "std")] {
 //! use rom_infer::{encode, Dims, ModelSpec, Precision, StudyModel};
-//! // On a microcontroller: `static MODEL: &[u8] = include_bytes!("model.postcard");`
+//! // On a microcontroller:
+//! // static MODEL: &rom_infer::Aligned<[u8]> = &rom_infer::Aligned(*include_bytes!("model.postcard"));
 //! let file = encode(&ModelSpec::random(42, Dims::STUDY), Precision::Int8)?;
 //! let model = StudyModel::from_bytes(&file)?;
 //! let mut state = model.new_state();
@@ -50,6 +52,10 @@
     )
 )]
 
+#[cfg(target_endian = "big")]
+compile_error!("rom-infer reads little-endian model files in place: little-endian targets only");
+
+mod activation;
 pub mod error;
 pub mod format;
 pub mod model;
@@ -58,6 +64,7 @@ mod spec;
 mod tensor;
 
 pub use error::Error;
+pub use format::Aligned;
 pub use format::{crc32, Activation, Dims, Precision, FORMAT_VERSION, MAGIC};
 pub use model::{Model, State, StudyModel, StudyState};
 #[cfg(any(test, feature = "std"))]

@@ -1,9 +1,9 @@
 //! The runtime: an immutable [`Model`] borrowed from a model file, a small mutable [`State`], and
 //! the autoregressive step of docs/rom-math.md.
 
+use crate::activation::{sigmoid, tanh};
 use crate::error::Error;
 use crate::format::{parse, Dims, Parsed, Precision};
-use crate::tensor::F32Slice;
 
 /// A loaded, validated ROM whose weights stay in the byte string it was loaded from.
 ///
@@ -102,12 +102,6 @@ impl<const LATENT: usize, const HIDDEN: usize, const OUTPUT: usize> State<LATENT
     }
 }
 
-#[inline(always)]
-fn sigmoid(x: f32) -> f32 {
-    // For x → −∞, expf overflows to +inf and the quotient is 0: no NaN from large inputs.
-    1.0 / (1.0 + libm::expf(-x))
-}
-
 impl<
         'a,
         const FORCING: usize,
@@ -195,17 +189,15 @@ impl<
         state.h = [0.0; HIDDEN];
         state.c = [0.0; HIDDEN];
         state.x = [0.0; OUTPUT];
-        for (z, v) in state.z.iter_mut().zip(self.p.z_init.iter()) {
-            *z = v;
-        }
+        copy(&mut state.z, self.p.z_init);
         self.feed_back(state);
     }
 
     /// `ẑ_prev ← (z − latent_offset) / latent_scale`.
     #[inline(always)]
     fn feed_back(&self, state: &mut State<LATENT, HIDDEN, OUTPUT>) {
-        let lat = self.p.latent_offset.iter().zip(self.p.latent_scale.iter());
-        for ((zf, &z), (off, scale)) in state.z_fed.iter_mut().zip(&state.z).zip(lat) {
+        let lat = self.p.latent_offset.iter().zip(self.p.latent_scale);
+        for ((zf, &z), (&off, &scale)) in state.z_fed.iter_mut().zip(&state.z).zip(lat) {
             *zf = (z - off) / scale;
         }
     }
@@ -243,8 +235,8 @@ impl<
 
         // 1. Scaled forcing s; the fed-back latent is state.z_fed.
         let mut s = [0.0f32; FORCING];
-        let fscale = p.forcing_offset.iter().zip(p.forcing_scale.iter());
-        for ((sv, &u), (off, scale)) in s.iter_mut().zip(forcing).zip(fscale) {
+        let fscale = p.forcing_offset.iter().zip(p.forcing_scale);
+        for ((sv, &u), (&off, &scale)) in s.iter_mut().zip(forcing).zip(fscale) {
             *sv = (u - off) / scale;
         }
 
@@ -253,9 +245,9 @@ impl<
         let mut gates = [[0.0f32; HIDDEN]; 4];
         let a = gates.as_flattened_mut();
         copy(a, p.b);
-        p.w_ih.mul_acc(a, 0, &s);
-        p.w_ih.mul_acc(a, FORCING, &state.z_fed);
-        p.w_hh.mul_acc(a, 0, &state.h);
+        p.w_ih.mul_acc(a, FORCING + LATENT, 0, &s);
+        p.w_ih.mul_acc(a, FORCING + LATENT, FORCING, &state.z_fed);
+        p.w_hh.mul_acc(a, HIDDEN, 0, &state.h);
 
         // 3. Cell update, elementwise.
         let [ai, af, ag, ao] = &gates;
@@ -263,37 +255,38 @@ impl<
         for ((c, h), (((&i, &f), &g), &o)) in cells.zip(ai.iter().zip(af).zip(ag).zip(ao)) {
             let i = sigmoid(i);
             let f = sigmoid(f);
-            let g = libm::tanhf(g);
+            let g = tanh(g);
             let o = sigmoid(o);
             *c = f * *c + i * g;
-            *h = o * libm::tanhf(*c);
+            *h = o * tanh(*c);
         }
 
         // 4. Linear head ẑ_k = b_head + w_head·h.
         let mut z_hat = [0.0f32; LATENT];
         copy(&mut z_hat, p.b_head);
-        p.w_head.mul_acc(&mut z_hat, 0, &state.h);
+        p.w_head.mul_acc(&mut z_hat, HIDDEN, 0, &state.h);
 
         // 5. Bottleneck range, then feed back the clamped value.
-        let lat = p.latent_offset.iter().zip(p.latent_scale.iter());
-        for ((z, zh), (off, scale)) in state.z.iter_mut().zip(z_hat).zip(lat) {
-            *z = libm::fminf(libm::fmaxf(zh * scale + off, -1.0), 1.0);
+        let lat = p.latent_offset.iter().zip(p.latent_scale);
+        for ((z, zh), (&off, &scale)) in state.z.iter_mut().zip(z_hat).zip(lat) {
+            // `clamp` keeps NaN as NaN (a poisoned state stays visibly poisoned).
+            *z = (zh * scale + off).clamp(-1.0, 1.0);
         }
         self.feed_back(state);
 
         // 6. Decoder d = tanh(b_dec1 + w_dec1·z), x̂ = b_dec2 + w_dec2·d.
         let mut d = [0.0f32; DEC_HIDDEN];
         copy(&mut d, p.b_dec1);
-        p.w_dec1.mul_acc(&mut d, 0, &state.z);
+        p.w_dec1.mul_acc(&mut d, LATENT, 0, &state.z);
         for v in d.iter_mut() {
-            *v = libm::tanhf(*v);
+            *v = tanh(*v);
         }
         copy(&mut state.x, p.b_dec2);
-        p.w_dec2.mul_acc(&mut state.x, 0, &d);
+        p.w_dec2.mul_acc(&mut state.x, DEC_HIDDEN, 0, &d);
 
         // 7. Physical output x = x̂ · output_scale + output_offset.
-        let oscale = p.output_scale.iter().zip(p.output_offset.iter());
-        for (x, (scale, off)) in state.x.iter_mut().zip(oscale) {
+        let oscale = p.output_scale.iter().zip(p.output_offset);
+        for (x, (&scale, &off)) in state.x.iter_mut().zip(oscale) {
             *x = *x * scale + off;
         }
         &state.x
@@ -310,9 +303,9 @@ const fn dim(n: usize) -> u32 {
 }
 
 #[inline(always)]
-fn copy(out: &mut [f32], v: F32Slice<'_>) {
-    for (o, x) in out.iter_mut().zip(v.iter()) {
-        *o = x;
+fn copy(out: &mut [f32], v: &[f32]) {
+    for (o, x) in out.iter_mut().zip(v) {
+        *o = *x;
     }
 }
 

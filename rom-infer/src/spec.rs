@@ -11,8 +11,8 @@ use std::vec::Vec;
 
 use crate::error::{postcard_kind, Error};
 use crate::format::{
-    crc32, parse, Activation, Dims, ModelFile, Parsed, Precision, WireDense, WireLstm, WireMatrix,
-    FORMAT_VERSION, MAGIC,
+    crc32, parse, Activation, Dims, ModelFile, Parsed, Precision, WireBlob, WireDense, WireLstm,
+    WireMatrix, FORMAT_VERSION, MAGIC,
 };
 
 /// Everything a model file holds, owned and with run-time sizes; the quantities and names of
@@ -392,7 +392,10 @@ pub fn encode(spec: &ModelSpec, precision: Precision) -> Result<Vec<u8>, Error> 
     let [fo, fs, lo, ls, oo, os, zi, b, bh, bd1, bd2] = &vecs;
     let [m_ih, m_hh, m_head, m_d1, m_d2] = &mats;
     fn wm((values, row_scales): &(Vec<u8>, Vec<u8>)) -> WireMatrix<'_> {
-        WireMatrix { values, row_scales }
+        WireMatrix {
+            values: blob(values),
+            row_scales: blob(row_scales),
+        }
     }
     let file = ModelFile {
         magic: MAGIC,
@@ -402,52 +405,137 @@ pub fn encode(spec: &ModelSpec, precision: Precision) -> Result<Vec<u8>, Error> 
         dec_activations: [Activation::Tanh, Activation::Identity],
         dt_s: spec.dt_s,
         dof_names: &names,
-        forcing_offset: fo,
-        forcing_scale: fs,
-        latent_offset: lo,
-        latent_scale: ls,
-        output_offset: oo,
-        output_scale: os,
-        z_init: zi,
+        forcing_offset: blob(fo),
+        forcing_scale: blob(fs),
+        latent_offset: blob(lo),
+        latent_scale: blob(ls),
+        output_offset: blob(oo),
+        output_scale: blob(os),
+        z_init: blob(zi),
         lstm: WireLstm {
             w_ih: wm(m_ih),
             w_hh: wm(m_hh),
-            b,
+            b: blob(b),
         },
         head: WireDense {
             w: wm(m_head),
-            b: bh,
+            b: blob(bh),
         },
         dec1: WireDense {
             w: wm(m_d1),
-            b: bd1,
+            b: blob(bd1),
         },
         dec2: WireDense {
             w: wm(m_d2),
-            b: bd2,
+            b: blob(bd2),
         },
     };
-    // Every byte string costs at most 10 bytes of varint length; 256 covers the scalars.
-    let payload: usize = vecs.iter().map(Vec::len).sum::<usize>()
-        + mats.iter().map(|(a, b)| a.len() + b.len()).sum::<usize>()
-        + names.len();
-    let mut buf = vec![0u8; payload + 10 * 32 + 256];
-    let used = postcard::to_slice(&file, &mut buf)
-        .map_err(|e| Error::Encode(postcard_kind(e)))?
-        .len();
-    buf.truncate(used);
-    let crc = crc32(&buf);
-    buf.extend_from_slice(&crc.to_le_bytes());
-    parse(&buf, None)?;
-    Ok(buf)
+    let bytes = write_file(&file)?;
+    parse(&bytes, None)?;
+    Ok(bytes)
+}
+
+/// A blob whose padding `write_file` fills in.
+fn blob(data: &[u8]) -> WireBlob<'_> {
+    WireBlob { pad: &[], data }
+}
+
+/// Serialises `file` field by field exactly as postcard serialises `ModelFile` (a struct is the
+/// concatenation of its fields), except that each blob's `pad` is recomputed from the current
+/// offset so that its `data` starts at a multiple of 4; then appends the CRC-32.
+pub(crate) fn write_file(file: &ModelFile<'_>) -> Result<Vec<u8>, Error> {
+    let mut w = Vec::new();
+    let put = |w: &mut Vec<u8>, v: &dyn erased::Put| v.put(w);
+    put(&mut w, &file.magic)?;
+    put(&mut w, &file.version)?;
+    put(&mut w, &file.precision)?;
+    put(&mut w, &file.dims)?;
+    put(&mut w, &file.dec_activations)?;
+    put(&mut w, &file.dt_s)?;
+    put(&mut w, &file.dof_names)?;
+    let vectors = [
+        file.forcing_offset,
+        file.forcing_scale,
+        file.latent_offset,
+        file.latent_scale,
+        file.output_offset,
+        file.output_scale,
+        file.z_init,
+    ];
+    for v in vectors {
+        put_blob(&mut w, v.data);
+    }
+    let matrix = |w: &mut Vec<u8>, m: &WireMatrix<'_>| {
+        put_blob(w, m.values.data);
+        put_blob(w, m.row_scales.data);
+    };
+    matrix(&mut w, &file.lstm.w_ih);
+    matrix(&mut w, &file.lstm.w_hh);
+    put_blob(&mut w, file.lstm.b.data);
+    for layer in [&file.head, &file.dec1, &file.dec2] {
+        matrix(&mut w, &layer.w);
+        put_blob(&mut w, layer.b.data);
+    }
+    let crc = crc32(&w);
+    w.extend_from_slice(&crc.to_le_bytes());
+    Ok(w)
+}
+
+/// Postcard's unsigned varint (LEB128: 7 bits per byte, low first, high bit = more).
+fn put_varint(w: &mut Vec<u8>, mut n: usize) {
+    while n >= 0x80 {
+        w.push((n as u8 & 0x7f) | 0x80);
+        n >>= 7;
+    }
+    w.push(n as u8);
+}
+
+/// `pad` (varint length p ∈ 0..=3, then p zero bytes) and `data` (varint length, bytes), with p
+/// chosen so `data` starts at an offset divisible by 4.
+fn put_blob(w: &mut Vec<u8>, data: &[u8]) {
+    let mut len = Vec::new();
+    put_varint(&mut len, data.len());
+    let p = (4 - (w.len() + 1 + len.len()) % 4) % 4;
+    w.push(p as u8);
+    w.extend(std::iter::repeat_n(0u8, p));
+    w.extend_from_slice(&len);
+    w.extend_from_slice(data);
+}
+
+/// Postcard serialisation of one header field behind a trait object, so `write_file` lists the
+/// fields in wire order without a generic closure.
+mod erased {
+    use super::{postcard_kind, Error, Vec};
+    pub(super) trait Put {
+        fn put(&self, w: &mut Vec<u8>) -> Result<(), Error>;
+    }
+    impl<T: serde::Serialize> Put for T {
+        fn put(&self, w: &mut Vec<u8>) -> Result<(), Error> {
+            *w = postcard::to_extend(self, core::mem::take(w))
+                .map_err(|e| Error::Encode(postcard_kind(e)))?;
+            Ok(())
+        }
+    }
 }
 
 /// Reads any valid format-v1 file, whatever its dimensions, into an owned spec; int8 weights come
 /// back dequantised as `scale[r] · q[r][k]` (so `decode(encode(s, Int8)) == s.quantised()`).
 /// For host tools and for comparing an int8 model against a host reference.
 pub fn decode(bytes: &[u8]) -> Result<(ModelSpec, Precision), Error> {
+    if (bytes.as_ptr() as usize) % 4 != 0 {
+        // Host convenience: copy a misaligned buffer into an aligned one.
+        let mut words = vec![0u32; bytes.len().div_ceil(4)];
+        let aligned: &mut [u8] = bytemuck::cast_slice_mut(&mut words);
+        let aligned = aligned
+            .get_mut(..bytes.len())
+            .ok_or(Error::Misaligned { field: "file" })?;
+        aligned.copy_from_slice(bytes);
+        return decode(aligned);
+    }
     let p: Parsed<'_> = parse(bytes, None)?;
-    let v = |x: crate::tensor::F32Slice<'_>| x.iter().collect::<Vec<f32>>();
+    let [_, (_, l), (_, h), (_, d), _] = p.dims.usizes();
+    let f = p.dims.forcing as usize;
+    let v = |x: &[f32]| x.to_vec();
     let spec = ModelSpec {
         dims: p.dims,
         dt_s: p.dt_s,
@@ -459,14 +547,14 @@ pub fn decode(bytes: &[u8]) -> Result<(ModelSpec, Precision), Error> {
         output_offset: v(p.output_offset),
         output_scale: v(p.output_scale),
         z_init: v(p.z_init),
-        w_ih: p.w_ih.dequantised(),
-        w_hh: p.w_hh.dequantised(),
+        w_ih: p.w_ih.dequantised(f + l),
+        w_hh: p.w_hh.dequantised(h),
         b: v(p.b),
-        w_head: p.w_head.dequantised(),
+        w_head: p.w_head.dequantised(h),
         b_head: v(p.b_head),
-        w_dec1: p.w_dec1.dequantised(),
+        w_dec1: p.w_dec1.dequantised(l),
         b_dec1: v(p.b_dec1),
-        w_dec2: p.w_dec2.dequantised(),
+        w_dec2: p.w_dec2.dequantised(d),
         b_dec2: v(p.b_dec2),
     };
     Ok((spec, p.precision))
@@ -557,13 +645,22 @@ mod tests {
         // 180 + 4 + 62 + 62); 229 name bytes (x1..x9, y1..y9: 2 each, x10..x31, y10..y31: 3 each,
         // 61 separators); for int8 also 488 row scales (180 + 180 + 4 + 62 + 62 rows).
         // Overhead: 17 header bytes (magic 4, version 1, precision 1, dims 5, activations 2,
-        // dt 4), 4 CRC bytes and the varint lengths of the 24 byte strings (34 bytes for f32,
-        // 37 for int8, whose row-scale strings are non-empty).
+        // dt 4), 4 CRC bytes, the varint lengths of the names and the 24 data strings (35 bytes
+        // for f32, 38 for int8, whose row-scale strings are non-empty), one pad-length byte per
+        // blob (24) and 0–3 pad bytes per blob.
         let spec = ModelSpec::random(0, Dims::STUDY);
-        let f = encode(&spec, Precision::F32).unwrap();
-        let q = encode(&spec, Precision::Int8).unwrap();
-        assert_eq!(f.len(), 4 * (13_812 + 452) + 229 + 17 + 4 + 34);
-        assert_eq!(q.len(), 13_812 + 4 * (452 + 488) + 229 + 17 + 4 + 37);
-        assert!(q.len() <= 20 * 1024, "int8 study file: {} bytes", q.len());
+        let f = encode(&spec, Precision::F32).unwrap().len();
+        let q = encode(&spec, Precision::Int8).unwrap().len();
+        let f_min = 4 * (13_812 + 452) + 229 + 17 + 4 + 34 + 24;
+        let q_min = 13_812 + 4 * (452 + 488) + 229 + 17 + 4 + 37 + 24;
+        assert!(
+            (f_min..=f_min + 3 * 24).contains(&f),
+            "f32 study file: {f} bytes"
+        );
+        assert!(
+            (q_min..=q_min + 3 * 24).contains(&q),
+            "int8 study file: {q} bytes"
+        );
+        assert!(q <= 20 * 1024, "int8 study file: {q} bytes");
     }
 }

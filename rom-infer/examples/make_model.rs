@@ -1,0 +1,78 @@
+//! Writes the seeded random study models and a forcing sequence for the firmware check, and
+//! prints host rom-infer's outputs for them in the firmware's line format.
+//!
+//! ```text
+//! cargo run --release -p rom-infer --features std --example make_model -- OUT_DIR [SEED] [STEPS]
+//! ```
+//! writes `OUT_DIR/study_f32.postcard`, `study_int8.postcard`, `forcing.bin` (LE f32
+//! `[step][fx, fy, mx, my]`) and `expected_f32.txt`, `expected_int8.txt` (one `S<k>` line per
+//! step: 62 output and 4 latent f32 bit patterns in hex).
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use rom_infer::{encode, random_forcing, Dims, ModelSpec, Precision, StudyModel};
+
+fn run() -> Result<(), String> {
+    let mut args = std::env::args().skip(1);
+    let out = PathBuf::from(
+        args.next()
+            .ok_or("usage: make_model OUT_DIR [SEED] [STEPS]")?,
+    );
+    let parse = |a: Option<String>, default: u64| -> Result<u64, String> {
+        a.map_or(Ok(default), |s| {
+            s.parse().map_err(|e| format!("`{s}`: {e}"))
+        })
+    };
+    let seed = parse(args.next(), 2026)?;
+    let steps = parse(args.next(), 200)? as usize;
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let write = |name: &str, bytes: &[u8]| -> Result<(), String> {
+        let p = out.join(name);
+        std::fs::write(&p, bytes).map_err(|e| format!("{}: {e}", p.display()))
+    };
+
+    let spec = ModelSpec::random(seed, Dims::STUDY);
+    let forcing = random_forcing(seed + 1, &spec, steps);
+    write(
+        "forcing.bin",
+        &forcing
+            .iter()
+            .flat_map(|v| v.to_le_bytes())
+            .collect::<Vec<u8>>(),
+    )?;
+    for (precision, tag) in [(Precision::F32, "f32"), (Precision::Int8, "int8")] {
+        let file = encode(&spec, precision).map_err(|e| e.to_string())?;
+        write(&format!("study_{tag}.postcard"), &file)?;
+        let model = StudyModel::from_bytes(&file).map_err(|e| e.to_string())?;
+        let mut state = model.new_state();
+        let mut text = String::new();
+        for (k, u) in forcing.chunks_exact(4).enumerate() {
+            let u: [f32; 4] = [u[0], u[1], u[2], u[3]];
+            let x = model.step(&mut state, &u);
+            let _ = write!(text, "S{k:04}");
+            for v in x {
+                let _ = write!(text, " {:08x}", v.to_bits());
+            }
+            let _ = write!(text, " |");
+            for z in state.latent() {
+                let _ = write!(text, " {:08x}", z.to_bits());
+            }
+            text.push('\n');
+        }
+        write(&format!("expected_{tag}.txt"), text.as_bytes())?;
+        println!("{tag}: {} bytes, {steps} steps", file.len());
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("make_model: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

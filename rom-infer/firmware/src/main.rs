@@ -1,0 +1,226 @@
+//! Runs the ssi-rom ROM on a Cortex-M4F (QEMU `mps2-an386`) and reports over semihosting:
+//!
+//! - `S<k> <62 output bits> | <4 latent bits>`: every step of a fixed forcing sequence, as hex
+//!   f32 bit patterns, for a bit-for-bit comparison with host rom-infer (`check.sh`);
+//! - `INSN`: instructions per step, from SysTick under `qemu -icount shift=0` (see below);
+//! - `STACK`/`SIZE`: stack high-water marks (whole program, and `step` alone) and type sizes.
+//!
+//! The model and the forcing are embedded with `include_bytes!` from `models/`, which
+//! `examples/make_model.rs` of rom-infer writes (feature `int8` picks the int8 model).
+#![no_std]
+#![no_main]
+
+use core::fmt::{self, Write};
+
+use cortex_m::peripheral::{syst::SystClkSource, SYST};
+use cortex_m_rt::entry;
+use cortex_m_semihosting::{debug, hio};
+use rom_infer::{Aligned, StudyModel, StudyState};
+
+// `Aligned`: the model is used in place, and its f32 arrays need 4-byte alignment.
+#[cfg(not(feature = "int8"))]
+static MODEL: &Aligned<[u8]> = &Aligned(*include_bytes!("../models/study_f32.postcard"));
+#[cfg(feature = "int8")]
+static MODEL: &Aligned<[u8]> = &Aligned(*include_bytes!("../models/study_int8.postcard"));
+/// Forcing, `[step][fx, fy, mx, my]` as little-endian f32 (N, N, N·m, N·m).
+static FORCING: &[u8] = include_bytes!("../models/forcing.bin");
+
+/// One output line, formatted in RAM and sent with a single semihosting call.
+struct Line {
+    buf: [u8; 720],
+    len: usize,
+}
+
+impl Write for Line {
+    fn write_str(&mut self, s: &str) -> fmt::Result {
+        let end = self.len + s.len();
+        let dst = self.buf.get_mut(self.len..end).ok_or(fmt::Error)?;
+        dst.copy_from_slice(s.as_bytes());
+        self.len = end;
+        Ok(())
+    }
+}
+
+fn forcing_at(chunk: &[u8]) -> [f32; 4] {
+    let mut u = [0.0f32; 4];
+    for (v, b) in u.iter_mut().zip(chunk.chunks_exact(4)) {
+        *v = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+    }
+    u
+}
+
+fn fail(out: &mut hio::HostStream, what: fmt::Arguments<'_>) -> ! {
+    let _ = writeln!(out, "ERROR {what}");
+    debug::exit(debug::EXIT_FAILURE);
+    loop {
+        cortex_m::asm::nop();
+    }
+}
+
+/// Exactly `2 · n` instructions (`subs` + `bne` per iteration), to calibrate SysTick ticks
+/// against instructions.
+#[inline(never)]
+fn spin(n: u32) {
+    // SAFETY: a register-only countdown loop; touches no memory and no stack.
+    unsafe {
+        core::arch::asm!("1:", "subs {0}, {0}, #1", "bne 1b", inout(reg) n => _, options(nomem, nostack));
+    }
+}
+
+/// SysTick ticks (core clock, 24-bit down-counter) spent in `f`.
+fn ticks(syst: &mut SYST, f: impl FnOnce()) -> u32 {
+    syst.clear_current();
+    let start = SYST::get_current();
+    f();
+    let end = SYST::get_current();
+    start.wrapping_sub(end) & 0x00ff_ffff
+}
+
+extern "C" {
+    static _stack_start: u32;
+    static _stack_end: u32;
+}
+
+fn stack_bounds() -> (usize, usize) {
+    // Only the addresses of the linker symbols are taken, never their values (safe since
+    // Rust 1.82 for `addr_of!` on an extern static).
+    (
+        core::ptr::addr_of!(_stack_end) as usize,
+        core::ptr::addr_of!(_stack_start) as usize,
+    )
+}
+
+/// Lowest address whose word no longer holds the paint, scanning up from `from`.
+fn first_unpainted(from: usize, to: usize) -> usize {
+    let mut p = from;
+    while p < to {
+        // SAFETY: `from..to` lies inside the RAM stack region given by the linker script.
+        let w = unsafe { core::ptr::read_volatile(p as *const u32) };
+        if w != cortex_m_rt::STACK_PAINT_VALUE {
+            break;
+        }
+        p += 4;
+    }
+    p
+}
+
+/// Bytes of stack `f` uses below the caller's frame: repaints the free stack (cortex-m-rt
+/// painted it at reset, but earlier calls scrubbed part of it), runs `f`, scans.
+#[inline(never)]
+fn stack_used_by(f: impl FnOnce()) -> usize {
+    let (lo, _) = stack_bounds();
+    let sp = cortex_m::register::msp::read() as usize;
+    // Paint up to just below the current SP (the loop below calls nothing); usage is counted
+    // from SP, so it includes the call into `f` (a few words of overcount).
+    let top = sp - 32;
+    let mut p = lo;
+    while p < top {
+        // SAFETY: `lo..top` is unused stack below the live frames; nothing else owns it.
+        unsafe { core::ptr::write_volatile(p as *mut u32, cortex_m_rt::STACK_PAINT_VALUE) };
+        p += 4;
+    }
+    f();
+    sp - first_unpainted(lo, top)
+}
+
+#[entry]
+fn main() -> ! {
+    let mut out = match hio::hstdout() {
+        Ok(o) => o,
+        Err(()) => loop {
+            cortex_m::asm::nop();
+        },
+    };
+    let mut core = match cortex_m::Peripherals::take() {
+        Some(c) => c,
+        None => fail(&mut out, format_args!("peripherals taken twice")),
+    };
+    let model = match StudyModel::from_bytes(&MODEL.0) {
+        Ok(m) => m,
+        Err(e) => fail(&mut out, format_args!("model rejected: {e}")),
+    };
+    let _ = writeln!(
+        out,
+        "MODEL {:?} {} bytes, dt {} s, {} steps",
+        model.precision(),
+        MODEL.0.len(),
+        model.dt_s(),
+        FORCING.len() / 16
+    );
+
+    // 1. Every step of the forcing sequence, as bits.
+    let mut state: StudyState = model.new_state();
+    for (k, chunk) in FORCING.chunks_exact(16).enumerate() {
+        let x = model.step(&mut state, &forcing_at(chunk));
+        let mut line = Line {
+            buf: [0; 720],
+            len: 0,
+        };
+        let _ = write!(line, "S{k:04}");
+        for v in x {
+            let _ = write!(line, " {:08x}", v.to_bits());
+        }
+        let _ = write!(line, " |");
+        for z in state.latent() {
+            let _ = write!(line, " {:08x}", z.to_bits());
+        }
+        let _ = writeln!(line);
+        let _ = out.write_all(line.buf.get(..line.len).unwrap_or(&[]));
+    }
+
+    // 2. Instructions per step. Under `-icount shift=0` QEMU's virtual clock advances 1 ns per
+    // instruction and SysTick (core clock) counts virtual time, so ticks are proportional to
+    // instructions; the factor is calibrated with a loop of exactly 2 000 000 instructions.
+    let syst = &mut core.SYST;
+    syst.set_clock_source(SystClkSource::Core);
+    syst.set_reload(0x00ff_ffff);
+    syst.clear_current();
+    syst.enable_counter();
+    let calib = ticks(syst, || spin(1_000_000));
+    let empty = ticks(syst, || {});
+    model.reset(&mut state);
+    let steps = FORCING.len() / 16;
+    let run = ticks(syst, || {
+        for chunk in FORCING.chunks_exact(16) {
+            model.step(&mut state, &forcing_at(chunk));
+        }
+    });
+    let insn_per_tick = 2_000_000.0 / calib.max(1) as f32;
+    let per_step = (run.saturating_sub(empty)) as f32 * insn_per_tick / steps.max(1) as f32;
+    let _ = writeln!(
+        out,
+        "INSN calibration {calib} ticks per 2000000 instructions, empty {empty} ticks, \
+         {steps} steps {run} ticks, {per_step:.0} instructions/step (incl. forcing decode)"
+    );
+    let _ = writeln!(out, "CHECK last x0 {:08x}", state.output()[0].to_bits());
+
+    // 3. RAM: stack of one step, whole-program high-water mark, type sizes.
+    let step_stack = stack_used_by(|| {
+        let x = model.step(&mut state, &[1.0e6, -2.0e6, 3.0e7, -4.0e7]);
+        core::hint::black_box(x);
+    });
+    let (lo, hi) = stack_bounds();
+    let high_water = hi - first_unpainted(lo, hi);
+    let _ = writeln!(
+        out,
+        "STACK step {step_stack} bytes, program high-water {high_water} bytes"
+    );
+    let _ = writeln!(
+        out,
+        "SIZE State {} bytes, Model {} bytes",
+        core::mem::size_of::<StudyState>(),
+        core::mem::size_of::<StudyModel<'static>>()
+    );
+    debug::exit(debug::EXIT_SUCCESS);
+    loop {
+        cortex_m::asm::nop();
+    }
+}
+
+#[panic_handler]
+fn panic(_: &core::panic::PanicInfo<'_>) -> ! {
+    debug::exit(debug::EXIT_FAILURE);
+    loop {
+        cortex_m::asm::nop();
+    }
+}
