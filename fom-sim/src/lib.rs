@@ -1,12 +1,30 @@
 //! fom-sim: the full-order model of a monopile on nonlinear p-y soil springs.
 //!
-//! This crate is being built in steps (issue 2: the solver; issue 3: load cases and the
-//! dataset pipeline). What exists so far:
-//! - [`io`]: the load-history and response file formats shared by the whole toolchain.
-//! - [`error`]: the one error type.
+//! The pipeline, one module per step:
+//! - [`model`]: the TOML model file (pile, soil, damping, solver) with defaults and validation;
+//! - [`beam`]: two-node Timoshenko / Bernoulli-Euler element matrices in one bending plane;
+//! - [`soil`]: p-y backbones (API sand, Matlock clay, tables, linear), Masing hysteresis;
+//! - [`assembly`]: numbering, banded beam stiffness and mass, nodal springs;
+//! - [`band`]: symmetric banded LDLᵀ, the only linear solver the runs need;
+//! - [`newton`]: full Newton-Raphson with the springs' consistent tangent;
+//! - [`integrator`]: Newmark / HHT-α / generalised-α stepping with cut-back;
+//! - [`simulate`](mod@simulate): the dynamic run ([`simulate()`], [`simulate_with`]);
+//! - [`pushover`]: the static, load-controlled solver;
+//! - [`io`]: load-history and response files; [`error`]: the error type.
 
+pub mod assembly;
+pub mod band;
+pub mod beam;
 pub mod error;
+pub mod integrator;
 pub mod io;
+pub mod model;
+pub mod newton;
+pub mod pushover;
+pub mod simulate;
+pub mod soil;
 
 pub use error::{Error, Result};
 pub use io::{atomic_write, displacement_columns, LoadHistory, Response};
+pub use model::Model;
+pub use simulate::{simulate, simulate_with, Options, Outputs, Stats};

@@ -1,0 +1,329 @@
+//! Symmetric banded matrices and their LDLᵀ factorisation.
+//!
+//! The pile's system matrices are symmetric with a half-bandwidth of 3 (one bending plane
+//! per block, see [`crate::assembly`]) or 5 (x and y interleaved, for radially coupled
+//! springs). For 124 unknowns a banded LDLᵀ costs about n·b² ≈ 1–3 kflop and allocates
+//! nothing, which is far below the per-call overhead of a general sparse solver at this
+//! size; it is exact for these matrices (no fill outside the band).
+
+/// A symmetric `n × n` matrix with half-bandwidth `b`, stored as its lower band row by row:
+/// entry `(i, j)`, `i − b ≤ j ≤ i`, sits at `data[i·(b+1) + (j + b − i)]` (the diagonal last).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Band {
+    n: usize,
+    b: usize,
+    data: Vec<f64>,
+}
+
+impl Band {
+    /// A zero matrix.
+    pub fn zeros(n: usize, b: usize) -> Self {
+        Band {
+            n,
+            b,
+            data: vec![0.0; n * (b + 1)],
+        }
+    }
+
+    /// Order.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Half-bandwidth.
+    pub fn bandwidth(&self) -> usize {
+        self.b
+    }
+
+    /// Entry `(i, j)`; zero outside the band.
+    ///
+    /// # Panics
+    /// If `i` or `j` is not below `n`.
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        let (i, j) = if i >= j { (i, j) } else { (j, i) };
+        assert!(i < self.n);
+        if i - j > self.b {
+            0.0
+        } else {
+            self.data[i * (self.b + 1) + j + self.b - i]
+        }
+    }
+
+    /// Adds `v` to entries `(i, j)` and `(j, i)` (once if `i == j`).
+    ///
+    /// # Panics
+    /// If `(i, j)` lies outside the band or the matrix.
+    pub fn add(&mut self, i: usize, j: usize, v: f64) {
+        let (i, j) = if i >= j { (i, j) } else { (j, i) };
+        assert!(i < self.n && i - j <= self.b, "({i}, {j}) outside the band");
+        self.data[i * (self.b + 1) + j + self.b - i] += v;
+    }
+
+    /// `self = a·x + c·y` entry by entry.
+    ///
+    /// # Panics
+    /// If the shapes differ.
+    pub fn set_combination(&mut self, a: f64, x: &Band, c: f64, y: &Band) {
+        assert!(x.n == self.n && y.n == self.n && x.b == self.b && y.b == self.b);
+        for ((s, xv), yv) in self.data.iter_mut().zip(&x.data).zip(&y.data) {
+            *s = a * xv + c * yv;
+        }
+    }
+
+    /// `self += a·x`.
+    ///
+    /// # Panics
+    /// If the shapes differ.
+    pub fn add_scaled(&mut self, a: f64, x: &Band) {
+        assert!(x.n == self.n && x.b == self.b);
+        for (s, xv) in self.data.iter_mut().zip(&x.data) {
+            *s += a * xv;
+        }
+    }
+
+    /// Copies the values of `x` (same shape).
+    ///
+    /// # Panics
+    /// If the shapes differ.
+    pub fn copy_from(&mut self, x: &Band) {
+        assert!(x.n == self.n && x.b == self.b);
+        self.data.copy_from_slice(&x.data);
+    }
+
+    /// `y = self · x`.
+    ///
+    /// # Panics
+    /// If `x` or `y` is not of length `n`.
+    pub fn mul(&self, y: &mut [f64], x: &[f64]) {
+        assert!(x.len() == self.n && y.len() == self.n);
+        let b = self.b;
+        y.fill(0.0);
+        for i in 0..self.n {
+            let row = &self.data[i * (b + 1)..(i + 1) * (b + 1)];
+            let j0 = i.saturating_sub(b);
+            let mut acc = row[b] * x[i];
+            let xi = x[i];
+            for j in j0..i {
+                let a = row[j + b - i];
+                acc += a * x[j];
+                y[j] += a * xi;
+            }
+            y[i] += acc;
+        }
+    }
+
+    /// Dense copy, row-major (for tests and small eigenproblems).
+    pub fn to_dense(&self) -> Vec<f64> {
+        let n = self.n;
+        let mut d = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                d[i * n + j] = self.get(i, j);
+            }
+        }
+        d
+    }
+}
+
+/// The LDLᵀ factors of a [`Band`] (unit lower L in the band, D on the diagonal), with the
+/// workspace to refactor without allocating.
+#[derive(Debug, Clone)]
+pub struct Ldlt {
+    n: usize,
+    b: usize,
+    /// L below the diagonal in the same layout as [`Band`]; the diagonal slot holds 1/dᵢ.
+    data: Vec<f64>,
+    work: Vec<f64>,
+}
+
+/// The factorisation met a pivot that is not positive: the matrix is not positive definite.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NotPositiveDefinite {
+    /// Row of the failing pivot.
+    pub row: usize,
+    /// The pivot value.
+    pub pivot: f64,
+}
+
+impl Ldlt {
+    /// Workspace for matrices of order `n` and half-bandwidth `b`.
+    pub fn new(n: usize, b: usize) -> Self {
+        Ldlt {
+            n,
+            b,
+            data: vec![0.0; n * (b + 1)],
+            work: vec![0.0; b + 1],
+        }
+    }
+
+    /// Factors `a` (overwriting the previous factors). Only positive pivots are accepted:
+    /// every matrix fom-sim factors is symmetric positive definite when the model is sound.
+    ///
+    /// # Panics
+    /// If `a` has another shape than the workspace.
+    pub fn factor(&mut self, a: &Band) -> Result<(), NotPositiveDefinite> {
+        assert!(a.n == self.n && a.b == self.b);
+        match self.b {
+            3 => self.factor_b::<3>(a),
+            5 => self.factor_b::<5>(a),
+            _ => self.factor_dyn(a),
+        }
+    }
+
+    // The two bandwidths fom-sim uses get loops of fixed length, which the compiler unrolls.
+    fn factor_b<const B: usize>(&mut self, a: &Band) -> Result<(), NotPositiveDefinite> {
+        let n = self.n;
+        let w = B + 1;
+        let l = &mut self.data;
+        let mut t = [0.0f64; B];
+        for i in 0..n {
+            let arow = &a.data[i * w..(i + 1) * w];
+            // t[k] = L[i][i-B+k] · d[i-B+k], built left to right.
+            let k0 = B.saturating_sub(i);
+            let mut dsum = 0.0;
+            for k in k0..B {
+                let j = i + k - B;
+                let mut s = arow[k];
+                // Σ over m < j in the band of both rows i and j.
+                let jrow = &l[j * w..(j + 1) * w];
+                for m in k0..k {
+                    // Column i − B + m sits in row j = i − B + k at slot m + B − k.
+                    s -= t[m] * jrow[m + B - k];
+                }
+                let inv_dj = jrow[B];
+                t[k] = s;
+                let lij = s * inv_dj;
+                dsum += s * lij;
+                l[i * w + k] = lij;
+            }
+            let d = arow[B] - dsum;
+            if !(d > 0.0 && d.is_finite()) {
+                return Err(NotPositiveDefinite { row: i, pivot: d });
+            }
+            l[i * w + B] = 1.0 / d;
+        }
+        Ok(())
+    }
+
+    fn factor_dyn(&mut self, a: &Band) -> Result<(), NotPositiveDefinite> {
+        let (n, b) = (self.n, self.b);
+        let w = b + 1;
+        for i in 0..n {
+            let k0 = b.saturating_sub(i);
+            let mut dsum = 0.0;
+            for k in k0..b {
+                let j = i + k - b;
+                let mut s = a.data[i * w + k];
+                for m in k0..k {
+                    s -= self.work[m] * self.data[j * w + m + b - k];
+                }
+                let inv_dj = self.data[j * w + b];
+                self.work[k] = s;
+                let lij = s * inv_dj;
+                dsum += s * lij;
+                self.data[i * w + k] = lij;
+            }
+            let d = a.data[i * w + b] - dsum;
+            if !(d > 0.0 && d.is_finite()) {
+                return Err(NotPositiveDefinite { row: i, pivot: d });
+            }
+            self.data[i * w + b] = 1.0 / d;
+        }
+        Ok(())
+    }
+
+    /// Solves `A x = r` in place (`x` holds `r` on entry).
+    ///
+    /// # Panics
+    /// If `x` is not of length `n`.
+    pub fn solve_in_place(&self, x: &mut [f64]) {
+        assert_eq!(x.len(), self.n);
+        let (n, b) = (self.n, self.b);
+        let w = b + 1;
+        // L y = r
+        for i in 0..n {
+            let row = &self.data[i * w..(i + 1) * w];
+            let j0 = i.saturating_sub(b);
+            let mut s = x[i];
+            for j in j0..i {
+                s -= row[j + b - i] * x[j];
+            }
+            x[i] = s;
+        }
+        // D z = y, then Lᵀ x = z, row by row from the bottom (scatter form keeps rows contiguous).
+        for (i, xi) in x.iter_mut().enumerate() {
+            *xi *= self.data[i * w + b];
+        }
+        for i in (0..n).rev() {
+            let row = &self.data[i * w..(i + 1) * w];
+            let xi = x[i];
+            let j0 = i.saturating_sub(b);
+            for j in j0..i {
+                x[j] -= row[j + b - i] * xi;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    fn random_spd(n: usize, b: usize, seed: u64) -> Band {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut a = Band::zeros(n, b);
+        for i in 0..n {
+            for j in i.saturating_sub(b)..i {
+                a.add(i, j, rng.random_range(-1.0..1.0));
+            }
+        }
+        // Diagonal dominance makes it positive definite.
+        for i in 0..n {
+            a.add(i, i, 2.0 * b as f64 + rng.random_range(0.0..1.0));
+        }
+        a
+    }
+
+    #[test]
+    fn solve_matches_the_matrix_product() {
+        // Compared against the definition: A·x reproduces r to rounding (tolerance scales with
+        // n·b·ε times the magnitudes, here O(1)).
+        for &(n, b) in &[(1, 3), (7, 3), (40, 3), (40, 5), (25, 2), (30, 7)] {
+            let a = random_spd(n, b, 7 + n as u64);
+            let mut f = Ldlt::new(n, b);
+            f.factor(&a).unwrap();
+            let r: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+            let mut x = r.clone();
+            f.solve_in_place(&mut x);
+            let mut ax = vec![0.0; n];
+            a.mul(&mut ax, &x);
+            for i in 0..n {
+                assert!((ax[i] - r[i]).abs() < 1e-12, "n={n} b={b} i={i}");
+            }
+        }
+    }
+
+    #[test]
+    fn indefinite_matrix_is_reported() {
+        let mut a = Band::zeros(3, 3);
+        a.add(0, 0, 1.0);
+        a.add(1, 1, -1.0);
+        a.add(2, 2, 1.0);
+        let mut f = Ldlt::new(3, 3);
+        assert_eq!(f.factor(&a).unwrap_err().row, 1);
+    }
+
+    #[test]
+    fn mul_matches_dense_product() {
+        let a = random_spd(12, 3, 3);
+        let d = a.to_dense();
+        let x: Vec<f64> = (0..12).map(|i| i as f64 - 5.5).collect();
+        let mut y = vec![0.0; 12];
+        a.mul(&mut y, &x);
+        for i in 0..12 {
+            let yd: f64 = (0..12).map(|j| d[i * 12 + j] * x[j]).sum();
+            assert!((y[i] - yd).abs() < 1e-12);
+        }
+    }
+}

@@ -1,0 +1,43 @@
+//! The subcommands. To add one: a file with an `Args` struct and a `run(args)` function, a
+//! variant in [`Command`] and a line in [`run`].
+
+mod model;
+mod pushover;
+mod simulate;
+
+use clap::{Parser, Subcommand};
+
+/// Nonlinear soil–structure finite-element model of an offshore monopile on p-y springs.
+#[derive(Debug, Parser)]
+#[command(name = "fom-sim", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Print the default model (the study's monopile) as commented TOML.
+    Model(model::Args),
+    /// Run the dynamic model under a mudline load history.
+    Simulate(simulate::Args),
+    /// Static, load-controlled pushover: pile-head load–displacement curve as CSV.
+    Pushover(pushover::Args),
+}
+
+/// Runs the chosen subcommand.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Model(a) => model::run(a),
+        Command::Simulate(a) => simulate::run(a),
+        Command::Pushover(a) => pushover::run(a),
+    }
+}
+
+/// The model from `--model`, or the default model.
+pub fn load_model(path: Option<&std::path::Path>) -> anyhow::Result<fom_sim::Model> {
+    Ok(match path {
+        Some(p) => fom_sim::Model::load(p)?,
+        None => fom_sim::Model::default(),
+    })
+}

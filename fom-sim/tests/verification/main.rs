@@ -1,0 +1,5 @@
+//! fom-sim's verification suite: closed forms, beam theory, convergence and bad input.
+//! One integration binary; each file is one kind of check.
+
+mod common;
+mod hetenyi;
