@@ -27,14 +27,18 @@ const X_MAX: f32 = 80.0;
 pub(crate) fn exp(x: f32) -> f32 {
     // NaN compares false both ways and stays NaN through max/min: NaN in, NaN out.
     let x = x.clamp(-X_MAX, X_MAX);
-    let k = (x * LOG2_E + ROUND) - ROUND;
+    let kr = x * LOG2_E + ROUND;
+    let k = kr - ROUND;
     let r = (x - k * LN2_HI) - k * LN2_LO;
     let p = 1.0
         + r * (1.0
             + r * (0.5
                 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
-    // k ∈ [−116, 116] here, so the biased exponent lies in 11..=243: a normal power of two.
-    let two_k = f32::from_bits(((k as i32 + 127) as u32) << 23);
+    // ROUND + k lies in [2²³, 2²⁴), where the ulp is 1, so its bit pattern is ROUND's plus k
+    // (two's complement): integer-only, which vectorises. k ∈ [−116, 116], so the biased
+    // exponent k + 127 lies in 11..=243: a normal power of two.
+    let k_bits = kr.to_bits().wrapping_sub(ROUND.to_bits());
+    let two_k = f32::from_bits(k_bits.wrapping_add(127) << 23);
     p * two_k
 }
 

@@ -249,16 +249,26 @@ impl<
         p.w_ih.mul_acc(a, FORCING + LATENT, FORCING, &state.z_fed);
         p.w_hh.mul_acc(a, HIDDEN, 0, &state.h);
 
-        // 3. Cell update, elementwise.
-        let [ai, af, ag, ao] = &gates;
-        let cells = state.c.iter_mut().zip(state.h.iter_mut());
-        for ((c, h), (((&i, &f), &g), &o)) in cells.zip(ai.iter().zip(af).zip(ag).zip(ao)) {
-            let i = sigmoid(i);
-            let f = sigmoid(f);
-            let g = tanh(g);
-            let o = sigmoid(o);
+        // 3. Gate activations, then the cell update, elementwise (separate simple loops so the
+        //    host compiler vectorises them; the order of operations per element is the same).
+        let [ai, af, ag, ao] = &mut gates;
+        for block in [&mut *ai, &mut *af, &mut *ao] {
+            for v in block.iter_mut() {
+                *v = sigmoid(*v);
+            }
+        }
+        for v in ag.iter_mut() {
+            *v = tanh(*v);
+        }
+        for (c, ((&i, &f), &g)) in state
+            .c
+            .iter_mut()
+            .zip(ai.iter().zip(af.iter()).zip(ag.iter()))
+        {
             *c = f * *c + i * g;
-            *h = o * tanh(*c);
+        }
+        for ((h, &c), &o) in state.h.iter_mut().zip(&state.c).zip(ao.iter()) {
+            *h = o * tanh(c);
         }
 
         // 4. Linear head ẑ_k = b_head + w_head·h.

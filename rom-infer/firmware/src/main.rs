@@ -141,10 +141,11 @@ fn main() -> ! {
     };
     let _ = writeln!(
         out,
-        "MODEL {:?} {} bytes, dt {} s, {} steps",
+        "MODEL {:?} {} bytes, dt {} us, {} steps",
         model.precision(),
         MODEL.0.len(),
-        model.dt_s(),
+        // Integer microseconds: keeps float formatting (≈ 10 KB of code) out of the image.
+        (model.dt_s() * 1.0e6) as u32,
         FORCING.len() / 16
     );
 
@@ -185,12 +186,13 @@ fn main() -> ! {
             model.step(&mut state, &forcing_at(chunk));
         }
     });
-    let insn_per_tick = 2_000_000.0 / calib.max(1) as f32;
-    let per_step = (run.saturating_sub(empty)) as f32 * insn_per_tick / steps.max(1) as f32;
+    let per_step = u64::from(run.saturating_sub(empty)) * 2_000_000
+        / u64::from(calib.max(1))
+        / steps.max(1) as u64;
     let _ = writeln!(
         out,
         "INSN calibration {calib} ticks per 2000000 instructions, empty {empty} ticks, \
-         {steps} steps {run} ticks, {per_step:.0} instructions/step (incl. forcing decode)"
+         {steps} steps {run} ticks, {per_step} instructions/step (incl. forcing decode)"
     );
     let _ = writeln!(out, "CHECK last x0 {:08x}", state.output()[0].to_bits());
 
