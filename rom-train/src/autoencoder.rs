@@ -136,15 +136,23 @@ impl Autoencoder {
 
     /// Parameters in optimiser order.
     pub fn params(&self) -> Vec<&Tensor> {
-        self.layers().into_iter().flat_map(|l| [&l.w, &l.b]).collect()
+        self.layers()
+            .into_iter()
+            .flat_map(|l| [&l.w, &l.b])
+            .collect()
     }
 
     /// Parameters in optimiser order, mutable.
     pub fn params_mut(&mut self) -> Vec<&mut Tensor> {
-        [&mut self.enc1, &mut self.enc2, &mut self.dec1, &mut self.dec2]
-            .into_iter()
-            .flat_map(|l| [&mut l.w, &mut l.b])
-            .collect()
+        [
+            &mut self.enc1,
+            &mut self.enc2,
+            &mut self.dec1,
+            &mut self.dec2,
+        ]
+        .into_iter()
+        .flat_map(|l| [&mut l.w, &mut l.b])
+        .collect()
     }
 
     /// Zero gradients.
@@ -223,7 +231,12 @@ impl Autoencoder {
     /// Mean squared reconstruction error (no gradient).
     pub fn loss(&self, x: &Tensor) -> f64 {
         let y = self.reconstruct(x);
-        let s: f64 = y.data().iter().zip(x.data()).map(|(a, b)| (a - b) * (a - b)).sum();
+        let s: f64 = y
+            .data()
+            .iter()
+            .zip(x.data())
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum();
         s / x.data().len().max(1) as f64
     }
 }
@@ -324,7 +337,11 @@ pub fn train(
     let mut buf = Vec::new();
     gather(&mut buf, x, val_idx);
     let x_val = Tensor::from_fn(x.rows(), val_idx.len(), |i, j| buf[j * x.rows() + i]);
-    let x_val = if val_idx.is_empty() { None } else { Some(x_val) };
+    let x_val = if val_idx.is_empty() {
+        None
+    } else {
+        Some(x_val)
+    };
     let adam_cfg = AdamConfig::default();
     let mut grad = state.model.zero_grad();
     let mut order = train_idx.to_vec();
@@ -332,7 +349,9 @@ pub fn train(
         let e = state.epoch;
         let lr = cosine_lr(cfg.lr, cfg.lr_final_factor, e, cfg.epochs);
         order.copy_from_slice(train_idx);
-        order.shuffle(&mut ChaCha8Rng::seed_from_u64(seed.wrapping_add(1 + e as u64)));
+        order.shuffle(&mut ChaCha8Rng::seed_from_u64(
+            seed.wrapping_add(1 + e as u64),
+        ));
         let mut model = state.model.clone();
         let mut adam = state.adam.clone();
         let (mut sum, mut batches) = (0.0, 0usize);

@@ -40,7 +40,9 @@ impl Case {
         let ctx = |m: String| Error::Data(format!("case `{name}`: {m}"));
         let n = loads.len();
         if n < 2 {
-            return Err(ctx(format!("load history has {n} samples, need at least 2")));
+            return Err(ctx(format!(
+                "load history has {n} samples, need at least 2"
+            )));
         }
         if response.rows() != n {
             return Err(ctx(format!(
@@ -51,7 +53,9 @@ impl Case {
         let dt = (loads.time[n - 1] - loads.time[0]) / (n - 1) as f64;
         for (i, (a, b)) in loads.time.iter().zip(&response.time).enumerate() {
             if (a - b).abs() > 1e-6 * dt {
-                return Err(ctx(format!("time differs at row {i}: loads {a} s, response {b} s")));
+                return Err(ctx(format!(
+                    "time differs at row {i}: loads {a} s, response {b} s"
+                )));
             }
             let expect = loads.time[0] + i as f64 * dt;
             if (a - expect).abs() > 1e-3 * dt {
@@ -84,7 +88,10 @@ impl Case {
     pub fn validate(&self) -> Result<(), Error> {
         let ctx = |m: String| Error::Data(format!("case `{}`: {m}", self.name));
         if self.loads.rows() != FORCING {
-            return Err(ctx(format!("{} forcing channels, expected {FORCING}", self.loads.rows())));
+            return Err(ctx(format!(
+                "{} forcing channels, expected {FORCING}",
+                self.loads.rows()
+            )));
         }
         if self.steps() < 2 {
             return Err(ctx("empty case (fewer than 2 time steps)".into()));

@@ -10,6 +10,7 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::math::{sigmoid_slice, tanh, tanh_slice};
 use crate::tensor::{add_bias, add_row_sums, gemm, view, Tensor};
 
 /// Activation of a dense layer.
@@ -86,7 +87,7 @@ impl Dense {
         );
         add_bias(y, self.b.data());
         if self.act == Activation::Tanh {
-            y.iter_mut().for_each(|v| *v = v.tanh());
+            tanh_slice(y);
         }
     }
 
@@ -131,11 +132,6 @@ impl Dense {
             );
         }
     }
-}
-
-/// Logistic sigmoid `1 / (1 + exp(−x))`.
-pub fn sigmoid(x: f64) -> f64 {
-    1.0 / (1.0 + (-x).exp())
 }
 
 /// An LSTM cell with PyTorch's gate order i, f, g, o and one combined bias.
@@ -272,25 +268,33 @@ impl Lstm {
         assert_eq!(gates.len(), 4 * hid * n, "gates shape");
         let (h_prev, c_prev) = (&h_prev[..hid * n], &c_prev[..hid * n]);
         let g_mat = faer::MatMut::from_column_major_slice_mut(gates, 4 * hid, n);
-        gemm(g_mat, Accum::Replace, self.w_ih.mat(), view(v, self.inputs()));
+        gemm(
+            g_mat,
+            Accum::Replace,
+            self.w_ih.mat(),
+            view(v, self.inputs()),
+        );
         let g_mat = faer::MatMut::from_column_major_slice_mut(gates, 4 * hid, n);
         gemm(g_mat, Accum::Add, self.w_hh.mat(), view(h_prev, hid));
         let bias = self.b.data();
         for j in 0..n {
             let g = &mut gates[j * 4 * hid..(j + 1) * 4 * hid];
-            for (k, (a, b)) in g.iter_mut().zip(bias).enumerate() {
-                let a_k = *a + b;
-                *a = if (2 * hid..3 * hid).contains(&k) {
-                    a_k.tanh()
-                } else {
-                    sigmoid(a_k)
-                };
+            for (a, b) in g.iter_mut().zip(bias) {
+                *a += b;
             }
+            sigmoid_slice(&mut g[..2 * hid]);
+            tanh_slice(&mut g[2 * hid..3 * hid]);
+            sigmoid_slice(&mut g[3 * hid..]);
             let r = j * hid..(j + 1) * hid;
-            let (c, tc, h, cp) = (&mut c[r.clone()], &mut tanh_c[r.clone()], &mut h[r.clone()], &c_prev[r]);
+            let (c, tc, h, cp) = (
+                &mut c[r.clone()],
+                &mut tanh_c[r.clone()],
+                &mut h[r.clone()],
+                &c_prev[r],
+            );
             for u in 0..hid {
                 c[u] = g[hid + u] * cp[u] + g[u] * g[2 * hid + u];
-                tc[u] = c[u].tanh();
+                tc[u] = tanh(c[u]);
                 h[u] = g[3 * hid + u] * tc[u];
             }
         }
@@ -311,7 +315,15 @@ impl Lstm {
         dh: &[f64],
         dc: &[f64],
     ) {
-        self.backward_raw(da, dc_prev, step.gates.data(), step.tanh_c.data(), c_prev, dh, dc);
+        self.backward_raw(
+            da,
+            dc_prev,
+            step.gates.data(),
+            step.tanh_c.data(),
+            c_prev,
+            dh,
+            dc,
+        );
     }
 
     /// [`Lstm::backward_gates`] on plain buffers (activated `gates` and `tanh_c` as written
@@ -333,7 +345,12 @@ impl Lstm {
         for j in 0..n {
             let g = &gates[j * 4 * hid..(j + 1) * 4 * hid];
             let r = j * hid..(j + 1) * hid;
-            let (tc, dh, dc, cp) = (&tanh_c[r.clone()], &dh[r.clone()], &dc[r.clone()], &c_prev[r.clone()]);
+            let (tc, dh, dc, cp) = (
+                &tanh_c[r.clone()],
+                &dh[r.clone()],
+                &dc[r.clone()],
+                &c_prev[r.clone()],
+            );
             let dcp = &mut dc_prev[r];
             let da = &mut da[j * 4 * hid..(j + 1) * 4 * hid];
             for u in 0..hid {
@@ -504,8 +521,11 @@ pub(crate) mod tests {
         let mut step = LstmStepCache::new(hid, n);
         cell.forward_step(&mut step, &v, &h0, &c0);
         let mut grad = cell.zero_grad();
-        let (mut dv, mut dh0, mut dc0) = (vec![0.0; v.len()], vec![0.0; h0.len()], vec![0.0; c0.len()]);
-        cell.backward_step(&mut grad, &mut dv, &mut dh0, &mut dc0, &step, &v, &h0, &c0, &rh, &rc);
+        let (mut dv, mut dh0, mut dc0) =
+            (vec![0.0; v.len()], vec![0.0; h0.len()], vec![0.0; c0.len()]);
+        cell.backward_step(
+            &mut grad, &mut dv, &mut dh0, &mut dc0, &step, &v, &h0, &c0, &rh, &rc,
+        );
         type Pick = fn(&mut Lstm) -> &mut Tensor;
         let picks: [(Pick, &Tensor, &str); 3] = [
             (|c| &mut c.w_ih, &grad.w_ih, "w_ih"),
@@ -520,7 +540,11 @@ pub(crate) mod tests {
                     pick(&mut c).data_mut().copy_from_slice(p);
                     loss(&c, &v, &h0, &c0)
                 });
-                assert!(rel_err(fd, g.data()[k]) <= 1e-6, "{name}[{k}]: {fd} vs {}", g.data()[k]);
+                assert!(
+                    rel_err(fd, g.data()[k]) <= 1e-6,
+                    "{name}[{k}]: {fd} vs {}",
+                    g.data()[k]
+                );
             }
         }
         let (mut v2, mut h2, mut c2) = (v.clone(), h0.clone(), c0.clone());

@@ -57,7 +57,13 @@ impl Adam {
     ///
     /// # Panics
     /// If `params` and `grads` do not match the shapes the state was created for.
-    pub fn step(&mut self, cfg: &AdamConfig, lr: f64, params: &mut [&mut Tensor], grads: &[&Tensor]) {
+    pub fn step(
+        &mut self,
+        cfg: &AdamConfig,
+        lr: f64,
+        params: &mut [&mut Tensor],
+        grads: &[&Tensor],
+    ) {
         assert_eq!(params.len(), self.m.len(), "parameter count");
         assert_eq!(grads.len(), self.m.len(), "gradient count");
         self.t += 1;
@@ -102,7 +108,11 @@ mod tests {
             adam.step(&cfg, 0.05, &mut [&mut p], &[&g]);
         }
         for i in 0..3 {
-            assert!((p.get(i, 0) - i as f64).abs() < 1e-3, "p[{i}] = {}", p.get(i, 0));
+            assert!(
+                (p.get(i, 0) - i as f64).abs() < 1e-3,
+                "p[{i}] = {}",
+                p.get(i, 0)
+            );
         }
     }
 }

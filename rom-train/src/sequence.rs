@@ -177,7 +177,12 @@ pub struct Window<'a> {
 
 impl LatentLstm {
     /// Random initialisation.
-    pub fn new(forcing: usize, latent_scaling: Scaling, hidden: usize, rng: &mut ChaCha8Rng) -> Self {
+    pub fn new(
+        forcing: usize,
+        latent_scaling: Scaling,
+        hidden: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> Self {
         let latent = latent_scaling.len();
         Self {
             cell: Lstm::new(forcing + latent, hidden, rng),
@@ -262,7 +267,12 @@ impl LatentLstm {
     ///
     /// # Panics
     /// If the window's buffers and the carry do not agree in shape.
-    pub fn window(&self, grad: Option<&mut LatentLstmGrad>, w: &Window<'_>, carry: &mut Carry) -> f64 {
+    pub fn window(
+        &self,
+        grad: Option<&mut LatentLstmGrad>,
+        w: &Window<'_>,
+        carry: &mut Carry,
+    ) -> f64 {
         let (nf, nl, nh, b) = (self.forcing(), self.latent(), self.hidden(), w.batch);
         let ni = nf + nl;
         let tb = w.own.len();
@@ -412,8 +422,8 @@ impl LatentLstm {
     /// Free run (simulation-error mode) of `batch` sequences from rest.
     ///
     /// `forcing` is `forcing × (steps·batch)` (column `k·batch + b`), `z0` the normalised
-    /// rest latent (`latent`). Returns the fed-back (clamped) normalised latent of every
-    /// step, same layout: exactly what the decoder receives (docs/rom-math.md, steps 1–5).
+    /// rest latent (`latent`). Returns the clamped bottleneck latent `z_k` of every step,
+    /// same layout: exactly what the decoder receives (docs/rom-math.md, steps 1–5).
     pub fn free_run(&self, forcing: &[f64], batch: usize, z0: &[f64]) -> Vec<f64> {
         let (nf, nl, nh, b) = (self.forcing(), self.latent(), self.hidden(), batch);
         let ni = nf + nl;
@@ -443,12 +453,15 @@ impl LatentLstm {
                 view(&h, nh),
             );
             add_bias(&mut zt, self.head.b.data());
+            let zk = &mut out[nl * k * b..nl * (k + 1) * b];
             for j in 0..b {
                 for l in 0..nl {
-                    zprev[j * nl + l] = self.feedback(l, zt[j * nl + l]).0;
+                    let (o, s) = (self.latent_scaling.offset[l], self.latent_scaling.scale[l]);
+                    let z = (zt[j * nl + l] * s + o).clamp(-1.0, 1.0);
+                    zk[j * nl + l] = z;
+                    zprev[j * nl + l] = (z - o) / s;
                 }
             }
-            out[nl * k * b..nl * (k + 1) * b].copy_from_slice(&zprev);
         }
         out
     }
@@ -551,7 +564,9 @@ pub fn free_run_mse(model: &LatentLstm, data: &SeqData, from: &[usize]) -> f64 {
             for k in from[c]..len {
                 let col = k * b + jb;
                 for l in 0..nl {
-                    let d = z[col * nl + l] - data.latent[c].get(l, k);
+                    let sc = &model.latent_scaling;
+                    let zn = (z[col * nl + l] - sc.offset[l]) / sc.scale[l];
+                    let d = zn - data.latent[c].get(l, k);
                     sum += d * d;
                 }
                 n += nl;
@@ -620,7 +635,8 @@ pub fn train(
         } else {
             cfg.rollout_probability * ((e + 1) as f64 / cfg.rollout_ramp_epochs as f64).min(1.0)
         };
-        let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(0x9e37_79b9).wrapping_add(e as u64));
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(seed.wrapping_mul(0x9e37_79b9).wrapping_add(e as u64));
         let mut model = state.model.clone();
         let mut adam = state.adam.clone();
         let mut grad = model.zero_grad();
@@ -810,8 +826,10 @@ mod tests {
         let mut carry = model.carry(b, (0..b).flat_map(|_| z0.clone()).collect());
         model.window(None, &w, &mut carry);
         let last = &free[3 * (steps - 1) * b..];
-        for (a, c) in last.iter().zip(&carry.z_prev) {
-            assert!((a - c).abs() < 1e-14, "{a} vs {c}");
+        for (j, (a, c)) in last.iter().zip(&carry.z_prev).enumerate() {
+            let sc = &model.latent_scaling;
+            let a = (a - sc.offset[j % 3]) / sc.scale[j % 3];
+            assert!((a - c).abs() < 1e-13, "{a} vs {c}");
         }
     }
 }

@@ -1,0 +1,90 @@
+//! The run configuration, read from TOML; every field has a documented default, so an empty
+//! file (or none) is the study's setup plus this crate's free-run improvements.
+//!
+//! ```
+//! let cfg: rom_train::Config = toml::from_str("seed = 7\n[lstm]\nepochs = 5\n").unwrap();
+//! assert_eq!(cfg.seed, 7);
+//! assert_eq!(cfg.lstm.epochs, 5);
+//! assert_eq!(cfg.lstm.hidden, 45); // default
+//! ```
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::autoencoder::AeConfig;
+use crate::sequence::LstmConfig;
+use crate::Error;
+
+/// Evaluation windows (TOML section `[eval]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EvalConfig {
+    /// Steady state starts here (s); the study ignores the first 100 s.
+    pub steady_from_s: f64,
+    /// The initial transient is `[0, transient_to_s)` (s); the study plots the first 50 s.
+    pub transient_to_s: f64,
+    /// Length of the steady-state excerpt shown in the time-series plots (s).
+    pub plot_window_s: f64,
+}
+
+impl Default for EvalConfig {
+    fn default() -> Self {
+        Self {
+            steady_from_s: 100.0,
+            transient_to_s: 50.0,
+            plot_window_s: 40.0,
+        }
+    }
+}
+
+/// A whole training run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Config {
+    /// Seed of every random choice (initial weights, splits, shuffles, noise); default 1.
+    pub seed: u64,
+    /// Autoencoder.
+    pub autoencoder: AeConfig,
+    /// LSTM.
+    pub lstm: LstmConfig,
+    /// Evaluation.
+    pub eval: EvalConfig,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            autoencoder: AeConfig::default(),
+            lstm: LstmConfig::default(),
+            eval: EvalConfig::default(),
+        }
+    }
+}
+
+impl Config {
+    /// Reads and validates a TOML file.
+    pub fn read(path: &Path) -> Result<Self, Error> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let cfg: Config =
+            toml::from_str(&text).map_err(|e| Error::Config(format!("{}: {e}", path.display())))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Checks every section.
+    pub fn validate(&self) -> Result<(), Error> {
+        self.autoencoder.validate()?;
+        self.lstm.validate()?;
+        if !(self.eval.steady_from_s >= 0.0 && self.eval.transient_to_s > 0.0) {
+            return Err(Error::Config("eval: windows must be non-negative".into()));
+        }
+        Ok(())
+    }
+
+    /// The configuration as TOML (all defaults spelled out).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_default()
+    }
+}

@@ -1,0 +1,78 @@
+//! Evaluation of a trained model on a held-out case: the study's NMSE windows for the ROM
+//! (free run) and the autoencoder alone, and the prediction time.
+
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::EvalConfig;
+use crate::data::Case;
+use crate::eval::{nmse, window_steps, Nmse};
+use crate::tensor::Tensor;
+use crate::Rom;
+
+/// NMSE of one model on one case, steady state and transient.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WindowNmse {
+    /// `t ≥ steady_from_s`.
+    pub steady: Nmse,
+    /// `t < transient_to_s`.
+    pub transient: Nmse,
+}
+
+/// Fidelity and cost of the ROM on one case.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CaseEval {
+    /// Case name.
+    pub case: String,
+    /// Free-run ROM vs truth.
+    pub rom: WindowNmse,
+    /// Autoencoder reconstruction vs truth (the ROM's bound).
+    pub autoencoder: WindowNmse,
+    /// Host (f64) free-run prediction time for the whole case (s).
+    pub predict_seconds: f64,
+    /// Simulated duration of the case (s).
+    pub duration_s: f64,
+}
+
+/// Predictions kept for plotting.
+#[derive(Clone, Debug)]
+pub struct Predictions {
+    /// Free-run ROM displacements.
+    pub rom: Tensor,
+    /// Autoencoder reconstruction.
+    pub autoencoder: Tensor,
+}
+
+fn windows(cfg: &EvalConfig, truth: &Tensor, pred: &Tensor, dt: f64) -> WindowNmse {
+    let n = truth.cols();
+    let (s0, s1) = window_steps(n, dt, cfg.steady_from_s, f64::INFINITY);
+    let (t0, t1) = window_steps(n, dt, 0.0, cfg.transient_to_s);
+    let (s0, t1) = (s0.min(n - 1), t1.max(1));
+    WindowNmse {
+        steady: nmse(truth, pred, s0, s1.max(s0 + 1)),
+        transient: nmse(truth, pred, t0, t1),
+    }
+}
+
+/// Runs the ROM (free run from rest) and the autoencoder on `case`.
+pub fn evaluate(rom: &Rom, case: &Case, cfg: &EvalConfig) -> (CaseEval, Predictions) {
+    let t = Instant::now();
+    let pred = rom.predict(&case.loads);
+    let predict_seconds = t.elapsed().as_secs_f64();
+    let ae = rom.reconstruct(&case.response);
+    let eval = CaseEval {
+        case: case.name.clone(),
+        rom: windows(cfg, &case.response, &pred, case.dt),
+        autoencoder: windows(cfg, &case.response, &ae, case.dt),
+        predict_seconds,
+        duration_s: (case.steps() - 1) as f64 * case.dt,
+    };
+    (
+        eval,
+        Predictions {
+            rom: pred,
+            autoencoder: ae,
+        },
+    )
+}
