@@ -86,14 +86,24 @@ pub struct Springs {
     pub tangent: Vec<[f64; 3]>,
     /// Committed force at each node (N).
     pub committed_force: Vec<[f64; 2]>,
+    /// Indices of each node's `ux` and `uy` unknowns.
+    pub index: Vec<[usize; 2]>,
     masing: Vec<[Masing; 2]>,
     trials: Vec<[MasingTrial; 2]>,
     linear: bool,
 }
 
 impl Springs {
-    fn new(backbones: Vec<Backbone>, coupling: Coupling, unloading: Unloading) -> Self {
+    fn new(
+        dofs: &Dofs,
+        backbones: Vec<Backbone>,
+        coupling: Coupling,
+        unloading: Unloading,
+    ) -> Self {
         let n = backbones.len();
+        let index = (0..n)
+            .map(|i| [dofs.index(0, i, W), dofs.index(1, i, W)])
+            .collect();
         let linear = backbones.iter().all(Backbone::is_linear);
         let mut s = Springs {
             backbones,
@@ -102,6 +112,7 @@ impl Springs {
             force: vec![[0.0; 2]; n],
             tangent: vec![[0.0; 3]; n],
             committed_force: vec![[0.0; 2]; n],
+            index,
             masing: if unloading == Unloading::Masing {
                 vec![Default::default(); n]
             } else {
@@ -130,8 +141,13 @@ impl Springs {
     }
 
     /// Trial evaluation at the displacements `u` (force and tangent, no state change).
-    pub fn evaluate(&mut self, dofs: &Dofs, u: &[f64]) {
-        self.evaluate_xy(|i| (u[dofs.index(0, i, W)], u[dofs.index(1, i, W)]));
+    pub fn evaluate(&mut self, u: &[f64]) {
+        let index = std::mem::take(&mut self.index);
+        self.evaluate_xy(|i| {
+            let [ix, iy] = index[i];
+            (u[ix], u[iy])
+        });
+        self.index = index;
     }
 
     fn evaluate_xy(&mut self, xy: impl Fn(usize) -> (f64, f64)) {
@@ -189,9 +205,8 @@ impl Springs {
 }
 
 /// Adds `scale` times the spring tangents `[kxx, kxy, kyy]` of every node to `a`.
-pub fn add_spring_tangents(dofs: &Dofs, a: &mut Band, tangents: &[[f64; 3]], scale: f64) {
-    for (i, k) in tangents.iter().enumerate() {
-        let (ix, iy) = (dofs.index(0, i, W), dofs.index(1, i, W));
+pub fn add_spring_tangents(index: &[[usize; 2]], a: &mut Band, tangents: &[[f64; 3]], scale: f64) {
+    for (&[ix, iy], k) in index.iter().zip(tangents) {
         a.add(ix, ix, scale * k[0]);
         a.add(iy, iy, scale * k[2]);
         if k[1] != 0.0 {
@@ -284,7 +299,7 @@ impl System {
                 tributary_length(i, nodes, l),
             ));
         }
-        let springs = Springs::new(backbones, model.soil.coupling, model.soil.unloading);
+        let springs = Springs::new(&dofs, backbones, model.soil.coupling, model.soil.unloading);
         Ok(System {
             dofs,
             stiffness,
@@ -302,7 +317,7 @@ impl System {
         let t: Vec<[f64; 3]> = (0..self.dofs.nodes)
             .map(|i| self.springs.initial_tangent(i))
             .collect();
-        add_spring_tangents(&self.dofs, &mut k0, &t, 1.0);
+        add_spring_tangents(&self.springs.index, &mut k0, &t, 1.0);
         k0
     }
 

@@ -112,6 +112,39 @@ impl Band {
         }
     }
 
+    /// True when the order is even and no entry couples the two halves (the two bending
+    /// planes of [`crate::assembly::Layout::Split`]).
+    pub fn is_block_diagonal(&self) -> bool {
+        let (n, b) = (self.n, self.b);
+        if n % 2 == 1 || n < 2 * b {
+            return false;
+        }
+        let h = n / 2;
+        (h..h + b).all(|i| (i - b..h).all(|j| self.get(i, j) == 0.0))
+    }
+
+    /// `y = a·x + c·z` in one pass over both matrices (same shape).
+    ///
+    /// # Panics
+    /// If the shapes or lengths differ.
+    pub fn mul_sum(y: &mut [f64], a: &Band, x: &[f64], c: &Band, z: &[f64]) {
+        let (n, b) = (a.n, a.b);
+        assert!(c.n == n && c.b == b && x.len() == n && z.len() == n && y.len() == n);
+        let w = b + 1;
+        y.fill(0.0);
+        for i in 0..n {
+            let (ra, rc) = (&a.data[i * w..(i + 1) * w], &c.data[i * w..(i + 1) * w]);
+            let (xi, zi) = (x[i], z[i]);
+            let mut acc = ra[b] * xi + rc[b] * zi;
+            for j in i.saturating_sub(b)..i {
+                let (av, cv) = (ra[j + b - i], rc[j + b - i]);
+                acc += av * x[j] + cv * z[j];
+                y[j] += av * xi + cv * zi;
+            }
+            y[i] += acc;
+        }
+    }
+
     /// Dense copy, row-major (for tests and small eigenproblems).
     pub fn to_dense(&self) -> Vec<f64> {
         let n = self.n;
@@ -134,6 +167,8 @@ pub struct Ldlt {
     /// L below the diagonal in the same layout as [`Band`]; the diagonal slot holds 1/dᵢ.
     data: Vec<f64>,
     work: Vec<f64>,
+    /// The factored matrix was block-diagonal with two equal halves.
+    split: bool,
 }
 
 /// The factorisation met a pivot that is not positive: the matrix is not positive definite.
@@ -153,6 +188,7 @@ impl Ldlt {
             b,
             data: vec![0.0; n * (b + 1)],
             work: vec![0.0; b + 1],
+            split: false,
         }
     }
 
@@ -163,9 +199,11 @@ impl Ldlt {
     /// If `a` has another shape than the workspace.
     pub fn factor(&mut self, a: &Band) -> Result<(), NotPositiveDefinite> {
         assert!(a.n == self.n && a.b == self.b);
-        match self.b {
-            3 => self.factor_b::<3>(a),
-            5 => self.factor_b::<5>(a),
+        self.split = a.is_block_diagonal();
+        match (self.split, self.b) {
+            (true, 3) => self.factor_split::<3>(a),
+            (_, 3) => self.factor_b::<3>(a),
+            (_, 5) => self.factor_b::<5>(a),
             _ => self.factor_dyn(a),
         }
     }
@@ -238,30 +276,104 @@ impl Ldlt {
     /// If `x` is not of length `n`.
     pub fn solve_in_place(&self, x: &mut [f64]) {
         assert_eq!(x.len(), self.n);
+        match (self.split, self.b) {
+            (true, 3) => self.solve_split::<3>(x),
+            _ => self.solve_dyn(x),
+        }
+    }
+
+    fn solve_dyn(&self, x: &mut [f64]) {
         let (n, b) = (self.n, self.b);
         let w = b + 1;
+        let l = &self.data;
         // L y = r
         for i in 0..n {
-            let row = &self.data[i * w..(i + 1) * w];
-            let j0 = i.saturating_sub(b);
+            let row = &l[i * w..(i + 1) * w];
             let mut s = x[i];
-            for j in j0..i {
+            for j in i.saturating_sub(b)..i {
                 s -= row[j + b - i] * x[j];
             }
             x[i] = s;
         }
-        // D z = y, then Lᵀ x = z, row by row from the bottom (scatter form keeps rows contiguous).
-        for (i, xi) in x.iter_mut().enumerate() {
-            *xi *= self.data[i * w + b];
-        }
+        // Lᵀ x = D⁻¹ y, gathering from the rows below.
         for i in (0..n).rev() {
-            let row = &self.data[i * w..(i + 1) * w];
-            let xi = x[i];
-            let j0 = i.saturating_sub(b);
-            for j in j0..i {
-                x[j] -= row[j + b - i] * xi;
+            let mut s = x[i] * l[i * w + b];
+            for k in i + 1..n.min(i + b + 1) {
+                s -= l[k * w + i + b - k] * x[k];
             }
+            x[i] = s;
         }
+    }
+
+    // Both halves of a block-diagonal matrix at once: two independent recurrences per loop
+    // iteration keep the processor's floating-point units busy (each alone is latency-bound).
+    fn solve_split<const B: usize>(&self, x: &mut [f64]) {
+        let h = self.n / 2;
+        let w = B + 1;
+        let (x0, x1) = x.split_at_mut(h);
+        let (l0, l1) = self.data.split_at(h * w);
+        for i in 0..h {
+            let (r0, r1) = (&l0[i * w..(i + 1) * w], &l1[i * w..(i + 1) * w]);
+            let (mut s0, mut s1) = (x0[i], x1[i]);
+            for j in i.saturating_sub(B)..i {
+                s0 -= r0[j + B - i] * x0[j];
+                s1 -= r1[j + B - i] * x1[j];
+            }
+            x0[i] = s0;
+            x1[i] = s1;
+        }
+        for i in (0..h).rev() {
+            let mut s0 = x0[i] * l0[i * w + B];
+            let mut s1 = x1[i] * l1[i * w + B];
+            for k in i + 1..h.min(i + B + 1) {
+                s0 -= l0[k * w + i + B - k] * x0[k];
+                s1 -= l1[k * w + i + B - k] * x1[k];
+            }
+            x0[i] = s0;
+            x1[i] = s1;
+        }
+    }
+
+    fn factor_split<const B: usize>(&mut self, a: &Band) -> Result<(), NotPositiveDefinite> {
+        let h = self.n / 2;
+        let w = B + 1;
+        let (l0, l1) = self.data.split_at_mut(h * w);
+        let (a0, a1) = a.data.split_at(h * w);
+        let mut t = [[0.0f64; 2]; B];
+        for i in 0..h {
+            let k0 = B.saturating_sub(i);
+            let mut dsum = [0.0f64; 2];
+            for k in 0..k0 {
+                l0[i * w + k] = 0.0;
+                l1[i * w + k] = 0.0;
+            }
+            for k in k0..B {
+                let j = i + k - B;
+                let mut s = [a0[i * w + k], a1[i * w + k]];
+                for m in k0..k {
+                    s[0] -= t[m][0] * l0[j * w + m + B - k];
+                    s[1] -= t[m][1] * l1[j * w + m + B - k];
+                }
+                let lij = [s[0] * l0[j * w + B], s[1] * l1[j * w + B]];
+                t[k] = s;
+                dsum[0] += s[0] * lij[0];
+                dsum[1] += s[1] * lij[1];
+                l0[i * w + k] = lij[0];
+                l1[i * w + k] = lij[1];
+            }
+            let d = [a0[i * w + B] - dsum[0], a1[i * w + B] - dsum[1]];
+            for (lane, dv) in d.into_iter().enumerate() {
+                if !(dv > 0.0 && dv.is_finite()) {
+                    return Err(NotPositiveDefinite {
+                        row: i + lane * h,
+                        pivot: dv,
+                    });
+                }
+            }
+            l0[i * w + B] = 1.0 / d[0];
+            l1[i * w + B] = 1.0 / d[1];
+        }
+        Ok(())
     }
 }
 
@@ -305,6 +417,42 @@ mod tests {
     }
 
     #[test]
+    fn block_diagonal_matrices_take_the_two_lane_path_and_agree() {
+        // Two independent random SPD halves: the split kernels must give the product back
+        // (compared against A·x, as above), and so must the general kernel on the same data.
+        let h = 31;
+        let (a0, a1) = (random_spd(h, 3, 11), random_spd(h, 3, 12));
+        let mut a = Band::zeros(2 * h, 3);
+        for (off, part) in [(0, &a0), (h, &a1)] {
+            for i in 0..h {
+                for j in i.saturating_sub(3)..=i {
+                    a.add(off + i, off + j, part.get(i, j));
+                }
+            }
+        }
+        assert!(a.is_block_diagonal());
+        let mut f = Ldlt::new(2 * h, 3);
+        f.factor(&a).unwrap();
+        assert!(f.split);
+        let r: Vec<f64> = (0..2 * h).map(|i| (i as f64 * 0.71).cos()).collect();
+        let mut x = r.clone();
+        f.solve_in_place(&mut x);
+        let mut ax = vec![0.0; 2 * h];
+        a.mul(&mut ax, &x);
+        for i in 0..2 * h {
+            assert!((ax[i] - r[i]).abs() < 1e-12, "i={i}");
+        }
+        let mut general = x.clone();
+        general.copy_from_slice(&r);
+        f.split = false;
+        f.factor_b::<3>(&a).unwrap();
+        f.solve_dyn(&mut general);
+        for i in 0..2 * h {
+            assert!((general[i] - x[i]).abs() < 1e-13, "i={i}");
+        }
+    }
+
+    #[test]
     fn indefinite_matrix_is_reported() {
         let mut a = Band::zeros(3, 3);
         a.add(0, 0, 1.0);
@@ -312,6 +460,20 @@ mod tests {
         a.add(2, 2, 1.0);
         let mut f = Ldlt::new(3, 3);
         assert_eq!(f.factor(&a).unwrap_err().row, 1);
+    }
+
+    #[test]
+    fn mul_sum_matches_two_products() {
+        let (a, c) = (random_spd(20, 3, 5), random_spd(20, 3, 6));
+        let x: Vec<f64> = (0..20).map(|i| (i as f64).sin()).collect();
+        let z: Vec<f64> = (0..20).map(|i| (i as f64).cos()).collect();
+        let (mut ax, mut cz, mut s) = (vec![0.0; 20], vec![0.0; 20], vec![0.0; 20]);
+        a.mul(&mut ax, &x);
+        c.mul(&mut cz, &z);
+        Band::mul_sum(&mut s, &a, &x, &c, &z);
+        for i in 0..20 {
+            assert!((s[i] - ax[i] - cz[i]).abs() < 1e-12);
+        }
     }
 
     #[test]

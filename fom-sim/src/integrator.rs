@@ -76,6 +76,9 @@ pub struct Dynamics {
     /// K̂ for `k_hat_dt`.
     k_hat: Band,
     k_hat_dt: f64,
+    /// c_m and c_c of `k_hat_dt`.
+    cm: f64,
+    cc: f64,
     ks0: Vec<[f64; 3]>,
     /// Displacements at `t`.
     pub u: Vec<f64>,
@@ -86,15 +89,11 @@ pub struct Dynamics {
     /// Time (s).
     pub t: f64,
     loads: [f64; 4],
-    f_next: Vec<f64>,
-    f_now: Vec<f64>,
     a_hat: Vec<f64>,
     v_hat: Vec<f64>,
     c_hat: Vec<f64>,
     x: Vec<f64>,
     y: Vec<f64>,
-    mx: Vec<f64>,
-    ky: Vec<f64>,
     b: Vec<f64>,
     delta: Vec<f64>,
     /// Steps that had to be cut back.
@@ -113,7 +112,7 @@ impl Dynamics {
             .collect();
         let mut f0 = vec![0.0; n];
         system.load_vector(&mut f0, loads0);
-        let mut a = f0.clone();
+        let mut a = f0;
         if system.lumped {
             for (i, ai) in a.iter_mut().enumerate() {
                 let m = system.mass.get(i, i);
@@ -136,21 +135,19 @@ impl Dynamics {
             newton,
             k_hat: Band::zeros(n, b),
             k_hat_dt: f64::NAN,
+            cm: 0.0,
+            cc: 0.0,
             ks0,
             u: vec![0.0; n],
             v: vec![0.0; n],
             a,
             t: 0.0,
             loads: loads0,
-            f_next: vec![0.0; n],
-            f_now: f0,
             a_hat: vec![0.0; n],
             v_hat: vec![0.0; n],
             c_hat: vec![0.0; n],
             x: vec![0.0; n],
             y: vec![0.0; n],
-            mx: vec![0.0; n],
-            ky: vec![0.0; n],
             b: vec![0.0; n],
             delta: vec![0.0; n],
             cutbacks: 0,
@@ -183,8 +180,14 @@ impl Dynamics {
             cm + cc * ar,
             &self.system.mass,
         );
-        add_spring_tangents(&self.system.dofs, &mut self.k_hat, &self.ks0, cc * br);
+        add_spring_tangents(
+            &self.system.springs.index,
+            &mut self.k_hat,
+            &self.ks0,
+            cc * br,
+        );
         self.k_hat_dt = dt;
+        (self.cm, self.cc) = (cm, cc);
         self.newton.invalidate();
     }
 
@@ -201,44 +204,60 @@ impl Dynamics {
         let wf = af / (1.0 - af);
         let inv_bdt = 1.0 / (beta * dt);
         let ka = 1.0 / (2.0 * beta) - 1.0;
+        let inv_1af = 1.0 / (1.0 - af);
+        let (cm, cc) = (self.cm, self.cc);
+        let (gx, gy) = (cm + cc * ar, 1.0 + cc * br);
+        let half_dt2 = 0.5 * dt * dt;
         for i in 0..self.u.len() {
             let (u, v, a) = (self.u[i], self.v[i], self.a[i]);
             let ah = -v * inv_bdt - ka * a;
             let vh = v + dt * ((1.0 - gamma) * a + gamma * ah);
             let ch = vh + wf * v;
+            // Constant-acceleration predictor.
+            let d0 = dt * v + half_dt2 * a;
             self.a_hat[i] = ah;
             self.v_hat[i] = vh;
-            self.c_hat[i] = ch;
-            self.x[i] = ((1.0 - am) * ah + am * a) / (1.0 - af) + ar * ch;
-            self.y[i] = u / (1.0 - af) + br * ch;
-            // Constant-acceleration predictor.
-            self.delta[i] = dt * v + 0.5 * dt * dt * a;
+            self.c_hat[i] = ch + cc * d0;
+            self.delta[i] = d0;
+            // b − K̂Δ₀ = F̃ − M x − K y − βR·K_s0·(ĉ + c_c Δ₀) − wf·f_s,n with
+            // x = m̂ + αR ĉ + (c_m + c_c αR) Δ₀ and y = u/(1−αf) + βR ĉ + (1 + c_c βR) Δ₀.
+            self.x[i] = ((1.0 - am) * ah + am * a) * inv_1af + ar * ch + gx * d0;
+            self.y[i] = u * inv_1af + br * ch + gy * d0;
         }
-        self.system.mass.mul(&mut self.mx, &self.x);
-        self.system.stiffness.mul(&mut self.ky, &self.y);
-        self.system.load_vector(&mut self.f_next, next);
-        for i in 0..self.b.len() {
-            self.b[i] = self.f_next[i] + wf * self.f_now[i] - self.mx[i] - self.ky[i];
+        Band::mul_sum(
+            &mut self.b,
+            &self.system.mass,
+            &self.x,
+            &self.system.stiffness,
+            &self.y,
+        );
+        for v in self.b.iter_mut() {
+            *v = -*v;
         }
+        let f: [f64; 4] = std::array::from_fn(|c| next[c] + wf * self.loads[c]);
         let dofs = self.system.dofs;
-        for (i, (k0, f)) in self
-            .ks0
-            .iter()
-            .zip(&self.system.springs.committed_force)
-            .enumerate()
-        {
-            let (ix, iy) = (dofs.index(0, i, W), dofs.index(1, i, W));
-            let (cx, cy) = (self.c_hat[ix], self.c_hat[iy]);
-            self.b[ix] -= br * (k0[0] * cx + k0[1] * cy) + wf * f[0];
-            self.b[iy] -= br * (k0[1] * cx + k0[2] * cy) + wf * f[1];
+        for (plane, local, v) in [(0, W, f[0]), (0, PSI, f[3]), (1, W, f[1]), (1, PSI, -f[2])] {
+            self.b[dofs.index(plane, 0, local)] += v;
         }
-        let it = self.newton.solve(
+        let springs = &self.system.springs;
+        for ((&[ix, iy], k0), fs) in springs
+            .index
+            .iter()
+            .zip(&self.ks0)
+            .zip(&springs.committed_force)
+        {
+            let (cx, cy) = (self.c_hat[ix], self.c_hat[iy]);
+            self.b[ix] -= br * (k0[0] * cx + k0[1] * cy) + wf * fs[0];
+            self.b[iy] -= br * (k0[1] * cx + k0[2] * cy) + wf * fs[1];
+        }
+        let b = &self.b;
+        let it = self.newton.solve_with(
             &mut self.system,
             &self.k_hat,
-            &self.b,
             &self.u,
             &mut self.delta,
             &self.conv,
+            |r, _| r.copy_from_slice(b),
         )?;
         let ga = gamma * inv_bdt;
         let ca = inv_bdt / dt;
@@ -249,7 +268,6 @@ impl Dynamics {
             self.a[i] = self.a_hat[i] + ca * d;
         }
         self.system.springs.commit();
-        std::mem::swap(&mut self.f_now, &mut self.f_next);
         self.loads = next;
         self.t += dt;
         Ok(it)

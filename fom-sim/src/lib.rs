@@ -10,6 +10,7 @@
 //! - [`integrator`]: Newmark / HHT-α / generalised-α stepping with cut-back;
 //! - [`simulate`](mod@simulate): the dynamic run ([`simulate()`], [`simulate_with`]);
 //! - [`pushover`]: the static, load-controlled solver;
+//! - [`synthetic`]: the seeded operational load history of the benchmark;
 //! - [`io`]: load-history and response files; [`error`]: the error type.
 
 pub mod assembly;
@@ -23,6 +24,7 @@ pub mod newton;
 pub mod pushover;
 pub mod simulate;
 pub mod soil;
+pub mod synthetic;
 
 pub use error::{Error, Result};
 pub use io::{atomic_write, displacement_columns, LoadHistory, Response};

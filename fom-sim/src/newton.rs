@@ -12,7 +12,7 @@
 //! R' = R − K δ − Δf_s = K_s δ − Δf_s, which is non-zero only at the spring unknowns. This
 //! identity is exact up to the rounding of the solve (relative 1e-14 or so).
 
-use crate::assembly::{add_spring_tangents, Dofs, System, W};
+use crate::assembly::{add_spring_tangents, Dofs, System};
 use crate::band::{Band, Ldlt};
 
 /// Residual scales: a step has converged when every translational residual is at most
@@ -93,8 +93,8 @@ impl Newton {
     }
 
     /// Solves R(Δ) = b − k·Δ − f_s(u0 + Δ) = 0 for `delta` (its input is the starting
-    /// guess). On success the springs hold the trial state at the solution (not committed)
-    /// and the number of iterations is returned. The springs are `system.springs`.
+    /// guess). On success the springs (`system.springs`) hold the trial state at the
+    /// solution (not committed) and the number of iterations is returned.
     ///
     /// # Panics
     /// If the vector lengths do not match the system.
@@ -107,23 +107,49 @@ impl Newton {
         delta: &mut [f64],
         conv: &Convergence,
     ) -> Result<usize, Failure> {
+        self.solve_with(system, k, u0, delta, conv, |r, d| {
+            k.mul(r, d);
+            for (r, bi) in r.iter_mut().zip(b) {
+                *r = bi - *r;
+            }
+        })
+    }
+
+    /// [`Newton::solve`] where `linear(r, delta)` writes the linear part of the initial
+    /// residual, b − k·Δ, into `r` (a time step computes it more cheaply than b and k·Δ
+    /// separately).
+    ///
+    /// # Panics
+    /// If the vector lengths do not match the system.
+    pub fn solve_with(
+        &mut self,
+        system: &mut System,
+        k: &Band,
+        u0: &[f64],
+        delta: &mut [f64],
+        conv: &Convergence,
+        linear: impl FnOnce(&mut [f64], &[f64]),
+    ) -> Result<usize, Failure> {
         let dofs = system.dofs;
         let springs = &mut system.springs;
         for ((u, a), d) in self.u.iter_mut().zip(u0).zip(delta.iter()) {
             *u = a + d;
         }
-        springs.evaluate(&dofs, &self.u);
-        k.mul(&mut self.r, delta);
-        for (r, bi) in self.r.iter_mut().zip(b) {
-            *r = bi - *r;
-        }
-        for (i, f) in springs.force.iter().enumerate() {
-            self.r[dofs.index(0, i, W)] -= f[0];
-            self.r[dofs.index(1, i, W)] -= f[1];
+        springs.evaluate(&self.u);
+        linear(&mut self.r, delta);
+        for (&[ix, iy], f) in springs.index.iter().zip(&springs.force) {
+            self.r[ix] -= f[0];
+            self.r[iy] -= f[1];
         }
         let mut it = 0;
+        // After the first solve the residual lives on the spring unknowns only.
+        let mut springs_only = false;
         loop {
-            let (res, worst) = self.scaled_residual(&dofs, conv);
+            let (res, worst) = if springs_only {
+                self.scaled_spring_residual(&springs.index, conv)
+            } else {
+                self.scaled_residual(&dofs, conv)
+            };
             if res <= conv.tolerance {
                 return Ok(it);
             }
@@ -143,7 +169,7 @@ impl Newton {
             };
             if fresh {
                 self.k_eff.copy_from(k);
-                add_spring_tangents(&dofs, &mut self.k_eff, &springs.tangent, 1.0);
+                add_spring_tangents(&springs.index, &mut self.k_eff, &springs.tangent, 1.0);
                 self.counters.factorizations += 1;
                 if self.ldlt.factor(&self.k_eff).is_err() {
                     self.factored = None;
@@ -166,26 +192,45 @@ impl Newton {
                 *u += r;
             }
             self.old_force.copy_from_slice(&springs.force);
-            // The factored tangent equals springs.tangent here (compared or just copied).
-            let tangents = &springs.tangent;
-            // New residual R' = K_s δ − Δf_s (see the module docs); zero off the springs.
-            for (i, t) in tangents.iter().enumerate() {
-                let dx = self.r[dofs.index(0, i, W)];
-                let dy = self.r[dofs.index(1, i, W)];
-                self.k_delta[i] = [t[0] * dx + t[1] * dy, t[1] * dx + t[2] * dy];
-            }
-            springs.evaluate(&dofs, &self.u);
-            self.r.fill(0.0);
-            for (i, (f, (o, kd))) in springs
-                .force
-                .iter()
-                .zip(self.old_force.iter().zip(&self.k_delta))
-                .enumerate()
+            // New residual R' = K_s δ − Δf_s (see the module docs), with the tangent just
+            // factored (equal to springs.tangent here); zero off the springs.
+            for ((kd, t), &[ix, iy]) in self
+                .k_delta
+                .iter_mut()
+                .zip(&springs.tangent)
+                .zip(&springs.index)
             {
-                self.r[dofs.index(0, i, W)] = kd[0] - (f[0] - o[0]);
-                self.r[dofs.index(1, i, W)] = kd[1] - (f[1] - o[1]);
+                let (dx, dy) = (self.r[ix], self.r[iy]);
+                *kd = [t[0] * dx + t[1] * dy, t[1] * dx + t[2] * dy];
+            }
+            springs.evaluate(&self.u);
+            self.r.fill(0.0);
+            for ((&[ix, iy], f), (o, kd)) in springs
+                .index
+                .iter()
+                .zip(&springs.force)
+                .zip(self.old_force.iter().zip(&self.k_delta))
+            {
+                self.r[ix] = kd[0] - (f[0] - o[0]);
+                self.r[iy] = kd[1] - (f[1] - o[1]);
+            }
+            springs_only = true;
+        }
+    }
+
+    fn scaled_spring_residual(&self, index: &[[usize; 2]], conv: &Convergence) -> (f64, usize) {
+        let mut worst = (0.0f64, 0usize);
+        for &[ix, iy] in index {
+            for i in [ix, iy] {
+                let v = self.r[i].abs();
+                if v > worst.0 {
+                    worst = (v, i);
+                } else if v.is_nan() {
+                    return (f64::NAN, i);
+                }
             }
         }
+        (worst.0 / conv.force_n, worst.1)
     }
 
     fn scaled_residual(&self, dofs: &Dofs, conv: &Convergence) -> (f64, usize) {

@@ -1,6 +1,7 @@
 //! The subcommands. To add one: a file with an `Args` struct and a `run(args)` function, a
 //! variant in [`Command`] and a line in [`run`].
 
+mod bench;
 mod model;
 mod pushover;
 mod simulate;
@@ -23,6 +24,8 @@ enum Command {
     Simulate(simulate::Args),
     /// Static, load-controlled pushover: pile-head load–displacement curve as CSV.
     Pushover(pushover::Args),
+    /// Time the benchmark case: the model under the synthetic operational loads.
+    Bench(bench::Args),
 }
 
 /// Runs the chosen subcommand.
@@ -31,6 +34,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Model(a) => model::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Pushover(a) => pushover::run(a),
+        Command::Bench(a) => bench::run(a),
     }
 }
 
