@@ -38,7 +38,7 @@ for precision in f32 int8; do
     features=()
     [ "$precision" = int8 ] && features=(--features int8)
     step "firmware ($precision): build"
-    (cd "$FW" && cargo build --quiet --locked --release "${features[@]}")
+    (cd "$FW" && cargo build --quiet --locked --release --target-dir "$FW/target" "${features[@]}")
     elf="$OUT/firmware_$precision.elf"
     cp "$FW/target/thumbv7em-none-eabihf/release/rom-infer-firmware" "$elf"
 

@@ -476,6 +476,38 @@ mod tests {
     }
 
     #[test]
+    fn int8_costs_a_few_percent_of_the_output_range_at_most() {
+        // int8 vs f32 file of the same random model, free run: per-row quantisation perturbs each
+        // weight by ≤ max|w_row|/254; `examples/int8_accuracy.rs` measures over 20 000 steps and
+        // 8 seeds a worst difference of 4.0 % of a DOF's range (RMS 0.45 %). A broken quantiser
+        // (wrong scale, sign, or row) gives differences of the order of the range itself.
+        for seed in 0..2 {
+            let spec = ModelSpec::random(seed, Dims::STUDY);
+            let f_file = encode(&spec, Precision::F32).unwrap();
+            let q_file = encode(&spec, Precision::Int8).unwrap();
+            let (f, q) = (
+                StudyModel::from_bytes(&f_file).unwrap(),
+                StudyModel::from_bytes(&q_file).unwrap(),
+            );
+            let (mut fs, mut qs) = (f.new_state(), q.new_state());
+            let (mut lo, mut hi, mut worst) = ([f32::MAX; 62], [f32::MIN; 62], [0.0f32; 62]);
+            for uk in random_forcing(1000 + seed, &spec, 2000).chunks_exact(4) {
+                let uk: &[f32; 4] = uk.try_into().unwrap();
+                let (xf, xq) = (*f.step(&mut fs, uk), *q.step(&mut qs, uk));
+                for i in 0..62 {
+                    lo[i] = lo[i].min(xf[i]);
+                    hi[i] = hi[i].max(xf[i]);
+                    worst[i] = worst[i].max((xf[i] - xq[i]).abs());
+                }
+            }
+            for i in 0..62 {
+                let rel = worst[i] / (hi[i] - lo[i]);
+                assert!(rel < 0.06, "seed {seed} DOF {i}: {rel}");
+            }
+        }
+    }
+
+    #[test]
     fn clamp_pins_a_saturated_latent_to_the_tanh_range() {
         // A head bias of ±50 normalised units drives z = ẑ·scale + offset far outside (−1, 1):
         // the runtime must return exactly ±1 and feed back (±1 − offset)/scale, as the reference

@@ -645,9 +645,9 @@ mod tests {
         // 180 + 4 + 62 + 62); 229 name bytes (x1..x9, y1..y9: 2 each, x10..x31, y10..y31: 3 each,
         // 61 separators); for int8 also 488 row scales (180 + 180 + 4 + 62 + 62 rows).
         // Overhead: 17 header bytes (magic 4, version 1, precision 1, dims 5, activations 2,
-        // dt 4), 4 CRC bytes, the varint lengths of the names and the 24 data strings (35 bytes
-        // for f32, 38 for int8, whose row-scale strings are non-empty), one pad-length byte per
-        // blob (24) and 0–3 pad bytes per blob.
+        // dt 4), 4 CRC bytes, the varint lengths of the names and the 21 data strings (34 bytes
+        // for f32, 37 for int8, whose row-scale strings are non-empty), one pad-length byte per
+        // blob (21) and 0–3 pad bytes per blob.
         let spec = ModelSpec::random(0, Dims::STUDY);
         let f = encode(&spec, Precision::F32).unwrap().len();
         let q = encode(&spec, Precision::Int8).unwrap().len();

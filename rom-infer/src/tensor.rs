@@ -199,11 +199,15 @@ fn seg<T>(row: &[T], col0: usize, n: usize) -> &[T] {
     row.get(col0..col0 + n).unwrap_or(&[])
 }
 
-/// `acc[l] += w[l] · x[l]` for the four lanes.
+/// `acc[l] += w[l] · x[l]` for the four lanes. The chunks come from `chunks_exact(LANES)`;
+/// as arrays their length is a compile-time constant, which lets the host compiler turn the four
+/// lanes into one SIMD multiply and add.
 #[inline(always)]
 fn lanes<T>(acc: &mut [f32; LANES], w: &[T], x: &[f32], get: impl Fn(&T) -> f32) {
-    for ((a, wv), xv) in acc.iter_mut().zip(w).zip(x) {
-        *a += get(wv) * *xv;
+    if let (Ok(w), Ok(x)) = (<&[T; LANES]>::try_from(w), <&[f32; LANES]>::try_from(x)) {
+        for ((a, wv), xv) in acc.iter_mut().zip(w).zip(x) {
+            *a += get(wv) * *xv;
+        }
     }
 }
 
