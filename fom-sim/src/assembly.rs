@@ -339,7 +339,7 @@ impl System {
         [
             u[d.index(0, node, W)],
             u[d.index(1, node, W)],
-            -u[d.index(1, node, PSI)],
+            0.0 - u[d.index(1, node, PSI)],
             u[d.index(0, node, PSI)],
         ]
     }

@@ -1018,9 +1018,11 @@ mod tests {
     }
 
     #[test]
-    fn missing_keys_take_defaults_and_integers_are_rejected_for_floats_clearly() {
-        let m = parse("[pile]\nelements = 60\n").unwrap();
+    fn missing_keys_take_defaults_and_integers_read_as_floats() {
+        let m = parse("[pile]\nelements = 60\nlength = 40\n[[soil.layers]]\ntop = 0\nbottom = 40\npy = { type = \"linear\", modulus = 1e8 }\n").unwrap();
         assert_eq!(m.pile.elements, 60);
+        assert_eq!(m.pile.length, 40.0);
+        let m = parse("[pile]\nelements = 60\n").unwrap();
         assert_eq!(m.pile.length, 30.0);
         assert_eq!(m.solver.output_dt, 0.02);
     }

@@ -1,5 +1,9 @@
 //! fom-sim's verification suite: closed forms, beam theory, convergence and bad input.
 //! One integration binary; each file is one kind of check.
 
+mod bad_input;
 mod common;
+mod dynamics;
 mod hetenyi;
+mod modal;
+mod statics;
