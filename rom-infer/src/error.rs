@@ -3,7 +3,7 @@
 
 use core::fmt;
 
-/// Why a model file was rejected (or, with feature `std`, why a [`crate::ModelSpec`] could not
+/// Why a model file was rejected (or, with feature `std`, why a `ModelSpec` could not
 /// be encoded).
 ///
 /// Every variant carries only `&'static str` and numbers, so the type is `Copy` and needs no

@@ -1,8 +1,8 @@
 //! Model file format v1: the serde types that *are* the file, the CRC, and the validating
-//! parser shared by [`crate::Model::from_bytes`] and (with `std`) [`crate::decode`].
+//! parser shared by [`crate::Model::from_bytes`] and (with `std`) `decode`.
 //!
 //! Byte-level description for other writers: `rom-infer/FORMAT.md`. In short, a file is
-//! `postcard(ModelFile) ‖ crc32_le`, where every vector and matrix is a [`WireBlob`]: a postcard
+//! `postcard(ModelFile) ‖ crc32_le`, where every vector and matrix is a `WireBlob`: a postcard
 //! byte string of 0–3 padding bytes followed by a byte string of little-endian `f32` or `i8`
 //! values that starts at a file offset divisible by 4. A 4-byte-aligned file thus holds its f32
 //! arrays aligned, and a loaded model uses them in place as `&[f32]` (weights stay in flash and

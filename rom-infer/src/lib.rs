@@ -6,18 +6,18 @@
 //! nodes. The arithmetic is the contract in `docs/rom-math.md`; the file format is in
 //! `FORMAT.md`.
 //!
-//! Pipeline position: rom-train fits the model and exports it with [`encode`] (feature `std`);
+//! Pipeline position: rom-train fits the model and exports it with `encode` (feature `std`);
 //! firmware embeds the file, loads it with [`Model::from_bytes`] and calls [`Model::step`] once
 //! per sample period.
 //!
-//! - [`format`]: the file's wire types, [`Precision`], [`Dims`], [`crc32`], the validator.
+//! - [`format`](mod@format): the file's wire types, [`Precision`], [`Dims`], [`crc32`], the validator.
 //! - `tensor`: borrowed f32 / int8 views into the file and the matrix–vector kernels.
 //! - `activation`: σ and tanh from one branch-free, bit-reproducible f32 exponential.
 //! - [`model`]: [`Model`] (immutable, borrows the file), [`State`] (mutable, 640 B for the study),
 //!   `step`, and the study aliases [`StudyModel`] / [`StudyState`].
 //! - [`error`]: the one [`Error`] type.
-//! - `spec` (feature `std`): [`ModelSpec`], [`encode`], [`decode`], [`ModelSpec::random`],
-//!   [`random_forcing`].
+//! - `spec` (feature `std`): `ModelSpec`, `encode`, `decode`, `ModelSpec::random`,
+//!   `random_forcing`.
 //!
 //! ```
 //! # #[cfg(feature = "std")] {
