@@ -13,11 +13,10 @@ OUT="$FW/target/check"
 
 step() { printf '\n==> %s\n' "$*"; }
 
-step "toolchain: thumbv7em-none-eabihf target, llvm-tools (llvm-size)"
+step "toolchain: thumbv7em-none-eabihf target, llvm-tools (llvm-size, for the footprint only)"
 rustup target add thumbv7em-none-eabihf
-rustup component add llvm-tools >/dev/null 2>&1 || rustup component add llvm-tools-preview
-SYSROOT="$(rustc --print sysroot)"
-LLVM_SIZE="$(find "$SYSROOT" -name llvm-size -type f | head -n 1)"
+rustup component add llvm-tools >/dev/null 2>&1 || true
+LLVM_SIZE="$(find "$(rustc --print sysroot)" -name llvm-size -type f | head -n 1)"
 
 if ! command -v qemu-system-arm >/dev/null 2>&1; then
     step "installing qemu-system-arm"
@@ -62,8 +61,12 @@ for precision in f32 int8; do
         diff "$OUT/steps_$precision.txt" "$MODELS/expected_$precision.txt" | head -n 6 | cut -c1-160
         status=1
     fi
-    echo "footprint ($precision), bytes:"
-    "$LLVM_SIZE" -A "$elf" | awk '$1 ~ /^\.(vector_table|text|rodata|data|bss|uninit)$/ {print "  " $1, $2}'
+    if [ -n "$LLVM_SIZE" ]; then
+        echo "footprint ($precision), bytes:"
+        "$LLVM_SIZE" -A "$elf" | awk '$1 ~ /^\.(vector_table|text|rodata|data|bss|uninit)$/ {print "  " $1, $2}'
+    else
+        echo "footprint ($precision): llvm-size not available (rustup component llvm-tools)"
+    fi
 done
 
 if [ "$status" -eq 0 ]; then

@@ -594,6 +594,26 @@ mod tests {
     }
 
     #[test]
+    fn encode_decode_round_trips() {
+        // f32 is lossless; int8 comes back as the dequantised weights; both for a non-study shape
+        // (odd sizes exercise every tail path of the writer's padding).
+        let dims = Dims {
+            forcing: 3,
+            latent: 5,
+            hidden: 7,
+            dec_hidden: 9,
+            output: 11,
+        };
+        let spec = ModelSpec::random(17, dims);
+        let f = encode(&spec, Precision::F32).unwrap();
+        assert_eq!(decode(&f).unwrap(), (spec.clone(), Precision::F32));
+        let q = encode(&spec, Precision::Int8).unwrap();
+        assert_eq!(decode(&q).unwrap(), (spec.quantised(), Precision::Int8));
+        assert_eq!(spec.dof_names.first().map(String::as_str), Some("x1"));
+        assert_eq!(spec.dof_names.last().map(String::as_str), Some("y5"));
+    }
+
+    #[test]
     fn an_all_zero_row_quantises_to_zeros_with_scale_one() {
         let (q, s) = quantise(&[0.0, 0.0, 1.0, -0.5], 2);
         assert_eq!(q, vec![0, 0, 127, (-64i8) as u8]);
