@@ -11,6 +11,12 @@
 //! After a solve (K + K_s) δ = R, the new residual follows without another product with K:
 //! R' = R − K δ − Δf_s = K_s δ − Δf_s, which is non-zero only at the spring unknowns. This
 //! identity is exact up to the rounding of the solve (relative 1e-14 or so).
+//!
+//! Before the Newton iterations, one predictor solve with the factorisation kept from the
+//! previous call (the previous tangent; no new factorisation) brings the start close to the
+//! solution, so that one full Newton iteration usually meets the tolerance. A state is
+//! accepted only when its true residual meets the tolerance, whichever iterate reached it.
+//! Callers must [`Newton::invalidate`] when K changes.
 
 use crate::assembly::{add_spring_tangents, Dofs, System};
 use crate::band::{Band, Ldlt};
@@ -49,6 +55,8 @@ pub struct Counters {
     pub iterations: u64,
     /// Matrix factorisations.
     pub factorizations: u64,
+    /// Predictor solves with the previous step's factorisation.
+    pub predictor_solves: u64,
 }
 
 /// Workspace for [`Newton::solve`].
@@ -144,6 +152,35 @@ impl Newton {
         let mut it = 0;
         // After the first solve the residual lives on the spring unknowns only.
         let mut springs_only = false;
+        // Predictor: one solve with the factorisation kept from the previous call (same k,
+        // the springs' previous tangent). It costs no factorisation and removes the linear
+        // part of the error, so the full Newton iterations that follow start close to the
+        // solution. Convergence is always judged on the true residual.
+        if let Some(k_old) = &self.factored {
+            self.counters.predictor_solves += 1;
+            self.ldlt.solve_in_place(&mut self.r);
+            for ((d, u), r) in delta.iter_mut().zip(self.u.iter_mut()).zip(&self.r) {
+                *d += r;
+                *u += r;
+            }
+            self.old_force.copy_from_slice(&springs.force);
+            for ((kd, t), &[ix, iy]) in self.k_delta.iter_mut().zip(k_old).zip(&springs.index) {
+                let (dx, dy) = (self.r[ix], self.r[iy]);
+                *kd = [t[0] * dx + t[1] * dy, t[1] * dx + t[2] * dy];
+            }
+            springs.evaluate(&self.u);
+            self.r.fill(0.0);
+            for ((&[ix, iy], f), (o, kd)) in springs
+                .index
+                .iter()
+                .zip(&springs.force)
+                .zip(self.old_force.iter().zip(&self.k_delta))
+            {
+                self.r[ix] = kd[0] - (f[0] - o[0]);
+                self.r[iy] = kd[1] - (f[1] - o[1]);
+            }
+            springs_only = true;
+        }
         loop {
             let (res, worst) = if springs_only {
                 self.scaled_spring_residual(&springs.index, conv)
