@@ -130,6 +130,9 @@ impl Band {
     pub fn mul_sum(y: &mut [f64], a: &Band, x: &[f64], c: &Band, z: &[f64]) {
         let (n, b) = (a.n, a.b);
         assert!(c.n == n && c.b == b && x.len() == n && z.len() == n && y.len() == n);
+        if b == 3 && n >= 4 {
+            return Self::mul_sum3(y, a, x, c, z);
+        }
         let w = b + 1;
         y.fill(0.0);
         for i in 0..n {
@@ -142,6 +145,40 @@ impl Band {
                 y[j] += av * xi + cv * zi;
             }
             y[i] += acc;
+        }
+    }
+
+    // Half-bandwidth 3: rows as fixed windows, so the inner loop has no bounds checks.
+    fn mul_sum3(y: &mut [f64], a: &Band, x: &[f64], c: &Band, z: &[f64]) {
+        y.fill(0.0);
+        // The first three rows reach before column 0 only through zero slots.
+        for i in 0..3 {
+            for k in (3 - i)..4 {
+                let j = i + k - 3;
+                let (av, cv) = (a.data[4 * i + k], c.data[4 * i + k]);
+                y[i] += av * x[j] + cv * z[j];
+                if j != i {
+                    y[j] += av * x[i] + cv * z[i];
+                }
+            }
+        }
+        for (i, (ra, rc)) in a
+            .data
+            .chunks_exact(4)
+            .zip(c.data.chunks_exact(4))
+            .enumerate()
+            .skip(3)
+        {
+            let xw: &[f64; 4] = x[i - 3..=i].try_into().expect("window of 4");
+            let zw: &[f64; 4] = z[i - 3..=i].try_into().expect("window of 4");
+            let yw: &mut [f64; 4] = (&mut y[i - 3..=i]).try_into().expect("window of 4");
+            let (xi, zi) = (xw[3], zw[3]);
+            let mut acc = ra[3] * xi + rc[3] * zi;
+            for k in 0..3 {
+                acc += ra[k] * xw[k] + rc[k] * zw[k];
+                yw[k] += ra[k] * xi + rc[k] * zi;
+            }
+            yw[3] += acc;
         }
     }
 
@@ -201,7 +238,7 @@ impl Ldlt {
         assert!(a.n == self.n && a.b == self.b);
         self.split = a.is_block_diagonal();
         match (self.split, self.b) {
-            (true, 3) => self.factor_split::<3>(a),
+            (true, 3) => self.factor_split3(a),
             (_, 3) => self.factor_b::<3>(a),
             (_, 5) => self.factor_b::<5>(a),
             _ => self.factor_dyn(a),
@@ -277,7 +314,7 @@ impl Ldlt {
     pub fn solve_in_place(&self, x: &mut [f64]) {
         assert_eq!(x.len(), self.n);
         match (self.split, self.b) {
-            (true, 3) => self.solve_split::<3>(x),
+            (true, 3) => self.solve_split3(x),
             _ => self.solve_dyn(x),
         }
     }
@@ -305,75 +342,96 @@ impl Ldlt {
         }
     }
 
-    // Both halves of a block-diagonal matrix at once: two independent recurrences per loop
-    // iteration keep the processor's floating-point units busy (each alone is latency-bound).
-    fn solve_split<const B: usize>(&self, x: &mut [f64]) {
+    // Half-bandwidth 3, both halves of a block-diagonal matrix at once (the two bending
+    // planes): two independent recurrences per loop iteration keep the floating-point units
+    // busy where one alone would be latency-bound, and the last three rows of L and 1/d live
+    // in registers. Rows before the first have L = 0, 1/d = 1 and their band slots in A are
+    // zero, so the first rows need no special case.
+    fn factor_split3(&mut self, a: &Band) -> Result<(), NotPositiveDefinite> {
         let h = self.n / 2;
-        let w = B + 1;
-        let (x0, x1) = x.split_at_mut(h);
-        let (l0, l1) = self.data.split_at(h * w);
-        for i in 0..h {
-            let (r0, r1) = (&l0[i * w..(i + 1) * w], &l1[i * w..(i + 1) * w]);
-            let (mut s0, mut s1) = (x0[i], x1[i]);
-            for j in i.saturating_sub(B)..i {
-                s0 -= r0[j + B - i] * x0[j];
-                s1 -= r1[j + B - i] * x1[j];
+        let (l0, l1) = self.data.split_at_mut(4 * h);
+        let (a0, a1) = a.data.split_at(4 * h);
+        // Per lane: rows i−3, i−2, i−1 of L (slots 0..3) and their 1/d.
+        let mut prev = [[[0.0f64; 3]; 3]; 2];
+        let mut inv = [[1.0f64; 3]; 2];
+        for (i, (((ra0, ra1), rl0), rl1)) in a0
+            .chunks_exact(4)
+            .zip(a1.chunks_exact(4))
+            .zip(l0.chunks_exact_mut(4))
+            .zip(l1.chunks_exact_mut(4))
+            .enumerate()
+        {
+            let mut d = [0.0f64; 2];
+            for (lane, (ra, rl)) in [(ra0, &mut *rl0), (ra1, &mut *rl1)].into_iter().enumerate() {
+                let p = &prev[lane];
+                let q = &inv[lane];
+                // Column i−3, i−2, i−1: s_k = a_k − Σ t_m L(j_k, col m).
+                let t0 = ra[0];
+                let t1 = ra[1] - t0 * p[1][2];
+                let t2 = ra[2] - t0 * p[2][1] - t1 * p[2][2];
+                let (c0, c1, c2) = (t0 * q[0], t1 * q[1], t2 * q[2]);
+                d[lane] = ra[3] - t0 * c0 - t1 * c1 - t2 * c2;
+                rl[0] = c0;
+                rl[1] = c1;
+                rl[2] = c2;
             }
-            x0[i] = s0;
-            x1[i] = s1;
-        }
-        for i in (0..h).rev() {
-            let mut s0 = x0[i] * l0[i * w + B];
-            let mut s1 = x1[i] * l1[i * w + B];
-            for k in i + 1..h.min(i + B + 1) {
-                s0 -= l0[k * w + i + B - k] * x0[k];
-                s1 -= l1[k * w + i + B - k] * x1[k];
-            }
-            x0[i] = s0;
-            x1[i] = s1;
-        }
-    }
-
-    fn factor_split<const B: usize>(&mut self, a: &Band) -> Result<(), NotPositiveDefinite> {
-        let h = self.n / 2;
-        let w = B + 1;
-        let (l0, l1) = self.data.split_at_mut(h * w);
-        let (a0, a1) = a.data.split_at(h * w);
-        let mut t = [[0.0f64; 2]; B];
-        for i in 0..h {
-            let k0 = B.saturating_sub(i);
-            let mut dsum = [0.0f64; 2];
-            for k in 0..k0 {
-                l0[i * w + k] = 0.0;
-                l1[i * w + k] = 0.0;
-            }
-            for k in k0..B {
-                let j = i + k - B;
-                let mut s = [a0[i * w + k], a1[i * w + k]];
-                for m in k0..k {
-                    s[0] -= t[m][0] * l0[j * w + m + B - k];
-                    s[1] -= t[m][1] * l1[j * w + m + B - k];
-                }
-                let lij = [s[0] * l0[j * w + B], s[1] * l1[j * w + B]];
-                t[k] = s;
-                dsum[0] += s[0] * lij[0];
-                dsum[1] += s[1] * lij[1];
-                l0[i * w + k] = lij[0];
-                l1[i * w + k] = lij[1];
-            }
-            let d = [a0[i * w + B] - dsum[0], a1[i * w + B] - dsum[1]];
-            for (lane, dv) in d.into_iter().enumerate() {
+            for (lane, (dv, rl)) in d.into_iter().zip([&mut *rl0, &mut *rl1]).enumerate() {
                 if !(dv > 0.0 && dv.is_finite()) {
                     return Err(NotPositiveDefinite {
                         row: i + lane * h,
                         pivot: dv,
                     });
                 }
+                let r = 1.0 / dv;
+                rl[3] = r;
+                prev[lane] = [prev[lane][1], prev[lane][2], [rl[0], rl[1], rl[2]]];
+                inv[lane] = [inv[lane][1], inv[lane][2], r];
             }
-            l0[i * w + B] = 1.0 / d[0];
-            l1[i * w + B] = 1.0 / d[1];
         }
         Ok(())
+    }
+
+    fn solve_split3(&self, x: &mut [f64]) {
+        let h = self.n / 2;
+        let (x0, x1) = x.split_at_mut(h);
+        let (l0, l1) = self.data.split_at(4 * h);
+        // L y = r with y_{i−3..i−1} in registers.
+        let mut y = [[0.0f64; 3]; 2];
+        for (((r0, r1), xa), xb) in l0
+            .chunks_exact(4)
+            .zip(l1.chunks_exact(4))
+            .zip(x0.iter_mut())
+            .zip(x1.iter_mut())
+        {
+            let s0 = *xa - r0[0] * y[0][0] - r0[1] * y[0][1] - r0[2] * y[0][2];
+            let s1 = *xb - r1[0] * y[1][0] - r1[1] * y[1][1] - r1[2] * y[1][2];
+            *xa = s0;
+            *xb = s1;
+            y = [[y[0][1], y[0][2], s0], [y[1][1], y[1][2], s1]];
+        }
+        // Lᵀ x = D⁻¹ y from the bottom: x_i = y_i/d_i − L(i+1,i) x_{i+1} − L(i+2,i) x_{i+2}
+        // − L(i+3,i) x_{i+3}, with the three rows below and their x in registers.
+        let mut below = [[[0.0f64; 3]; 3]; 2]; // rows i+1, i+2, i+3 (slots 0..3)
+        let mut xs = [[0.0f64; 3]; 2]; // x_{i+1}, x_{i+2}, x_{i+3}
+        for (((r0, r1), xa), xb) in l0
+            .chunks_exact(4)
+            .zip(l1.chunks_exact(4))
+            .zip(x0.iter_mut())
+            .zip(x1.iter_mut())
+            .rev()
+        {
+            let (b, v) = (&below[0], &xs[0]);
+            let s0 = *xa * r0[3] - b[0][2] * v[0] - b[1][1] * v[1] - b[2][0] * v[2];
+            let (b, v) = (&below[1], &xs[1]);
+            let s1 = *xb * r1[3] - b[0][2] * v[0] - b[1][1] * v[1] - b[2][0] * v[2];
+            *xa = s0;
+            *xb = s1;
+            below = [
+                [[r0[0], r0[1], r0[2]], below[0][0], below[0][1]],
+                [[r1[0], r1[1], r1[2]], below[1][0], below[1][1]],
+            ];
+            xs = [[s0, xs[0][0], xs[0][1]], [s1, xs[1][0], xs[1][1]]];
+        }
     }
 }
 
@@ -444,9 +502,9 @@ mod tests {
         }
         let mut general = x.clone();
         general.copy_from_slice(&r);
-        f.split = false;
-        f.factor_b::<3>(&a).unwrap();
-        f.solve_dyn(&mut general);
+        let mut g = Ldlt::new(2 * h, 3);
+        g.factor_b::<3>(&a).unwrap();
+        g.solve_dyn(&mut general);
         for i in 0..2 * h {
             assert!((general[i] - x[i]).abs() < 1e-13, "i={i}");
         }

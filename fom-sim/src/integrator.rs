@@ -208,21 +208,30 @@ impl Dynamics {
         let (cm, cc) = (self.cm, self.cc);
         let (gx, gy) = (cm + cc * ar, 1.0 + cc * br);
         let half_dt2 = 0.5 * dt * dt;
-        for i in 0..self.u.len() {
-            let (u, v, a) = (self.u[i], self.v[i], self.a[i]);
+        // Re-slicing everything to one length lets the compiler drop the bounds checks.
+        let n = self.u.len();
+        let (us, vs, acc) = (&self.u[..n], &self.v[..n], &self.a[..n]);
+        let (a_hat, v_hat, c_hat) = (
+            &mut self.a_hat[..n],
+            &mut self.v_hat[..n],
+            &mut self.c_hat[..n],
+        );
+        let (delta, xs, ys) = (&mut self.delta[..n], &mut self.x[..n], &mut self.y[..n]);
+        for i in 0..n {
+            let (u, v, a) = (us[i], vs[i], acc[i]);
             let ah = -v * inv_bdt - ka * a;
             let vh = v + dt * ((1.0 - gamma) * a + gamma * ah);
             let ch = vh + wf * v;
             // Constant-acceleration predictor.
             let d0 = dt * v + half_dt2 * a;
-            self.a_hat[i] = ah;
-            self.v_hat[i] = vh;
-            self.c_hat[i] = ch + cc * d0;
-            self.delta[i] = d0;
+            a_hat[i] = ah;
+            v_hat[i] = vh;
+            c_hat[i] = ch + cc * d0;
+            delta[i] = d0;
             // b − K̂Δ₀ = F̃ − M x − K y − βR·K_s0·(ĉ + c_c Δ₀) − wf·f_s,n with
             // x = m̂ + αR ĉ + (c_m + c_c αR) Δ₀ and y = u/(1−αf) + βR ĉ + (1 + c_c βR) Δ₀.
-            self.x[i] = ((1.0 - am) * ah + am * a) * inv_1af + ar * ch + gx * d0;
-            self.y[i] = u * inv_1af + br * ch + gy * d0;
+            xs[i] = ((1.0 - am) * ah + am * a) * inv_1af + ar * ch + gx * d0;
+            ys[i] = u * inv_1af + br * ch + gy * d0;
         }
         Band::mul_sum(
             &mut self.b,
@@ -261,11 +270,14 @@ impl Dynamics {
         )?;
         let ga = gamma * inv_bdt;
         let ca = inv_bdt / dt;
-        for i in 0..self.u.len() {
-            let d = self.delta[i];
-            self.u[i] += d;
-            self.v[i] = self.v_hat[i] + ga * d;
-            self.a[i] = self.a_hat[i] + ca * d;
+        let n = self.u.len();
+        let (us, vs, acc) = (&mut self.u[..n], &mut self.v[..n], &mut self.a[..n]);
+        let (delta, a_hat, v_hat) = (&self.delta[..n], &self.a_hat[..n], &self.v_hat[..n]);
+        for i in 0..n {
+            let d = delta[i];
+            us[i] += d;
+            vs[i] = v_hat[i] + ga * d;
+            acc[i] = a_hat[i] + ca * d;
         }
         self.system.springs.commit();
         self.loads = next;

@@ -24,6 +24,8 @@ pub enum Backbone {
         pmax: f64,
         /// Initial nodal stiffness k·z·length (N/m).
         k0: f64,
+        /// k0 / pmax (1/m), zero when pmax is zero (the mudline node).
+        rate: f64,
     },
     /// Matlock (1970) soft clay with an initial linear segment (see [`matlock_initial_fraction`]).
     Matlock {
@@ -89,9 +91,11 @@ impl Backbone {
                     Loading::Cyclic => 0.9,
                     Loading::Static => (3.0 - 0.8 * z / d).max(0.9),
                 };
+                let (pmax, k0) = (a * pu * length, subgrade_modulus * z * length);
                 Backbone::Tanh {
-                    pmax: a * pu * length,
-                    k0: subgrade_modulus * z * length,
+                    pmax,
+                    k0,
+                    rate: if pmax > 0.0 { k0 / pmax } else { 0.0 },
                 }
             }
             PyLaw::MatlockClay {
@@ -157,12 +161,9 @@ impl Backbone {
         let a = y.abs();
         let s = if y < 0.0 { -1.0 } else { 1.0 };
         match *self {
-            Backbone::Tanh { pmax, k0 } => {
-                if pmax <= 0.0 {
-                    return (0.0, 0.0);
-                }
-                let t = (k0 * y / pmax).tanh();
-                (pmax * t, k0 * (1.0 - t * t))
+            Backbone::Tanh { pmax, k0, rate } => {
+                let t = tanh_abs(rate * a);
+                (s * pmax * t, k0 * (1.0 - t * t))
             }
             Backbone::Linear { k } => (k * y, k),
             Backbone::Matlock { pu, y50, cyclic } => {
@@ -192,6 +193,16 @@ impl Backbone {
     pub fn is_linear(&self) -> bool {
         matches!(self, Backbone::Linear { .. })
     }
+}
+
+/// tanh(x) for x ≥ 0 as (1 − e^{−2x}) / (1 + e^{−2x}): one `exp` instead of libm's `tanh`
+/// (which spends its time in `expm1`), the hottest function of a run. The cancellation for
+/// small x costs relative accuracy there, but the absolute error of p = pmax·tanh stays at
+/// pmax·1e-16, far below any residual tolerance.
+#[inline]
+fn tanh_abs(x: f64) -> f64 {
+    let e = (-2.0 * x).exp();
+    (1.0 - e) / (1.0 + e)
 }
 
 /// Matlock's curve for y ≥ 0: (p, dp/dy).
@@ -378,6 +389,15 @@ mod tests {
             "{c1} {c2}"
         );
         assert!((c3 - 53.8).abs() < 0.05, "{c3}");
+    }
+
+    #[test]
+    fn fast_tanh_matches_libm() {
+        // Against std's tanh: absolute error at rounding level over the whole range.
+        for i in 0..20_000 {
+            let x = i as f64 * 1e-3;
+            assert!((tanh_abs(x) - x.tanh()).abs() < 4e-16, "{x}");
+        }
     }
 
     #[test]

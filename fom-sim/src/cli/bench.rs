@@ -41,16 +41,28 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         loads.write_csv(p)?;
     }
     let mut times = Vec::with_capacity(args.repeat);
+    let mut cpu = Vec::with_capacity(args.repeat);
     let mut stats = None;
     for _ in 0..args.repeat.max(1) {
-        let start = Instant::now();
+        let (start, cpu_start) = (Instant::now(), thread_cpu_seconds());
         let (r, s) = simulate_with(&model, &loads, &Options::default(), &mut |_| {})?;
         times.push(start.elapsed().as_secs_f64());
+        if let (Some(a), Some(b)) = (cpu_start, thread_cpu_seconds()) {
+            cpu.push(b - a);
+        }
         std::hint::black_box(r);
         stats = Some(s);
     }
     times.sort_by(f64::total_cmp);
+    cpu.sort_by(f64::total_cmp);
     let median = times[times.len() / 2];
+    if !cpu.is_empty() {
+        println!(
+            "on-CPU time of the solver thread: median {:.4} s, min {:.4} s (excludes time waiting for a core)",
+            cpu[cpu.len() / 2],
+            cpu[0]
+        );
+    }
     if let Some(s) = stats {
         println!(
             "elements {} duration {} s dt {} s: median {:.4} s, min {:.4} s over {} runs; {} steps, {:.3} Newton iterations/step, {} factorisations, {} cut-backs",
@@ -67,4 +79,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// Time this thread has spent on a CPU (s), from Linux's `/proc/thread-self/schedstat`; on a
+/// machine shared with other jobs it is a steadier figure than wall-clock time.
+fn thread_cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
 }
