@@ -1100,6 +1100,17 @@ mod tests {
     }
 
     #[test]
+    fn radial_masing_is_refused_by_name() {
+        let e = parse("[soil]\ncoupling = \"radial\"\nunloading = \"masing\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("soil.unloading") && e.contains("uncoupled"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn output_dt_must_be_a_multiple_of_dt() {
         let e = parse("[solver]\ndt = 0.01\noutput_dt = 0.025\n")
             .unwrap_err()

@@ -169,3 +169,51 @@ fn simulate_starts_at_rest_and_samples_at_output_dt() {
         assert!((t - 0.02 * i as f64).abs() < 1e-12);
     }
 }
+
+#[test]
+fn masing_springs_dissipate_energy_and_elastic_ones_do_not() {
+    // Five load cycles at 0.2 Hz with a cosine ramp up and down, then rest: the work the
+    // pile does on the springs of node 3, ∮ p dy (trapezoidal rule on the 50 Hz output), is
+    // zero for a nonlinear-elastic spring (a potential) up to the rule's O(dt²) error, and
+    // positive for Masing hysteresis (the loop area).
+    let n = 3001;
+    let mut loads = LoadHistory::zeros(n, 0.01);
+    for i in 0..n {
+        let t = loads.time[i];
+        let env = if t < 25.0 {
+            (std::f64::consts::PI * t / 25.0).sin().powi(2)
+        } else {
+            0.0
+        };
+        let s = (2.0 * std::f64::consts::PI * 0.2 * t).sin();
+        loads.fx[i] = 12e6 * env * s;
+        loads.my[i] = 360e6 * env * s;
+    }
+    let options = fom_sim::Options {
+        outputs: fom_sim::Outputs {
+            rotations: true,
+            spring_forces: true,
+        },
+    };
+    let mut work = Vec::new();
+    for unloading in [
+        fom_sim::model::Unloading::Elastic,
+        fom_sim::model::Unloading::Masing,
+    ] {
+        let mut m = Model::default();
+        m.soil.unloading = unloading;
+        let (r, _) = fom_sim::simulate_with(&m, &loads, &options, &mut |_| {}).unwrap();
+        assert_eq!(r.columns.len(), 4 * 31 + 2 * 31);
+        let (y, p) = (r.column("x3").unwrap(), r.column("px3").unwrap());
+        let w: f64 = (1..y.len())
+            .map(|i| 0.5 * (p[i] + p[i - 1]) * (y[i] - y[i - 1]))
+            .sum();
+        let peak = p.iter().fold(0.0f64, |a, b| a.max(b.abs()))
+            * y.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+        println!("{unloading:?}: ∮p dy = {w:e} J (peak p·y {peak:e})");
+        work.push((w, peak));
+    }
+    let ((we, pe), (wm, _)) = (work[0], work[1]);
+    assert!(we.abs() < 1e-3 * pe, "elastic: {we} vs {pe}");
+    assert!(wm > 0.05 * pe, "Masing dissipates: {wm} vs {pe}");
+}
