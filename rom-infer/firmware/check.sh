@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Builds the firmware for the f32 and the int8 study model, runs both under QEMU (mps2-an386,
 # Cortex-M4F) and checks that every output bit equals host rom-infer's for the same model and
-# forcing; prints the footprint and speed figures quoted in rom-infer/README.md.
+# forcing; prints the footprint and speed figures quoted in rom-infer/README.md. Also checks that
+# the Python writer in rom-infer/FORMAT.md reproduces rom-infer's files (when python3 exists).
 #
 # Usage: rom-infer/firmware/check.sh   (from anywhere; non-interactive, installs what it needs)
 # Exit status: 0 when both precisions match bit for bit, non-zero otherwise.
@@ -33,6 +34,21 @@ step "host: seeded random study model (f32 + int8), forcing, expected outputs"
 
 mkdir -p "$OUT"
 status=0
+passed=0
+failed=0
+
+step "FORMAT.md: its Python writer reproduces both files byte for byte"
+if command -v python3 >/dev/null 2>&1; then
+    if python3 "$FW/tools/format_check.py" "$FW/../FORMAT.md" \
+        "$MODELS/study_f32.postcard" "$MODELS/study_int8.postcard"; then
+        passed=$((passed + 1))
+    else
+        failed=$((failed + 1))
+        status=1
+    fi
+else
+    echo "python3 not installed: FORMAT.md writer check skipped"
+fi
 for precision in f32 int8; do
     features=()
     [ "$precision" = int8 ] && features=(--features int8)
@@ -50,16 +66,19 @@ for precision in f32 int8; do
     if ! grep -q "^MODEL $want_precision " "$OUT/qemu_$precision.txt"; then
         echo "FAIL ($precision): the image does not run the $want_precision model"
         status=1
+        failed=$((failed + 1))
         continue
     fi
     grep '^S[0-9]' "$OUT/qemu_$precision.txt" >"$OUT/steps_$precision.txt" || true
     steps=$(wc -l <"$MODELS/expected_$precision.txt")
     if cmp -s "$OUT/steps_$precision.txt" "$MODELS/expected_$precision.txt"; then
         echo "OK ($precision): $steps steps × (62 outputs + 4 latents) bit-identical to host rom-infer"
+        passed=$((passed + 1))
     else
         echo "FAIL ($precision): QEMU output differs from host rom-infer:"
         diff "$OUT/steps_$precision.txt" "$MODELS/expected_$precision.txt" | head -n 6 | cut -c1-160
         status=1
+        failed=$((failed + 1))
     fi
     if [ -n "$LLVM_SIZE" ]; then
         echo "footprint ($precision), bytes:"
@@ -69,9 +88,5 @@ for precision in f32 int8; do
     fi
 done
 
-if [ "$status" -eq 0 ]; then
-    echo "2 passed, 0 failed"
-else
-    echo "firmware check failed"
-fi
+echo "$passed passed, $failed failed"
 exit "$status"
