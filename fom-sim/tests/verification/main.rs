@@ -2,6 +2,7 @@
 //! One integration binary; each file is one kind of check.
 
 mod bad_input;
+mod cli;
 mod common;
 mod dynamics;
 mod hetenyi;
