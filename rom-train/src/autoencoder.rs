@@ -328,7 +328,7 @@ pub fn train(
     cfg.validate()?;
     let n = x.cols();
     let mut idx: Vec<usize> = (0..n).collect();
-    idx.shuffle(&mut ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_a11));
+    idx.shuffle(&mut ChaCha8Rng::seed_from_u64(seed ^ 0x05ee_da11));
     let n_val = ((n as f64 * cfg.validation_fraction).round() as usize).min(n.saturating_sub(1));
     let (val_idx, train_idx) = idx.split_at(n_val);
     if train_idx.is_empty() {

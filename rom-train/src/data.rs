@@ -280,3 +280,53 @@ impl ManifestFile {
         Ok(path)
     }
 }
+
+fn sha256_hex(bytes: &[u8]) -> String {
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+impl Dataset {
+    /// Writes the dataset in the `manifest.json` layout that [`Dataset::read_dir`] reads
+    /// (one folder per case with `loads.csv` and `response.csv`).
+    pub fn write_dir(&self, dir: &Path) -> Result<(), Error> {
+        let mut cases = Vec::new();
+        for (c, held_out) in self
+            .train
+            .iter()
+            .map(|c| (c, false))
+            .chain(self.test.iter().map(|c| (c, true)))
+        {
+            let sub = dir.join(&c.name);
+            std::fs::create_dir_all(&sub).map_err(|e| Error::io(&sub, e))?;
+            let lp = sub.join("loads.csv");
+            c.load_history().write_csv(&lp)?;
+            let rp = sub.join("response.csv");
+            to_response(&c.response, &c.dof_names, c.dt).write_csv(&rp)?;
+            let file = |p: &Path, rel: String| -> Result<ManifestFile, Error> {
+                let bytes = std::fs::read(p).map_err(|e| Error::io(p, e))?;
+                Ok(ManifestFile {
+                    path: rel,
+                    sha256: sha256_hex(&bytes),
+                    rows: c.steps(),
+                    dt: c.dt,
+                })
+            };
+            cases.push(ManifestCase {
+                name: c.name.clone(),
+                held_out,
+                loads: file(&lp, format!("{}/loads.csv", c.name))?,
+                response: file(&rp, format!("{}/response.csv", c.name))?,
+            });
+        }
+        let m = Manifest {
+            format: "ssi-rom-dataset".into(),
+            version: 1,
+            cases,
+        };
+        let text = serde_json::to_string_pretty(&m).map_err(|e| Error::Data(e.to_string()))?;
+        crate::checkpoint::write_atomic(&dir.join("manifest.json"), text.as_bytes())
+    }
+}

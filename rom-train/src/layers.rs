@@ -267,15 +267,22 @@ impl Lstm {
         assert_eq!(v.len(), self.inputs() * n, "input shape");
         assert_eq!(gates.len(), 4 * hid * n, "gates shape");
         let (h_prev, c_prev) = (&h_prev[..hid * n], &c_prev[..hid * n]);
-        let g_mat = faer::MatMut::from_column_major_slice_mut(gates, 4 * hid, n);
-        gemm(
-            g_mat,
-            Accum::Replace,
-            self.w_ih.mat(),
-            view(v, self.inputs()),
-        );
-        let g_mat = faer::MatMut::from_column_major_slice_mut(gates, 4 * hid, n);
-        gemm(g_mat, Accum::Add, self.w_hh.mat(), view(h_prev, hid));
+        if n == 1 {
+            // One sample (prediction): column-major axpys beat a general product call.
+            gates.fill(0.0);
+            matvec_add(gates, &self.w_ih, v);
+            matvec_add(gates, &self.w_hh, h_prev);
+        } else {
+            let g_mat = faer::MatMut::from_column_major_slice_mut(gates, 4 * hid, n);
+            gemm(
+                g_mat,
+                Accum::Replace,
+                self.w_ih.mat(),
+                view(v, self.inputs()),
+            );
+            let g_mat = faer::MatMut::from_column_major_slice_mut(gates, 4 * hid, n);
+            gemm(g_mat, Accum::Add, self.w_hh.mat(), view(h_prev, hid));
+        }
         let bias = self.b.data();
         for j in 0..n {
             let g = &mut gates[j * 4 * hid..(j + 1) * 4 * hid];
@@ -418,7 +425,22 @@ impl Lstm {
     }
 }
 
+/// `y += W · x` for one column-major `W` (`y.len() × x.len()`), as axpys over its columns.
+///
+/// # Panics
+/// If the shapes disagree.
+pub fn matvec_add(y: &mut [f64], w: &Tensor, x: &[f64]) {
+    assert_eq!(y.len(), w.rows(), "output length");
+    assert_eq!(x.len(), w.cols(), "input length");
+    for (col, &xj) in w.data().chunks_exact(w.rows()).zip(x) {
+        for (yi, wij) in y.iter_mut().zip(col) {
+            *yi += wij * xj;
+        }
+    }
+}
+
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // index loops mirror the finite-difference formulas
 pub(crate) mod tests {
     use super::*;
     use rand::SeedableRng;
@@ -495,6 +517,23 @@ pub(crate) mod tests {
                 let fd = central_diff(&mut x, k, |x| dense_loss(&layer, x, &r));
                 assert!(rel_err(fd, dx[k]) <= 1e-6, "x[{k}]");
             }
+        }
+    }
+
+    #[test]
+    fn single_sample_step_matches_batched_step() {
+        // The n = 1 path (axpys) against the n = 2 path (faer product) on the same sample.
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let cell = Lstm::new(3, 5, &mut rng);
+        let v = rand_vec(&mut rng, 3, 1.0);
+        let (h, c) = (rand_vec(&mut rng, 5, 0.5), rand_vec(&mut rng, 5, 0.5));
+        let mut one = LstmStepCache::new(5, 1);
+        cell.forward_step(&mut one, &v, &h, &c);
+        let twice = |x: &[f64]| [x, x].concat();
+        let mut two = LstmStepCache::new(5, 2);
+        cell.forward_step(&mut two, &twice(&v), &twice(&h), &twice(&c));
+        for (a, b) in one.h.data().iter().zip(two.h.col(1)) {
+            assert!((a - b).abs() < 1e-15);
         }
     }
 

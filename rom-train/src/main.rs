@@ -1,10 +1,19 @@
 //! `rom-train`: trains, evaluates and exports the monopile's AE + LSTM reduced-order model.
-use std::path::PathBuf;
+//!
+//! A thin layer over the library: argument parsing, file formats at the edges, one error
+//! message with its context and exit code 1 on failure.
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 
-use anyhow::Context;
-use clap::{Parser, Subcommand};
+use anyhow::{bail, Context};
+use clap::{Parser, Subcommand, ValueEnum};
+use rom_infer::Precision;
+use rom_train::data::to_response;
+use rom_train::pipeline::{self, files, Source};
+use rom_train::synthetic::SyntheticSpec;
+use rom_train::tensor::Tensor;
 use rom_train::train::{Checkpoints, Progress};
-use rom_train::Config;
+use rom_train::{export, Config, Rom};
 
 /// Autoencoder + LSTM reduced-order model of a monopile in nonlinear soil.
 #[derive(Parser)]
@@ -12,22 +21,87 @@ use rom_train::Config;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// No progress bars.
+    #[arg(long, global = true)]
+    quiet: bool,
+}
+
+/// Which engine runs a prediction.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum Engine {
+    /// rom-train's f64 host model (needs `model-host.json`).
+    Host,
+    /// rom-infer's f32/int8 engine (a `.rom` file, or a host model exported to f32 on the fly).
+    Embedded,
 }
 
 #[derive(Subcommand)]
 enum Command {
-    /// Development run on a synthetic modal dataset (no FOM needed).
-    Synthetic {
-        /// TOML configuration (defaults when omitted).
+    /// The main job: dataset → train → test on the held-out case → report + model files.
+    Pipeline {
+        /// Output directory (report, model files, checkpoints; an interrupted run resumes).
+        #[arg(long)]
+        out: PathBuf,
+        /// Existing dataset directory (fom-sim layout with manifest.json).
+        #[arg(long, conflicts_with = "synthetic")]
+        data: Option<PathBuf>,
+        /// Use the synthetic modal system instead of FOM data (development, CI).
+        #[arg(long)]
+        synthetic: bool,
+        /// Synthetic case duration (s).
+        #[arg(long, default_value_t = 500.0)]
+        synthetic_duration: f64,
+        /// TOML configuration (defaults when omitted; see `rom-train config`).
         #[arg(long)]
         config: Option<PathBuf>,
-        /// Output directory (checkpoints).
+        /// Skip the ablation of the free-run measures (saves two LSTM trainings).
+        #[arg(long)]
+        no_ablation: bool,
+    },
+    /// Train on a dataset directory and write the model files (no report).
+    Train {
+        /// Dataset directory (manifest.json); held-out cases are not used.
+        #[arg(long)]
+        data: PathBuf,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// TOML configuration.
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
+    /// Predict displacements for a load history (fom-sim loads CSV → response CSV).
+    Predict {
+        /// Model: `model-host.json` or a rom-infer `.rom` file.
+        #[arg(long)]
+        model: PathBuf,
+        /// Loads CSV (`time,fx,fy,mx,my`, SI, uniform dt equal to the model's).
+        #[arg(long)]
+        loads: PathBuf,
+        /// Output CSV (`time,x1,..,y31`, m).
+        #[arg(long)]
+        out: PathBuf,
+        /// Engine (default: host for a host model, embedded for a `.rom` file).
+        #[arg(long, value_enum)]
+        engine: Option<Engine>,
+    },
+    /// Write a synthetic dataset directory (manifest layout) for tests and demos.
+    SynthDataset {
+        /// Output directory.
         #[arg(long)]
         out: PathBuf,
         /// Case duration (s).
         #[arg(long, default_value_t = 500.0)]
         duration: f64,
+        /// Number of cases (the last is held out).
+        #[arg(long, default_value_t = 12)]
+        cases: usize,
+        /// Seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
     },
+    /// Print the default configuration as TOML.
+    Config,
 }
 
 fn main() -> std::process::ExitCode {
@@ -40,46 +114,168 @@ fn main() -> std::process::ExitCode {
     }
 }
 
+fn config(path: Option<&Path>) -> anyhow::Result<Config> {
+    Ok(match path {
+        Some(p) => Config::read(p)?,
+        None => Config::default(),
+    })
+}
+
 fn run(cli: Cli) -> anyhow::Result<()> {
+    let progress = if cli.quiet {
+        Progress::Hide
+    } else {
+        Progress::Show
+    };
     match cli.command {
-        Command::Synthetic {
-            config,
+        Command::Pipeline {
             out,
-            duration,
+            data,
+            synthetic,
+            synthetic_duration,
+            config: cfg_path,
+            no_ablation,
         } => {
-            let cfg = match config {
-                Some(p) => Config::read(&p)?,
-                None => Config::default(),
+            let cfg = config(cfg_path.as_deref())?;
+            let source = match (data, synthetic) {
+                (Some(dir), _) => Source::Dir(dir),
+                (None, true) => Source::Synthetic(SyntheticSpec {
+                    duration_s: synthetic_duration,
+                    ..SyntheticSpec::default()
+                }),
+                (None, false) => {
+                    bail!("no data: pass --data DIR (a fom-sim dataset directory) or --synthetic")
+                }
             };
-            let spec = rom_train::synthetic::SyntheticSpec {
-                duration_s: duration,
-                ..Default::default()
+            let (ds, desc) = pipeline::load(&source, cfg.seed).context("loading the dataset")?;
+            let opts = pipeline::Options {
+                ablation: !no_ablation,
+                progress,
+                data_source: desc,
+                fom_seconds: None,
             };
-            let ds = rom_train::synthetic::dataset(&spec, cfg.seed);
-            let fitted =
-                rom_train::train::fit(&cfg, &ds.train, &Checkpoints::In(out), Progress::Show)
-                    .context("training")?;
-            let (ev, _) = rom_train::metrics::evaluate(&fitted.rom, &ds.test[0], &cfg.eval);
+            let m = pipeline::run(&cfg, &ds, &out, &opts).context("pipeline")?;
+            println!("{}", pipeline::headline(&m));
+            println!("report: {}", out.join(files::REPORT).display());
+        }
+        Command::Train {
+            data,
+            out,
+            config: cfg_path,
+        } => {
+            let cfg = config(cfg_path.as_deref())?;
+            let ds = rom_train::data::Dataset::read_dir(&data)
+                .with_context(|| format!("reading dataset {}", data.display()))?;
+            let fitted = rom_train::train::fit(
+                &cfg,
+                &ds.train,
+                &Checkpoints::In(out.join("checkpoints")),
+                progress,
+            )
+            .context("training")?;
+            fitted.rom.save(&out.join(files::HOST))?;
+            export::write(&fitted.rom, Precision::F32, &out.join(files::F32))?;
+            export::write(&fitted.rom, Precision::Int8, &out.join(files::INT8))?;
             println!(
-                "AE {:.1} s, LSTM {:.1} s; ROM steady {:.3} % transient {:.3} %; AE steady {:.3} % transient {:.3} %; predict {:.1} ms",
+                "trained: autoencoder {:.1} s, LSTM {:.1} s; models in {}",
                 fitted.summary.ae_seconds,
                 fitted.summary.lstm_seconds,
-                ev.rom.steady.mean_percent,
-                ev.rom.transient.mean_percent,
-                ev.autoencoder.steady.mean_percent,
-                ev.autoencoder.transient.mean_percent,
-                ev.predict_seconds * 1e3
+                out.display()
             );
-            for (i, e) in fitted.summary.lstm_history.iter().enumerate() {
-                println!(
-                    "lstm epoch {i}: train {:.3e} val {:.3e} p {:.2}",
-                    e.train, e.val, e.rollout_probability
+        }
+        Command::Predict {
+            model,
+            loads,
+            out,
+            engine,
+        } => predict(&model, &loads, &out, engine)?,
+        Command::SynthDataset {
+            out,
+            duration,
+            cases,
+            seed,
+        } => {
+            if cases < 2 {
+                bail!("--cases must be at least 2 (one is held out)");
+            }
+            let spec = SyntheticSpec {
+                duration_s: duration,
+                cases,
+                ..SyntheticSpec::default()
+            };
+            rom_train::synthetic::dataset(&spec, seed).write_dir(&out)?;
+            println!("wrote {}", out.join("manifest.json").display());
+        }
+        Command::Config => print!("{}", Config::default().to_toml()),
+    }
+    Ok(())
+}
+
+fn predict(model: &Path, loads: &Path, out: &Path, engine: Option<Engine>) -> anyhow::Result<()> {
+    let bytes = std::fs::read(model).with_context(|| format!("reading {}", model.display()))?;
+    let is_host = bytes.first() == Some(&b'{');
+    let engine = engine.unwrap_or(if is_host {
+        Engine::Host
+    } else {
+        Engine::Embedded
+    });
+    let history = fom_sim::LoadHistory::read_csv(loads)
+        .with_context(|| format!("reading loads {}", loads.display()))?;
+    let n = history.len();
+    let dt = (history.time[n - 1] - history.time[0]) / (n - 1) as f64;
+    let ch = history.channels();
+    let u = Tensor::from_fn(4, n, |i, j| ch[i][j]);
+    let check_dt = |model_dt: f64| -> anyhow::Result<()> {
+        for (k, w) in history.time.windows(2).enumerate() {
+            if ((w[1] - w[0]) - model_dt).abs() > 1e-6 * model_dt {
+                bail!(
+                    "{}: step {} → {} is {} s, the model runs at dt = {} s; resample the loads",
+                    loads.display(),
+                    k,
+                    k + 1,
+                    w[1] - w[0],
+                    model_dt
                 );
             }
-            for (i, e) in fitted.summary.ae_history.iter().enumerate() {
-                println!("ae epoch {i}: train {:.3e} val {:.3e}", e.train, e.val);
-            }
         }
-    }
+        Ok(())
+    };
+    let t = Instant::now();
+    let (x, names, model_dt) = match engine {
+        Engine::Host => {
+            if !is_host {
+                bail!("--engine host needs the host model (model-host.json), not a .rom file");
+            }
+            let rom = Rom::load(model)?;
+            check_dt(rom.dt_s)?;
+            (rom.predict(&u), rom.dof_names.clone(), rom.dt_s)
+        }
+        Engine::Embedded => {
+            let file = if is_host {
+                export::encode(&Rom::load(model)?, Precision::F32)?
+            } else {
+                bytes
+            };
+            let (_, precision) = rom_infer::decode(&file)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", model.display()))?;
+            let spec_dt = f64::from(export::spec_dt(&file)?);
+            check_dt(spec_dt)?;
+            let (x, names, model_dt) = export::predict_embedded(&file, &u)?;
+            eprintln!("rom-infer model, {precision:?} weights");
+            (x, names, model_dt)
+        }
+    };
+    let secs = t.elapsed().as_secs_f64();
+    let mut resp = to_response(&x, &names, model_dt);
+    resp.time.clone_from(&history.time);
+    resp.write_csv(out)
+        .with_context(|| format!("writing {}", out.display()))?;
+    eprintln!(
+        "predicted {} steps ({:.0} s) with the {:?} engine in {:.1} ms",
+        n,
+        (n - 1) as f64 * dt,
+        engine,
+        secs * 1e3
+    );
     Ok(())
 }

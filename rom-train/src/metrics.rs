@@ -44,7 +44,8 @@ pub struct Predictions {
     pub autoencoder: Tensor,
 }
 
-fn windows(cfg: &EvalConfig, truth: &Tensor, pred: &Tensor, dt: f64) -> WindowNmse {
+/// NMSE of `pred` against `truth` in the steady-state and transient windows of `cfg`.
+pub fn window_nmse(cfg: &EvalConfig, truth: &Tensor, pred: &Tensor, dt: f64) -> WindowNmse {
     let n = truth.cols();
     let (s0, s1) = window_steps(n, dt, cfg.steady_from_s, f64::INFINITY);
     let (t0, t1) = window_steps(n, dt, 0.0, cfg.transient_to_s);
@@ -63,8 +64,8 @@ pub fn evaluate(rom: &Rom, case: &Case, cfg: &EvalConfig) -> (CaseEval, Predicti
     let ae = rom.reconstruct(&case.response);
     let eval = CaseEval {
         case: case.name.clone(),
-        rom: windows(cfg, &case.response, &pred, case.dt),
-        autoencoder: windows(cfg, &case.response, &ae, case.dt),
+        rom: window_nmse(cfg, &case.response, &pred, case.dt),
+        autoencoder: window_nmse(cfg, &case.response, &ae, case.dt),
         predict_seconds,
         duration_s: (case.steps() - 1) as f64 * case.dt,
     };

@@ -16,7 +16,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::autoencoder::cosine_lr;
-use crate::layers::{Activation, Dense, DenseGrad, Lstm, LstmGrad};
+use crate::layers::{matvec_add, Activation, Dense, DenseGrad, Lstm, LstmGrad};
 use crate::optim::{Adam, AdamConfig};
 use crate::scaling::Scaling;
 use crate::tensor::{add_bias, add_row_sums, gemm, view, Tensor};
@@ -100,7 +100,7 @@ impl LstmConfig {
         if !(self.lr > 0.0 && self.lr_final_factor > 0.0) || self.clip_norm < 0.0 {
             return bad("lr and lr_final_factor must be > 0, clip_norm ≥ 0");
         }
-        if !(self.feedback_noise >= 0.0) {
+        if self.feedback_noise.is_nan() || self.feedback_noise < 0.0 {
             return bad("feedback_noise must be ≥ 0");
         }
         Ok(())
@@ -446,13 +446,18 @@ impl LatentLstm {
                 .forward_raw(&mut gates, &mut c2, &mut tanh_c, &mut h2, &v, &h, &c);
             std::mem::swap(&mut h, &mut h2);
             std::mem::swap(&mut c, &mut c2);
-            gemm(
-                faer::MatMut::from_column_major_slice_mut(&mut zt, nl, b),
-                Accum::Replace,
-                self.head.w.mat(),
-                view(&h, nh),
-            );
-            add_bias(&mut zt, self.head.b.data());
+            if b == 1 {
+                zt.copy_from_slice(self.head.b.data());
+                matvec_add(&mut zt, &self.head.w, &h);
+            } else {
+                gemm(
+                    faer::MatMut::from_column_major_slice_mut(&mut zt, nl, b),
+                    Accum::Replace,
+                    self.head.w.mat(),
+                    view(&h, nh),
+                );
+                add_bias(&mut zt, self.head.b.data());
+            }
             let zk = &mut out[nl * k * b..nl * (k + 1) * b];
             for j in 0..b {
                 for l in 0..nl {
@@ -798,6 +803,72 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn training_learns_a_linear_filter_and_resumes_identically() {
+        // Latent = first-order low-pass of the forcing: z_k = 0.9 z_{k−1} + 0.1 u_k. The
+        // free-run score must drop well below that of predicting zeros (≈ the variance).
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        let (cases, n) = (3, 1200);
+        let mut forcing = Vec::new();
+        let mut latent = Vec::new();
+        for _ in 0..cases {
+            let u: Vec<f64> = (0..n)
+                .map(|k| (k as f64 * 0.05).sin() + 0.3 * rng.random_range(-1.0..1.0))
+                .collect();
+            let mut z = vec![0.0; n];
+            let mut prev = 0.0;
+            for k in 0..n {
+                prev = 0.9 * prev + 0.1 * u[k];
+                z[k] = prev;
+            }
+            forcing.push(Tensor::from_fn(1, n, |_, k| u[k]));
+            latent.push(Tensor::from_fn(1, n, |_, k| z[k] / 0.5));
+        }
+        let data = SeqData {
+            forcing,
+            latent,
+            z0: vec![0.0],
+        };
+        let cfg = LstmConfig {
+            hidden: 8,
+            window: 40,
+            epochs: 12,
+            streams_per_case: 2,
+            rollout_ramp_epochs: 4,
+            ..LstmConfig::default()
+        };
+        let scaling = Scaling {
+            offset: vec![0.0],
+            scale: vec![0.5],
+        };
+        let mut state = LstmState::new(&cfg, 1, scaling, 2);
+        let mut saved = None;
+        train(&cfg, 2, &data, &mut state, &mut |s| {
+            if s.epoch == 5 {
+                saved = Some(s.clone());
+            }
+            Ok(())
+        })
+        .unwrap();
+        let from: Vec<usize> = vec![0; cases];
+        let zero_score = {
+            let (mut s, mut c) = (0.0, 0);
+            for z in &data.latent {
+                s += z.data().iter().map(|v| v * v).sum::<f64>();
+                c += z.data().len();
+            }
+            s / c as f64
+        };
+        let score = free_run_mse(&state.best, &data, &from);
+        assert!(
+            score < 0.05 * zero_score,
+            "free run {score} vs zeros {zero_score}"
+        );
+        let mut resumed = saved.unwrap();
+        train(&cfg, 2, &data, &mut resumed, &mut |_| Ok(())).unwrap();
+        assert_eq!(resumed, state);
     }
 
     #[test]

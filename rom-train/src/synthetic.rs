@@ -37,7 +37,7 @@ impl Default for SyntheticSpec {
 }
 
 /// Modal frequencies (Hz), damping ratios and cubic stiffening of the two modes per direction.
-const FREQ_HZ: [f64; 2] = [0.35, 1.3];
+const FREQ_HZ: [f64; 2] = [1.5, 4.5];
 const ZETA: [f64; 2] = [0.04, 0.06];
 const BETA: [f64; 2] = [0.8, 0.3];
 
@@ -49,13 +49,16 @@ fn shape(mode: usize, depth: f64) -> f64 {
     }
 }
 
+/// `(frequency Hz, amplitude, phase rad)` of one load component.
+type Sine = (f64, f64, f64);
+
 /// One case: loads in N and N·m, displacements in m.
 pub fn case(spec: &SyntheticSpec, seed: u64, name: &str) -> Case {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let steps = (spec.duration_s / spec.dt_s).round() as usize + 1;
     let severity: f64 = rng.random_range(0.4..1.2);
     // Per channel: mean and 5 sines (frequency, amplitude, phase) in the 0.03–0.8 Hz band.
-    let chans: Vec<(f64, Vec<(f64, f64, f64)>)> = (0..FORCING)
+    let chans: Vec<(f64, Vec<Sine>)> = (0..FORCING)
         .map(|_| {
             let mean = rng.random_range(-0.3..0.6);
             let sines = (0..5)

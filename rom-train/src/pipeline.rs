@@ -1,0 +1,776 @@
+//! The project's main job: dataset → train on the training cases → free-run the held-out
+//! case → report, model files and a headline.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use rom_infer::Precision;
+use serde::{Deserialize, Serialize};
+
+use crate::data::{Case, Dataset};
+use crate::eval::window_steps;
+use crate::metrics::{evaluate, CaseEval, WindowNmse};
+use crate::sequence::LstmConfig;
+use crate::train::{self, Checkpoints, Progress, TrainSummary};
+use crate::{export, report, Config, Error, Rom};
+
+/// File names inside the output directory.
+pub mod files {
+    /// Host model (f64, JSON, with the encoder).
+    pub const HOST: &str = "model-host.json";
+    /// rom-infer model file, f32 weights.
+    pub const F32: &str = "model-f32.rom";
+    /// rom-infer model file, int8 weights.
+    pub const INT8: &str = "model-int8.rom";
+    /// Metrics.
+    pub const METRICS: &str = "metrics.json";
+    /// Human-readable report.
+    pub const REPORT: &str = "report.md";
+}
+
+/// A variant of the LSTM stage trained on the same autoencoder, to show what each free-run
+/// measure buys.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Variant {
+    /// Short name.
+    pub name: String,
+    /// What differs from the main configuration.
+    pub description: String,
+    /// Its LSTM configuration.
+    pub lstm: LstmConfig,
+}
+
+/// The study's setup and one step towards ours, derived from `base`.
+pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
+    let teacher = LstmConfig {
+        feedback_noise: 0.0,
+        rollout_probability: 0.0,
+        ..base.clone()
+    };
+    let noise = LstmConfig {
+        rollout_probability: 0.0,
+        ..base.clone()
+    };
+    vec![
+        Variant {
+            name: "teacher-forcing".into(),
+            description: "study: pure teacher forcing, no noise, no own-prediction feeds".into(),
+            lstm: teacher,
+        },
+        Variant {
+            name: "noise".into(),
+            description: format!(
+                "teacher forcing + N(0, {}²) noise on the fed latent",
+                base.feedback_noise
+            ),
+            lstm: noise,
+        },
+    ]
+}
+
+/// Result of one ablation variant on the held-out case.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VariantResult {
+    /// Variant name.
+    pub name: String,
+    /// What it is.
+    pub description: String,
+    /// Free-run NMSE on the held-out case.
+    pub rom: WindowNmse,
+    /// Training time (s).
+    pub lstm_seconds: f64,
+    /// Best epoch (0-based).
+    pub best_epoch: usize,
+}
+
+/// The embedded engine on the held-out case.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EmbeddedResult {
+    /// `f32` or `int8`.
+    pub precision: String,
+    /// File size (bytes).
+    pub bytes: usize,
+    /// NMSE against the FOM.
+    pub rom: WindowNmse,
+    /// Largest |embedded − host| over all DOFs and steps (m).
+    pub max_abs_diff_vs_host_m: f64,
+    /// Wall time for the whole held-out history (s).
+    pub predict_seconds: f64,
+}
+
+/// Everything the pipeline measured (`metrics.json`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Metrics {
+    /// Where the data came from.
+    pub data_source: String,
+    /// Training case names.
+    pub train_cases: Vec<String>,
+    /// The main model on the held-out case (host, f64).
+    pub held_out: CaseEval,
+    /// The exported model files run by rom-infer.
+    pub embedded: Vec<EmbeddedResult>,
+    /// Training histories and times.
+    pub training: TrainSummary,
+    /// Ablation of the free-run measures.
+    pub ablation: Vec<VariantResult>,
+    /// Configuration used.
+    pub config: Config,
+    /// FOM wall time for the held-out case, when known (s).
+    pub fom_seconds: Option<f64>,
+    /// Wall time of the whole pipeline (s).
+    pub pipeline_seconds: f64,
+}
+
+/// Pipeline options.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// Train and report the ablation variants.
+    pub ablation: bool,
+    /// Progress bars.
+    pub progress: Progress,
+    /// Description of the data source for the report.
+    pub data_source: String,
+    /// FOM time for the held-out case, if measured.
+    pub fom_seconds: Option<f64>,
+}
+
+fn write_text(path: &Path, text: &str) -> Result<(), Error> {
+    crate::checkpoint::write_atomic(path, text.as_bytes())
+}
+
+/// Trains, evaluates and reports; returns the metrics (also written to `out`).
+pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Metrics, Error> {
+    let t0 = Instant::now();
+    ds.validate()?;
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    let ckpt_dir = out.join("checkpoints");
+    let fitted = train::fit(
+        cfg,
+        &ds.train,
+        &Checkpoints::In(ckpt_dir.clone()),
+        opts.progress,
+    )?;
+    let rom = &fitted.rom;
+    rom.save(&out.join(files::HOST))?;
+    let test = &ds.test[0];
+    let (held_out, preds) = evaluate(rom, test, &cfg.eval);
+
+    let mut embedded = Vec::new();
+    let study = export::spec(rom).dims == rom_infer::Dims::STUDY;
+    for (precision, name, file) in [
+        (Precision::F32, "f32", files::F32),
+        (Precision::Int8, "int8", files::INT8),
+    ] {
+        let bytes = export::encode(rom, precision)?;
+        crate::checkpoint::write_atomic(&out.join(file), &bytes)?;
+        if !study {
+            // rom-infer's engine is compiled for the study's sizes only.
+            continue;
+        }
+        let t = Instant::now();
+        let (x, _, _) = export::predict_embedded(&bytes, &test.loads)?;
+        let predict_seconds = t.elapsed().as_secs_f64();
+        let max_abs = x
+            .data()
+            .iter()
+            .zip(preds.rom.data())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        embedded.push(EmbeddedResult {
+            precision: name.into(),
+            bytes: bytes.len(),
+            rom: crate::metrics::window_nmse(&cfg.eval, &test.response, &x, test.dt),
+            max_abs_diff_vs_host_m: max_abs,
+            predict_seconds,
+        });
+    }
+
+    let mut ablation = Vec::new();
+    if opts.ablation {
+        for v in ablation_variants(&cfg.lstm) {
+            let path = ckpt_dir.join(format!("lstm-{}.ckpt.json", v.name));
+            let (state, secs) = train::fit_lstm(
+                &v.lstm,
+                cfg.seed,
+                &fitted.latent,
+                Some(&path),
+                &fitted.fingerprint,
+                opts.progress,
+                &v.name,
+            )?;
+            let vrom = train::assemble(
+                &ds.train,
+                rom.output.clone(),
+                rom.autoencoder.clone(),
+                &fitted.latent,
+                state.best.clone(),
+            );
+            let (ev, _) = evaluate(&vrom, test, &cfg.eval);
+            ablation.push(VariantResult {
+                name: v.name,
+                description: v.description,
+                rom: ev.rom,
+                lstm_seconds: secs,
+                best_epoch: state.best_epoch,
+            });
+        }
+        ablation.push(VariantResult {
+            name: "default".into(),
+            description: format!(
+                "this crate: noise {} + scheduled sampling to p = {} over {} epochs (rollouts \
+                 restart from truth each window: {})",
+                cfg.lstm.feedback_noise,
+                cfg.lstm.rollout_probability,
+                cfg.lstm.rollout_ramp_epochs,
+                cfg.lstm.restart_from_truth
+            ),
+            rom: held_out.rom.clone(),
+            lstm_seconds: fitted.summary.lstm_seconds,
+            best_epoch: fitted.summary.lstm_best_epoch,
+        });
+    }
+
+    let plots = write_plots(cfg, rom, test, &preds, &fitted.summary, out);
+    let metrics = Metrics {
+        data_source: opts.data_source.clone(),
+        train_cases: ds.train.iter().map(|c| c.name.clone()).collect(),
+        held_out,
+        embedded,
+        training: fitted.summary,
+        ablation,
+        config: cfg.clone(),
+        fom_seconds: opts.fom_seconds,
+        pipeline_seconds: t0.elapsed().as_secs_f64(),
+    };
+    let json = serde_json::to_string_pretty(&metrics).map_err(|e| Error::Model(e.to_string()))?;
+    write_text(&out.join(files::METRICS), &json)?;
+    write_text(&out.join(files::REPORT), &markdown(&metrics, &plots))?;
+    Ok(metrics)
+}
+
+/// Writes the figures; returns `(file, error)` per figure so a missing font or similar
+/// leaves a note in the report instead of losing the run.
+fn write_plots(
+    cfg: &Config,
+    rom: &Rom,
+    test: &Case,
+    preds: &crate::metrics::Predictions,
+    summary: &TrainSummary,
+    out: &Path,
+) -> Vec<(String, Option<String>)> {
+    let n = test.steps();
+    let (s0, _) = window_steps(n, test.dt, cfg.eval.steady_from_s, f64::INFINITY);
+    let s0 = s0.min(n.saturating_sub(2));
+    let (_, s1) = window_steps(
+        n,
+        test.dt,
+        0.0,
+        cfg.eval.steady_from_s + cfg.eval.plot_window_s,
+    );
+    let steady_view = (s0, s1.max(s0 + 2).min(n));
+    let (_, t1) = window_steps(n, test.dt, 0.0, cfg.eval.transient_to_s);
+    let transient = (0, t1.max(2).min(n));
+    let mut done = Vec::new();
+    // (file, title, model output, legend, time-series window, spectrum window)
+    type Figure<'a> = (
+        &'a str,
+        &'a str,
+        &'a crate::tensor::Tensor,
+        &'a str,
+        (usize, usize),
+        (usize, usize),
+    );
+    let figures: [Figure<'_>; 4] = [
+        (
+            "ae_steady.png",
+            "True vs autoencoder, steady state",
+            &preds.autoencoder,
+            "autoencoder",
+            steady_view,
+            (s0, n),
+        ),
+        (
+            "ae_transient.png",
+            "True vs autoencoder, initial transient",
+            &preds.autoencoder,
+            "autoencoder",
+            transient,
+            transient,
+        ),
+        (
+            "rom_steady.png",
+            "True vs ROM (free run), steady state",
+            &preds.rom,
+            "ROM",
+            steady_view,
+            (s0, n),
+        ),
+        (
+            "rom_transient.png",
+            "True vs ROM (free run), initial transient",
+            &preds.rom,
+            "ROM",
+            transient,
+            transient,
+        ),
+    ];
+    for (file, title, model, label, window, spectrum) in figures {
+        let r = report::comparison_figure(
+            &out.join(file),
+            &format!("{title} — held-out case {}", test.name),
+            &test.response,
+            model,
+            label,
+            &rom.dof_names,
+            test.dt,
+            window,
+            spectrum,
+        );
+        done.push((file.to_string(), r.err().map(|e| e.to_string())));
+    }
+    let r = report::loss_figure(
+        &out.join("loss.png"),
+        &summary.ae_history,
+        &summary.lstm_history,
+    );
+    done.push(("loss.png".to_string(), r.err().map(|e| e.to_string())));
+    done
+}
+
+fn pct(v: f64) -> String {
+    format!("{v:.3} %")
+}
+
+/// The report's Markdown.
+pub fn markdown(m: &Metrics, plots: &[(String, Option<String>)]) -> String {
+    let h = &m.held_out;
+    let mut s = String::new();
+    let _ = writeln!(s, "# ssi-rom: AE + LSTM reduced-order model report\n");
+    let _ = writeln!(
+        s,
+        "Data: {}. Trained on {} cases, tested on the held-out case `{}` ({:.0} s).\n",
+        m.data_source,
+        m.train_cases.len(),
+        h.case,
+        h.duration_s
+    );
+    let _ = writeln!(
+        s,
+        "## Fidelity on the held-out case (NMSE, mean over DOFs)\n"
+    );
+    let _ = writeln!(
+        s,
+        "| model | steady state (t ≥ {} s) | transient (t < {} s) |",
+        m.config.eval.steady_from_s, m.config.eval.transient_to_s
+    );
+    let _ = writeln!(s, "|---|---|---|");
+    let _ = writeln!(
+        s,
+        "| autoencoder alone (bound) | {} | {} |",
+        pct(h.autoencoder.steady.mean_percent),
+        pct(h.autoencoder.transient.mean_percent)
+    );
+    let _ = writeln!(
+        s,
+        "| ROM, host f64 (free run) | {} | {} |",
+        pct(h.rom.steady.mean_percent),
+        pct(h.rom.transient.mean_percent)
+    );
+    for e in &m.embedded {
+        let _ = writeln!(
+            s,
+            "| ROM, rom-infer {} ({} B) | {} | {} |",
+            e.precision,
+            e.bytes,
+            pct(e.rom.steady.mean_percent),
+            pct(e.rom.transient.mean_percent)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nStudy (Keras, its own data): 1.87 % steady state. Target here: ≤ 0.5 %.\n"
+    );
+    let _ = writeln!(s, "## Cost\n");
+    let _ = writeln!(s, "| stage | wall time |");
+    let _ = writeln!(s, "|---|---|");
+    let t = &m.training;
+    let _ = writeln!(
+        s,
+        "| autoencoder training ({} epochs, best {}) | {:.1} s |",
+        t.ae_history.len(),
+        t.ae_best_epoch + 1,
+        t.ae_seconds
+    );
+    let _ = writeln!(
+        s,
+        "| LSTM training ({} epochs, best {}) | {:.1} s |",
+        t.lstm_history.len(),
+        t.lstm_best_epoch + 1,
+        t.lstm_seconds
+    );
+    let _ = writeln!(
+        s,
+        "| ROM prediction, host f64, {:.0} s | {:.1} ms |",
+        h.duration_s,
+        h.predict_seconds * 1e3
+    );
+    for e in &m.embedded {
+        let _ = writeln!(
+            s,
+            "| ROM prediction, rom-infer {}, {:.0} s | {:.1} ms |",
+            e.precision,
+            h.duration_s,
+            e.predict_seconds * 1e3
+        );
+    }
+    if let Some(f) = m.fom_seconds {
+        let _ = writeln!(s, "| FOM (fom-sim), {:.0} s | {:.1} s |", h.duration_s, f);
+    }
+    let _ = writeln!(s, "| whole pipeline | {:.1} s |", m.pipeline_seconds);
+    for e in &m.embedded {
+        let _ = writeln!(
+            s,
+            "\nrom-infer {}: largest |embedded − host| = {:.3e} m.",
+            e.precision, e.max_abs_diff_vs_host_m
+        );
+    }
+    if !m.ablation.is_empty() {
+        let _ = writeln!(
+            s,
+            "\n## Free-run measures (same autoencoder, same epochs)\n"
+        );
+        let _ = writeln!(
+            s,
+            "| LSTM training | steady NMSE | transient NMSE | best epoch | time |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|");
+        for v in &m.ablation {
+            let _ = writeln!(
+                s,
+                "| {}: {} | {} | {} | {} | {:.1} s |",
+                v.name,
+                v.description,
+                pct(v.rom.steady.mean_percent),
+                pct(v.rom.transient.mean_percent),
+                v.best_epoch + 1,
+                v.lstm_seconds
+            );
+        }
+    }
+    let _ = writeln!(s, "\n## Figures\n");
+    for (file, err) in plots {
+        match err {
+            None => {
+                let _ = writeln!(s, "![{file}]({file})\n");
+            }
+            Some(e) => {
+                let _ = writeln!(s, "- `{file}` could not be drawn: {e}\n");
+            }
+        }
+    }
+    s
+}
+
+/// The one-paragraph headline printed at the end of the pipeline.
+pub fn headline(m: &Metrics) -> String {
+    let h = &m.held_out;
+    let mut s = format!(
+        "held-out `{}`: ROM NMSE steady {:.3} % (autoencoder alone {:.3} %), transient {:.3} %; \
+         training AE {:.1} s + LSTM {:.1} s; ROM prediction of {:.0} s: host {:.1} ms",
+        h.case,
+        h.rom.steady.mean_percent,
+        h.autoencoder.steady.mean_percent,
+        h.rom.transient.mean_percent,
+        m.training.ae_seconds,
+        m.training.lstm_seconds,
+        h.duration_s,
+        h.predict_seconds * 1e3
+    );
+    for e in &m.embedded {
+        let _ = write!(
+            s,
+            ", rom-infer {} {:.1} ms (NMSE {:.3} %)",
+            e.precision,
+            e.predict_seconds * 1e3,
+            e.rom.steady.mean_percent
+        );
+    }
+    if let Some(f) = m.fom_seconds {
+        let _ = write!(s, "; FOM {f:.1} s");
+    }
+    s
+}
+
+/// Where the pipeline's data come from.
+#[derive(Clone, Debug)]
+pub enum Source {
+    /// An existing dataset directory (fom-sim's `manifest.json` layout).
+    Dir(PathBuf),
+    /// The crate's synthetic modal system (development and CI; not the monopile).
+    Synthetic(crate::synthetic::SyntheticSpec),
+}
+
+/// Loads the dataset for `source`; returns it with a description.
+pub fn load(source: &Source, seed: u64) -> Result<(Dataset, String), Error> {
+    match source {
+        Source::Dir(dir) => Ok((
+            Dataset::read_dir(dir)?,
+            format!("dataset directory {}", dir.display()),
+        )),
+        Source::Synthetic(spec) => Ok((
+            crate::synthetic::dataset(spec, seed),
+            format!(
+                "synthetic modal system ({} cases of {} s, {} nodes; not the monopile FOM)",
+                spec.cases, spec.duration_s, spec.nodes
+            ),
+        )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::autoencoder::AeConfig;
+    use crate::synthetic::SyntheticSpec;
+    use crate::tensor::Tensor;
+
+    /// A dataset and configuration small enough for a test run of a few seconds.
+    pub(crate) fn small() -> (Dataset, Config) {
+        let spec = SyntheticSpec {
+            nodes: 6,
+            cases: 4,
+            duration_s: 80.0,
+            dt_s: 0.02,
+        };
+        small_with(spec, 12, 16)
+    }
+
+    /// [`small`] with the given data size and layer widths.
+    pub(crate) fn small_with(
+        spec: SyntheticSpec,
+        ae_hidden: usize,
+        lstm_hidden: usize,
+    ) -> (Dataset, Config) {
+        let cfg = Config {
+            seed: 3,
+            autoencoder: AeConfig {
+                hidden: ae_hidden,
+                epochs: 25,
+                batch_size: 64,
+                stride: 1,
+                patience: 25,
+                ..AeConfig::default()
+            },
+            lstm: LstmConfig {
+                hidden: lstm_hidden,
+                epochs: 12,
+                window: 50,
+                rollout_ramp_epochs: 4,
+                ..LstmConfig::default()
+            },
+            eval: crate::config::EvalConfig {
+                steady_from_s: 20.0,
+                transient_to_s: 10.0,
+                plot_window_s: 10.0,
+            },
+        };
+        (crate::synthetic::dataset(&spec, 11), cfg)
+    }
+
+    #[test]
+    fn end_to_end_on_a_synthetic_system() {
+        // The study's sizes (31 nodes, 62-wide decoder, 45 cells) so that rom-infer's
+        // compiled engine runs the exported files; short cases keep it to seconds.
+        let spec = SyntheticSpec {
+            nodes: 31,
+            cases: 4,
+            duration_s: 60.0,
+            dt_s: 0.02,
+        };
+        let (ds, mut cfg) = small_with(spec, 62, 45);
+        cfg.autoencoder.epochs = 80;
+        cfg.lstm.epochs = 16;
+        let dir = tempfile::tempdir().unwrap();
+        let opts = Options {
+            ablation: false,
+            progress: Progress::Hide,
+            data_source: "test".into(),
+            fom_seconds: None,
+        };
+        let m = run(&cfg, &ds, dir.path(), &opts).unwrap();
+        // Compared against the null model: predicting the mean scores 100 %. With 3 short
+        // training cases and a few seconds of training the autoencoder gets to ~2 % and the
+        // free-run ROM to a few percent (the full-size synthetic run reaches 0.003 % and
+        // 0.15 %); the bounds leave room for seed-to-seed variation, not for a model that
+        // learned nothing.
+        let h = &m.held_out;
+        assert!(
+            h.autoencoder.steady.mean_percent < 5.0,
+            "{:?}",
+            h.autoencoder.steady.mean_percent
+        );
+        assert!(
+            h.rom.steady.mean_percent < 15.0,
+            "{:?}",
+            h.rom.steady.mean_percent
+        );
+        // rom-infer runs the exported f32 file to f32 round-off of the host model.
+        let f32_run = &m.embedded[0];
+        let scale = ds.test[0]
+            .response
+            .data()
+            .iter()
+            .fold(0.0f64, |a, b| a.max(b.abs()));
+        assert!(
+            f32_run.max_abs_diff_vs_host_m < 1e-3 * scale,
+            "{}",
+            f32_run.max_abs_diff_vs_host_m
+        );
+        for f in [
+            files::HOST,
+            files::F32,
+            files::INT8,
+            files::METRICS,
+            files::REPORT,
+        ] {
+            assert!(dir.path().join(f).exists(), "{f}");
+        }
+        // The host model file reloads to the same predictions.
+        let rom = Rom::load(&dir.path().join(files::HOST)).unwrap();
+        let (again, _) = evaluate(&rom, &ds.test[0], &cfg.eval);
+        assert_eq!(again.rom, h.rom);
+    }
+
+    #[test]
+    fn checkpoints_resume_and_refuse_other_runs() {
+        // Epoch-level resume is checked in autoencoder::tests and sequence::tests; here the
+        // run level: a finished run's checkpoints reload to the same model (training is
+        // skipped), and checkpoints of another configuration are refused.
+        let (ds, mut cfg) = small();
+        cfg.autoencoder.epochs = 4;
+        cfg.lstm.epochs = 2;
+        let full = train::fit(&cfg, &ds.train, &Checkpoints::Off, Progress::Hide).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let ckpt = Checkpoints::In(dir.path().to_path_buf());
+        let first = train::fit(&cfg, &ds.train, &ckpt, Progress::Hide).unwrap();
+        let again = train::fit(&cfg, &ds.train, &ckpt, Progress::Hide).unwrap();
+        assert_eq!(first.rom, full.rom);
+        assert_eq!(again.rom, full.rom);
+        let mut other = cfg.clone();
+        other.autoencoder.lr *= 2.0;
+        let err = train::fit(&other, &ds.train, &ckpt, Progress::Hide).unwrap_err();
+        assert!(err.to_string().contains("another configuration"), "{err}");
+    }
+
+    #[test]
+    fn a_diverging_training_stops_and_keeps_the_last_good_checkpoint() {
+        let (ds, cfg) = small();
+        let x = ds.train[0].response.clone();
+        let x = crate::scaling::Scaling::fit(&[&x]).normalise(&x);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("ae.ckpt.json");
+        let ae = AeConfig {
+            epochs: 2,
+            ..cfg.autoencoder.clone()
+        };
+        let mut state = crate::autoencoder::AeState::new(&ae, x.rows(), 1);
+        let mut save = |s: &crate::autoencoder::AeState| crate::checkpoint::save(&path, "fp", s);
+        crate::autoencoder::train(&ae, 1, &x, &mut state, &mut save).unwrap();
+        let good = state.clone();
+        // An absurd step size: the weights overflow within two batches.
+        let bad = AeConfig {
+            epochs: 4,
+            lr: 1e200,
+            ..ae.clone()
+        };
+        state.done = false;
+        let err = crate::autoencoder::train(&bad, 1, &x, &mut state, &mut save).unwrap_err();
+        assert!(matches!(err, Error::Diverged(_)), "{err}");
+        assert!(
+            err.to_string().contains("last good state is epoch 2"),
+            "{err}"
+        );
+        let kept: crate::autoencoder::AeState =
+            crate::checkpoint::load(&path, "fp").unwrap().unwrap();
+        assert_eq!(kept, good);
+        // The in-memory state is left at the last good epoch too.
+        assert_eq!(
+            (&state.model, &state.adam, state.epoch),
+            (&good.model, &good.adam, good.epoch)
+        );
+    }
+
+    #[test]
+    fn bad_datasets_are_rejected_with_the_reason() {
+        let (ds, cfg) = small();
+        let mut nan = ds.clone();
+        nan.train[1].response.set(3, 17, f64::NAN);
+        let e = train::fit(&cfg, &nan.train, &Checkpoints::Off, Progress::Hide).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("non-finite value in response at step 17"),
+            "{e}"
+        );
+
+        let mut short = ds.clone();
+        let c = &mut short.train[0];
+        c.response = Tensor::from_fn(c.response.rows(), 10, |i, j| c.response.get(i, j));
+        let e = short.validate().unwrap_err();
+        assert!(
+            e.to_string().contains("load steps but 10 response steps"),
+            "{e}"
+        );
+
+        let mut chans = ds.clone();
+        chans.train[2].loads = Tensor::zeros(3, chans.train[2].steps());
+        let e = chans.validate().unwrap_err();
+        assert!(
+            e.to_string().contains("3 forcing channels, expected 4"),
+            "{e}"
+        );
+
+        let mut empty = ds.clone();
+        let c = &mut empty.train[0];
+        c.loads = Tensor::zeros(4, 0);
+        c.response = Tensor::zeros(c.response.rows(), 0);
+        let e = empty.validate().unwrap_err();
+        assert!(e.to_string().contains("empty case"), "{e}");
+
+        let mut dofs = ds.clone();
+        dofs.test[0].response = Tensor::zeros(4, dofs.test[0].steps());
+        dofs.test[0].dof_names = fom_sim::displacement_columns(2);
+        let e = dofs.validate().unwrap_err();
+        assert!(e.to_string().contains("has 4 DOFs"), "{e}");
+
+        let none = Dataset {
+            train: vec![],
+            test: ds.test.clone(),
+        };
+        assert!(none
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("no training cases"));
+    }
+
+    #[test]
+    fn a_dataset_directory_round_trips_and_checksums_are_verified() {
+        let (ds, _) = small();
+        let dir = tempfile::tempdir().unwrap();
+        ds.write_dir(dir.path()).unwrap();
+        let back = Dataset::read_dir(dir.path()).unwrap();
+        assert_eq!(back.train.len(), ds.train.len());
+        assert_eq!(back.test[0].name, ds.test[0].name);
+        // CSV round trip of displacements is exact to printing precision (shortest repr).
+        assert_eq!(back.test[0].response, ds.test[0].response);
+        // Tamper with one file: the checksum catches it.
+        let p = dir.path().join(&ds.train[0].name).join("loads.csv");
+        let mut text = std::fs::read_to_string(&p).unwrap();
+        let last = text.lines().last().unwrap().to_string();
+        text.push_str(&last);
+        std::fs::write(&p, text).unwrap();
+        let e = Dataset::read_dir(dir.path()).unwrap_err();
+        assert!(e.to_string().contains("SHA-256"), "{e}");
+    }
+}
