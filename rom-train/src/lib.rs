@@ -2,6 +2,7 @@
 pub mod autoencoder;
 pub mod checkpoint;
 pub mod config;
+pub mod cpu;
 pub mod data;
 pub mod error;
 pub mod eval;

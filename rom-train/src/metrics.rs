@@ -1,7 +1,7 @@
 //! Evaluation of a trained model on a held-out case: the study's NMSE windows for the ROM
 //! (free run) and the autoencoder alone, and the prediction time.
 
-use std::time::Instant;
+use crate::cpu::Stopwatch;
 
 use serde::{Deserialize, Serialize};
 
@@ -29,8 +29,10 @@ pub struct CaseEval {
     pub rom: WindowNmse,
     /// Autoencoder reconstruction vs truth (the ROM's bound).
     pub autoencoder: WindowNmse,
-    /// Host (f64) free-run prediction time for the whole case (s).
+    /// Host (f64) free-run prediction wall time for the whole case (s).
     pub predict_seconds: f64,
+    /// The same, on-CPU time (s).
+    pub predict_cpu_seconds: f64,
     /// Simulated duration of the case (s).
     pub duration_s: f64,
 }
@@ -58,15 +60,16 @@ pub fn window_nmse(cfg: &EvalConfig, truth: &Tensor, pred: &Tensor, dt: f64) -> 
 
 /// Runs the ROM (free run from rest) and the autoencoder on `case`.
 pub fn evaluate(rom: &Rom, case: &Case, cfg: &EvalConfig) -> (CaseEval, Predictions) {
-    let t = Instant::now();
+    let t = Stopwatch::start();
     let pred = rom.predict(&case.loads);
-    let predict_seconds = t.elapsed().as_secs_f64();
+    let (predict_seconds, predict_cpu_seconds) = t.elapsed();
     let ae = rom.reconstruct(&case.response);
     let eval = CaseEval {
         case: case.name.clone(),
         rom: window_nmse(cfg, &case.response, &pred, case.dt),
         autoencoder: window_nmse(cfg, &case.response, &ae, case.dt),
         predict_seconds,
+        predict_cpu_seconds,
         duration_s: (case.steps() - 1) as f64 * case.dt,
     };
     (

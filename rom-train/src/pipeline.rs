@@ -8,6 +8,7 @@ use std::time::Instant;
 use rom_infer::Precision;
 use serde::{Deserialize, Serialize};
 
+use crate::cpu::Stopwatch;
 use crate::data::{Case, Dataset};
 use crate::eval::window_steps;
 use crate::metrics::{evaluate, CaseEval, WindowNmse};
@@ -78,8 +79,10 @@ pub struct VariantResult {
     pub description: String,
     /// Free-run NMSE on the held-out case.
     pub rom: WindowNmse,
-    /// Training time (s).
+    /// Training wall time (s).
     pub lstm_seconds: f64,
+    /// Training on-CPU time (s).
+    pub lstm_cpu_seconds: f64,
     /// Best epoch (0-based).
     pub best_epoch: usize,
 }
@@ -97,6 +100,8 @@ pub struct EmbeddedResult {
     pub max_abs_diff_vs_host_m: f64,
     /// Wall time for the whole held-out history (s).
     pub predict_seconds: f64,
+    /// The same, on-CPU time (s).
+    pub predict_cpu_seconds: f64,
 }
 
 /// Everything the pipeline measured (`metrics.json`).
@@ -168,9 +173,9 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
             // rom-infer's engine is compiled for the study's sizes only.
             continue;
         }
-        let t = Instant::now();
+        let t = Stopwatch::start();
         let (x, _, _) = export::predict_embedded(&bytes, &test.loads)?;
-        let predict_seconds = t.elapsed().as_secs_f64();
+        let (predict_seconds, predict_cpu_seconds) = t.elapsed();
         let max_abs = x
             .data()
             .iter()
@@ -183,6 +188,7 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
             rom: crate::metrics::window_nmse(&cfg.eval, &test.response, &x, test.dt),
             max_abs_diff_vs_host_m: max_abs,
             predict_seconds,
+            predict_cpu_seconds,
         });
     }
 
@@ -190,7 +196,7 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
     if opts.ablation {
         for v in ablation_variants(&cfg.lstm) {
             let path = ckpt_dir.join(format!("lstm-{}.ckpt.json", v.name));
-            let (state, secs) = train::fit_lstm(
+            let (state, (secs, cpu)) = train::fit_lstm(
                 &v.lstm,
                 cfg.seed,
                 &fitted.latent,
@@ -212,6 +218,7 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
                 description: v.description,
                 rom: ev.rom,
                 lstm_seconds: secs,
+                lstm_cpu_seconds: cpu,
                 best_epoch: state.best_epoch,
             });
         }
@@ -227,6 +234,7 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
             ),
             rom: held_out.rom.clone(),
             lstm_seconds: fitted.summary.lstm_seconds,
+            lstm_cpu_seconds: fitted.summary.lstm_cpu_seconds,
             best_epoch: fitted.summary.lstm_best_epoch,
         });
     }
@@ -392,42 +400,51 @@ pub fn markdown(m: &Metrics, plots: &[(String, Option<String>)]) -> String {
         "\nStudy (Keras, its own data): 1.87 % steady state. Target here: ≤ 0.5 %.\n"
     );
     let _ = writeln!(s, "## Cost\n");
-    let _ = writeln!(s, "| stage | wall time |");
-    let _ = writeln!(s, "|---|---|");
+    let _ = writeln!(
+        s,
+        "Wall time on this (shared) machine, and the process's own on-CPU time, which other \
+         users' load does not inflate.\n"
+    );
+    let _ = writeln!(s, "| stage | wall | on-CPU |");
+    let _ = writeln!(s, "|---|---|---|");
     let t = &m.training;
     let _ = writeln!(
         s,
-        "| autoencoder training ({} epochs, best {}) | {:.1} s |",
+        "| autoencoder training ({} epochs, best {}) | {:.1} s | {:.1} s |",
         t.ae_history.len(),
         t.ae_best_epoch + 1,
-        t.ae_seconds
+        t.ae_seconds,
+        t.ae_cpu_seconds
     );
     let _ = writeln!(
         s,
-        "| LSTM training ({} epochs, best {}) | {:.1} s |",
+        "| LSTM training ({} epochs, best {}) | {:.1} s | {:.1} s |",
         t.lstm_history.len(),
         t.lstm_best_epoch + 1,
-        t.lstm_seconds
+        t.lstm_seconds,
+        t.lstm_cpu_seconds
     );
     let _ = writeln!(
         s,
-        "| ROM prediction, host f64, {:.0} s | {:.1} ms |",
+        "| ROM prediction, host f64, {:.0} s | {:.1} ms | {:.1} ms |",
         h.duration_s,
-        h.predict_seconds * 1e3
+        h.predict_seconds * 1e3,
+        h.predict_cpu_seconds * 1e3
     );
     for e in &m.embedded {
         let _ = writeln!(
             s,
-            "| ROM prediction, rom-infer {}, {:.0} s | {:.1} ms |",
+            "| ROM prediction, rom-infer {}, {:.0} s | {:.1} ms | {:.1} ms |",
             e.precision,
             h.duration_s,
-            e.predict_seconds * 1e3
+            e.predict_seconds * 1e3,
+            e.predict_cpu_seconds * 1e3
         );
     }
     if let Some(f) = m.fom_seconds {
-        let _ = writeln!(s, "| FOM (fom-sim), {:.0} s | {:.1} s |", h.duration_s, f);
+        let _ = writeln!(s, "| FOM (fom-sim), {:.0} s | {:.1} s | |", h.duration_s, f);
     }
-    let _ = writeln!(s, "| whole pipeline | {:.1} s |", m.pipeline_seconds);
+    let _ = writeln!(s, "| whole pipeline | {:.1} s | |", m.pipeline_seconds);
     for e in &m.embedded {
         let _ = writeln!(
             s,
@@ -442,19 +459,20 @@ pub fn markdown(m: &Metrics, plots: &[(String, Option<String>)]) -> String {
         );
         let _ = writeln!(
             s,
-            "| LSTM training | steady NMSE | transient NMSE | best epoch | time |"
+            "| LSTM training | steady NMSE | transient NMSE | best epoch | wall | on-CPU |"
         );
-        let _ = writeln!(s, "|---|---|---|---|---|");
+        let _ = writeln!(s, "|---|---|---|---|---|---|");
         for v in &m.ablation {
             let _ = writeln!(
                 s,
-                "| {}: {} | {} | {} | {} | {:.1} s |",
+                "| {}: {} | {} | {} | {} | {:.1} s | {:.1} s |",
                 v.name,
                 v.description,
                 pct(v.rom.steady.mean_percent),
                 pct(v.rom.transient.mean_percent),
                 v.best_epoch + 1,
-                v.lstm_seconds
+                v.lstm_seconds,
+                v.lstm_cpu_seconds
             );
         }
     }
@@ -477,22 +495,27 @@ pub fn headline(m: &Metrics) -> String {
     let h = &m.held_out;
     let mut s = format!(
         "held-out `{}`: ROM NMSE steady {:.3} % (autoencoder alone {:.3} %), transient {:.3} %; \
-         training AE {:.1} s + LSTM {:.1} s; ROM prediction of {:.0} s: host {:.1} ms",
+         training AE {:.1} s + LSTM {:.1} s wall ({:.1} s + {:.1} s on-CPU); \
+         ROM prediction of {:.0} s: host {:.1} ms ({:.1} ms on-CPU)",
         h.case,
         h.rom.steady.mean_percent,
         h.autoencoder.steady.mean_percent,
         h.rom.transient.mean_percent,
         m.training.ae_seconds,
         m.training.lstm_seconds,
+        m.training.ae_cpu_seconds,
+        m.training.lstm_cpu_seconds,
         h.duration_s,
-        h.predict_seconds * 1e3
+        h.predict_seconds * 1e3,
+        h.predict_cpu_seconds * 1e3
     );
     for e in &m.embedded {
         let _ = write!(
             s,
-            ", rom-infer {} {:.1} ms (NMSE {:.3} %)",
+            ", rom-infer {} {:.1} ms ({:.1} ms on-CPU, NMSE {:.3} %)",
             e.precision,
             e.predict_seconds * 1e3,
+            e.predict_cpu_seconds * 1e3,
             e.rom.steady.mean_percent
         );
     }

@@ -2,7 +2,6 @@
 //! checkpoints after every epoch and a progress bar.
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::{Deserialize, Serialize};
@@ -10,6 +9,7 @@ use sha2::{Digest, Sha256};
 
 use crate::autoencoder::{self, AeState, EpochLoss};
 use crate::checkpoint;
+use crate::cpu::Stopwatch;
 use crate::data::{Case, FORCING};
 use crate::rom::{Rom, HOST_FORMAT};
 use crate::scaling::Scaling;
@@ -50,6 +50,10 @@ pub struct TrainSummary {
     pub ae_seconds: f64,
     /// Wall time of the LSTM stage in this process (s).
     pub lstm_seconds: f64,
+    /// On-CPU time of the autoencoder stage (s; NaN where not measurable).
+    pub ae_cpu_seconds: f64,
+    /// On-CPU time of the LSTM stage (s).
+    pub lstm_cpu_seconds: f64,
 }
 
 fn bar(progress: Progress, len: usize, name: &str) -> ProgressBar {
@@ -110,8 +114,8 @@ fn fit_autoencoder(
     cases: &[Case],
     ckpt: &Checkpoints,
     progress: Progress,
-) -> Result<(Scaling, AeState, f64, String), Error> {
-    let t0 = Instant::now();
+) -> Result<(Scaling, AeState, (f64, f64), String), Error> {
+    let t0 = Stopwatch::start();
     let responses: Vec<&Tensor> = cases.iter().map(|c| &c.response).collect();
     let output = Scaling::fit(&responses);
     let normalised: Vec<Tensor> = responses.iter().map(|r| output.normalise(r)).collect();
@@ -152,7 +156,7 @@ fn fit_autoencoder(
         },
     )?;
     pb.finish();
-    Ok((output, state, t0.elapsed().as_secs_f64(), fp))
+    Ok((output, state, t0.elapsed(), fp))
 }
 
 /// Inputs of the LSTM stage derived from a trained autoencoder.
@@ -205,8 +209,8 @@ pub fn fit_lstm(
     fp: &str,
     progress: Progress,
     name: &str,
-) -> Result<(LstmState, f64), Error> {
-    let t0 = Instant::now();
+) -> Result<(LstmState, (f64, f64)), Error> {
+    let t0 = Stopwatch::start();
     let fp = format!("{fp}/{}", toml::to_string(lcfg).unwrap_or_default());
     let mut state = match ckpt_path {
         Some(p) => checkpoint::load(p, &fp)?,
@@ -229,7 +233,7 @@ pub fn fit_lstm(
         Ok(())
     })?;
     pb.finish();
-    Ok((state, t0.elapsed().as_secs_f64()))
+    Ok((state, t0.elapsed()))
 }
 
 /// The model assembled from a trained autoencoder and LSTM.
@@ -298,13 +302,14 @@ pub fn fit(
             )));
         }
     }
-    let (output, ae_state, ae_seconds, fp) = fit_autoencoder(cfg, cases, ckpt, progress)?;
+    let (output, ae_state, (ae_seconds, ae_cpu_seconds), fp) =
+        fit_autoencoder(cfg, cases, ckpt, progress)?;
     let latent = latent_data(&ae_state.best, &output, cases);
     let lpath = match ckpt {
         Checkpoints::In(dir) => Some(dir.join("lstm.ckpt.json")),
         Checkpoints::Off => None,
     };
-    let (lstm_state, lstm_seconds) = fit_lstm(
+    let (lstm_state, (lstm_seconds, lstm_cpu_seconds)) = fit_lstm(
         &cfg.lstm,
         cfg.seed,
         &latent,
@@ -329,6 +334,8 @@ pub fn fit(
             lstm_best_epoch: lstm_state.best_epoch,
             ae_seconds,
             lstm_seconds,
+            ae_cpu_seconds,
+            lstm_cpu_seconds,
         },
         latent,
         fingerprint: fp,
