@@ -76,9 +76,6 @@ pub struct Dynamics {
     /// K̂ for `k_hat_dt`.
     k_hat: Band,
     k_hat_dt: f64,
-    /// c_m and c_c of `k_hat_dt`.
-    cm: f64,
-    cc: f64,
     ks0: Vec<[f64; 3]>,
     /// Displacements at `t`.
     pub u: Vec<f64>,
@@ -135,8 +132,6 @@ impl Dynamics {
             newton,
             k_hat: Band::zeros(n, b),
             k_hat_dt: f64::NAN,
-            cm: 0.0,
-            cc: 0.0,
             ks0,
             u: vec![0.0; n],
             v: vec![0.0; n],
@@ -187,7 +182,6 @@ impl Dynamics {
             cc * br,
         );
         self.k_hat_dt = dt;
-        (self.cm, self.cc) = (cm, cc);
         self.newton.invalidate();
     }
 
@@ -205,9 +199,6 @@ impl Dynamics {
         let inv_bdt = 1.0 / (beta * dt);
         let ka = 1.0 / (2.0 * beta) - 1.0;
         let inv_1af = 1.0 / (1.0 - af);
-        let (cm, cc) = (self.cm, self.cc);
-        let (gx, gy) = (cm + cc * ar, 1.0 + cc * br);
-        let half_dt2 = 0.5 * dt * dt;
         // Re-slicing everything to one length lets the compiler drop the bounds checks.
         let n = self.u.len();
         let (us, vs, acc) = (&self.u[..n], &self.v[..n], &self.a[..n]);
@@ -216,23 +207,23 @@ impl Dynamics {
             &mut self.v_hat[..n],
             &mut self.c_hat[..n],
         );
-        let (delta, xs, ys) = (&mut self.delta[..n], &mut self.x[..n], &mut self.y[..n]);
+        let (xs, ys) = (&mut self.x[..n], &mut self.y[..n]);
         for i in 0..n {
             let (u, v, a) = (us[i], vs[i], acc[i]);
             let ah = -v * inv_bdt - ka * a;
             let vh = v + dt * ((1.0 - gamma) * a + gamma * ah);
             let ch = vh + wf * v;
-            // Constant-acceleration predictor.
-            let d0 = dt * v + half_dt2 * a;
             a_hat[i] = ah;
             v_hat[i] = vh;
-            c_hat[i] = ch + cc * d0;
-            delta[i] = d0;
-            // b − K̂Δ₀ = F̃ − M x − K y − βR·K_s0·(ĉ + c_c Δ₀) − wf·f_s,n with
-            // x = m̂ + αR ĉ + (c_m + c_c αR) Δ₀ and y = u/(1−αf) + βR ĉ + (1 + c_c βR) Δ₀.
-            xs[i] = ((1.0 - am) * ah + am * a) * inv_1af + ar * ch + gx * d0;
-            ys[i] = u * inv_1af + br * ch + gy * d0;
+            c_hat[i] = ch;
+            // The residual at Δ = 0 is b = F̃ − M x − K y − βR·K_s0·ĉ − wf·f_s,n with
+            // x = m̂ + αR ĉ and y = u/(1−αf) + βR ĉ.
+            xs[i] = ((1.0 - am) * ah + am * a) * inv_1af + ar * ch;
+            ys[i] = u * inv_1af + br * ch;
         }
+        // Newton starts at u_n (Δ = 0); its predictor solve with the previous factorisation
+        // is the extrapolation, and the spring forces at u_n are the committed ones.
+        self.delta.fill(0.0);
         Band::mul_sum(
             &mut self.b,
             &self.system.mass,

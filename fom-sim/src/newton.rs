@@ -101,7 +101,7 @@ impl Newton {
     }
 
     /// Solves R(Δ) = b − k·Δ − f_s(u0 + Δ) = 0 for `delta` (its input is the starting
-    /// guess). On success the springs (`system.springs`) hold the trial state at the
+    /// guess), `u0` being the springs' committed state. On success the springs (`system.springs`) hold the trial state at the
     /// solution (not committed) and the number of iterations is returned.
     ///
     /// # Panics
@@ -143,7 +143,13 @@ impl Newton {
         for ((u, a), d) in self.u.iter_mut().zip(u0).zip(delta.iter()) {
             *u = a + d;
         }
-        springs.evaluate(&self.u);
+        // Starting at the committed state with a factorisation at hand, the spring forces
+        // are known (the committed ones) and the first evaluation can be skipped.
+        if self.factored.is_some() && delta.iter().all(|d| *d == 0.0) {
+            springs.force.copy_from_slice(&springs.committed_force);
+        } else {
+            springs.evaluate(&self.u);
+        }
         linear(&mut self.r, delta);
         for (&[ix, iy], f) in springs.index.iter().zip(&springs.force) {
             self.r[ix] -= f[0];
