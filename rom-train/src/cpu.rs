@@ -42,16 +42,20 @@ mod tests {
 
     #[test]
     fn cpu_time_advances_with_work() {
+        // Busy for at least 50 ms of wall time: however loaded the machine, some of that is
+        // on-CPU, and on-CPU time can never exceed wall time. The kernel accounts run time
+        // at scheduler ticks and switches: one 4 ms tick of slack on the upper bound.
         let sw = Stopwatch::start();
         let mut x = 0.0f64;
-        for i in 0..2_000_000 {
+        let mut i = 0u64;
+        while sw.elapsed().0 < 0.05 {
             x += (i as f64).sqrt();
+            i += 1;
         }
         let (wall, cpu) = sw.elapsed();
-        assert!(x > 0.0 && wall > 0.0);
-        // On Linux the busy loop is on-CPU time, never more than wall time (+ tick slack).
+        assert!(x > 0.0 && wall >= 0.05);
         if cpu.is_finite() {
-            assert!(cpu > 0.0 && cpu <= wall + 0.01, "cpu {cpu} wall {wall}");
+            assert!(cpu > 0.0 && cpu <= wall + 0.004, "cpu {cpu} wall {wall}");
         }
     }
 }

@@ -1,4 +1,39 @@
-//! rom-train: autoencoder + LSTM reduced-order model training (issue 5).
+//! # rom-train
+//!
+//! Trains the ssi-rom reduced-order model of a monopile in nonlinear soil on the host, in
+//! f64, measures its fidelity the way the study does, and exports what `rom-infer` runs on
+//! the turbine's microcontroller. The arithmetic of the model is the contract in
+//! `docs/rom-math.md`.
+//!
+//! Pipeline: [`data`] (cases, dataset directories, bad-input checks) → [`train`]
+//! (normalisation, [`autoencoder`], encoded latents, [`sequence`] LSTM; [`checkpoint`]s and
+//! progress) → [`Rom`] (the host model) → [`metrics`] / [`eval`] (NMSE on the held-out case)
+//! → [`export`] (rom-infer model files, embedded engine) → [`report`] (plots) →
+//! [`pipeline`] (the whole job, with the free-run ablation).
+//!
+//! Building blocks: [`tensor`] (column-major f64 storage viewed by faer), [`layers`] (dense,
+//! LSTM cell; forward/backward pairs), [`math`] (fast exp/tanh/σ), [`optim`] (Adam),
+//! [`scaling`], [`config`] (TOML), [`cpu`] (on-CPU timing), [`synthetic`] (a modal test
+//! system) and [`fom`] (a dataset built with fom-sim).
+//!
+//! ```
+//! use rom_train::synthetic::{dataset, SyntheticSpec};
+//! use rom_train::train::{fit, Checkpoints, Progress};
+//! use rom_train::Config;
+//!
+//! let spec = SyntheticSpec { nodes: 4, cases: 3, duration_s: 20.0, dt_s: 0.02 };
+//! let ds = dataset(&spec, 1);
+//! let mut cfg = Config::default();
+//! cfg.autoencoder.epochs = 2;
+//! cfg.lstm.epochs = 1;
+//! cfg.lstm.hidden = 8;
+//! cfg.lstm.window = 20;
+//! let fitted = fit(&cfg, &ds.train, &Checkpoints::Off, Progress::Hide)?;
+//! let x = fitted.rom.predict(&ds.test[0].loads); // free run from rest, metres
+//! assert_eq!((x.rows(), x.cols()), (8, ds.test[0].steps()));
+//! # Ok::<(), rom_train::Error>(())
+//! ```
+
 pub mod autoencoder;
 pub mod checkpoint;
 pub mod config;
@@ -7,6 +42,7 @@ pub mod data;
 pub mod error;
 pub mod eval;
 pub mod export;
+pub mod fom;
 pub mod layers;
 pub mod math;
 pub mod metrics;
@@ -20,6 +56,11 @@ pub mod synthetic;
 pub mod tensor;
 pub mod train;
 
-pub use config::Config;
+pub use autoencoder::{AeConfig, Autoencoder};
+pub use config::{Config, EvalConfig};
+pub use data::{Case, Dataset};
 pub use error::Error;
+pub use eval::{nmse, Nmse};
 pub use rom::Rom;
+pub use sequence::{LatentLstm, LstmConfig};
+pub use train::{fit, Checkpoints, Fitted, Progress};

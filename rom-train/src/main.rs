@@ -42,7 +42,8 @@ enum Command {
         /// Output directory (report, model files, checkpoints; an interrupted run resumes).
         #[arg(long)]
         out: PathBuf,
-        /// Existing dataset directory (fom-sim layout with manifest.json).
+        /// Existing dataset directory (fom-sim layout with manifest.json). Default: build
+        /// the 12-case dataset with fom-sim into OUT/dataset (reused when present).
         #[arg(long, conflicts_with = "synthetic")]
         data: Option<PathBuf>,
         /// Use the synthetic modal system instead of FOM data (development, CI).
@@ -143,16 +144,15 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     duration_s: synthetic_duration,
                     ..SyntheticSpec::default()
                 }),
-                (None, false) => {
-                    bail!("no data: pass --data DIR (a fom-sim dataset directory) or --synthetic")
-                }
+                (None, false) => Source::Fom(out.join("dataset")),
             };
-            let (ds, desc) = pipeline::load(&source, cfg.seed).context("loading the dataset")?;
+            let (ds, desc, fom_seconds) =
+                pipeline::load(&source, cfg.seed).context("building or loading the dataset")?;
             let opts = pipeline::Options {
                 ablation: !no_ablation,
                 progress,
                 data_source: desc,
-                fom_seconds: None,
+                fom_seconds,
             };
             let m = pipeline::run(&cfg, &ds, &out, &opts).context("pipeline")?;
             println!("{}", pipeline::headline(&m));

@@ -528,18 +528,42 @@ pub fn headline(m: &Metrics) -> String {
 /// Where the pipeline's data come from.
 #[derive(Clone, Debug)]
 pub enum Source {
+    /// Build the 12-case dataset with fom-sim into this directory (or reuse it if its
+    /// `manifest.json` exists).
+    Fom(PathBuf),
     /// An existing dataset directory (fom-sim's `manifest.json` layout).
     Dir(PathBuf),
     /// The crate's synthetic modal system (development and CI; not the monopile).
     Synthetic(crate::synthetic::SyntheticSpec),
 }
 
-/// Loads the dataset for `source`; returns it with a description.
-pub fn load(source: &Source, seed: u64) -> Result<(Dataset, String), Error> {
+/// Loads the dataset for `source`; returns it, a description and, when this call ran the
+/// FOM, its wall time for the held-out case.
+pub fn load(source: &Source, seed: u64) -> Result<(Dataset, String, Option<f64>), Error> {
     match source {
+        Source::Fom(dir) => {
+            if dir.join("manifest.json").exists() {
+                return Ok((
+                    Dataset::read_dir(dir)?,
+                    format!("fom-sim dataset in {} (built earlier)", dir.display()),
+                    None,
+                ));
+            }
+            let (ds, secs) = crate::fom::build(dir, 12, 500.0, 0.02, seed)?;
+            Ok((
+                ds,
+                format!(
+                    "fom-sim default model, 12 operational load histories of 500 s \
+                     (severity 0.5–1.6), written to {}",
+                    dir.display()
+                ),
+                Some(secs),
+            ))
+        }
         Source::Dir(dir) => Ok((
             Dataset::read_dir(dir)?,
             format!("dataset directory {}", dir.display()),
+            None,
         )),
         Source::Synthetic(spec) => Ok((
             crate::synthetic::dataset(spec, seed),
@@ -547,6 +571,7 @@ pub fn load(source: &Source, seed: u64) -> Result<(Dataset, String), Error> {
                 "synthetic modal system ({} cases of {} s, {} nodes; not the monopile FOM)",
                 spec.cases, spec.duration_s, spec.nodes
             ),
+            None,
         )),
     }
 }
