@@ -1,0 +1,14 @@
+//! # ssi-rom-tests
+//!
+//! Support library of the cross-crate tests (the tests themselves are the one integration
+//! binary `tests/it/main.rs`; see `README.md` for what they prove).
+//!
+//! - [`host`]: the second implementation every comparison is made against: a
+//!   [`rom_train::Rom`] (f64) built from a [`rom_infer::ModelSpec`], and runners that drive the
+//!   embedded engine ([`rom_infer::Model`], f32/int8) and the host model over the same forcing.
+//! - [`check`]: the proptest configuration (fixed seed, case count from
+//!   `SSI_ROM_PROPTEST_CASES`), the shared strategies, and the error metrics and tolerances with
+//!   their derivations.
+
+pub mod check;
+pub mod host;

@@ -1,0 +1,149 @@
+//! Items 1 and 2 of issue 6: the embedded engine (rom-infer, f32 and int8 files) computes what
+//! the host model (rom-train, f64) computes, on random models and forcing.
+//!
+//! Reference in every comparison: rom-train's `Rom::predict` / `Rom::predict_latent` on a host
+//! model holding exactly the weights of the file (f32 values widened to f64; for int8 the
+//! dequantised `scale · q`), so the differences are arithmetic only. The tolerance is
+//! `check::EQUIV_REL` (1e-4 of each channel's range over the run); the decoder additionally
+//! meets the rigorous a-priori bound `check::decoder_bound` at every step and DOF.
+
+use proptest::prelude::*;
+use proptest::test_runner::TestCaseError;
+use rom_infer::{decode, encode, Dims, Precision};
+use rom_train::tensor::Tensor;
+use ssi_rom_tests::check::{
+    self, decoder_bound, deviation, latent_floor, output_floor, Scenario, EQUIV_REL,
+};
+use ssi_rom_tests::host::{rom_from_spec, run_engine, run_host};
+
+/// Runs scenario `sc` on a `Model` of the given sizes from a file of `precision`, and on the
+/// host model of the file's weights; checks outputs and latents against [`EQUIV_REL`] and the
+/// decoder against its rigorous bound.
+fn engine_matches_host<
+    const F: usize,
+    const L: usize,
+    const H: usize,
+    const D: usize,
+    const O: usize,
+>(
+    sc: &Scenario,
+    precision: Precision,
+) -> Result<(), TestCaseError> {
+    let dims = Dims {
+        forcing: F as u32,
+        latent: L as u32,
+        hidden: H as u32,
+        dec_hidden: D as u32,
+        output: O as u32,
+    };
+    let spec = sc.spec(dims);
+    let file = encode(&spec, precision).map_err(|e| TestCaseError::fail(e.to_string()))?;
+    // The host model gets the weights the file computes with: the spec itself for f32, the
+    // dequantised weights for int8 (decode's documented result, `spec.quantised()`).
+    let (weights, p) = decode(&file).map_err(|e| TestCaseError::fail(e.to_string()))?;
+    prop_assert_eq!(p, precision);
+    let expected = match precision {
+        Precision::F32 => spec.clone(),
+        Precision::Int8 => spec.quantised(),
+    };
+    prop_assert!(
+        weights == expected,
+        "decode(encode(spec)) is not the spec's weights"
+    );
+    let forcing = sc.forcing(&spec);
+    let engine = run_engine::<F, L, H, D, O>(&file, &forcing)
+        .map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let rom = rom_from_spec(&weights, sc.model_seed);
+    let host = run_host(&rom, &forcing);
+    prop_assert_eq!(engine.steps(), sc.steps);
+    prop_assert_eq!(host.steps(), sc.steps);
+
+    let dz = deviation(&engine.z, &host.z, L, &latent_floor(&weights));
+    prop_assert!(
+        dz.rel <= EQUIV_REL,
+        "latent {} at step {}: |Δz| = {:.3e}, {:.3e} of its range (tolerance {EQUIV_REL:e})",
+        dz.channel,
+        dz.step,
+        dz.abs,
+        dz.rel
+    );
+    let dx = deviation(&engine.x, &host.x, O, &output_floor(&weights));
+    prop_assert!(
+        dx.rel <= EQUIV_REL,
+        "DOF {} at step {}: |Δx| = {:.3e} m, {:.3e} of its range (tolerance {EQUIV_REL:e})",
+        dx.channel,
+        dx.step,
+        dx.abs,
+        dx.rel
+    );
+
+    // The decoder alone, on the engine's own latents: the host's decode of the same z against
+    // the engine's x, within the rigorous bound (no recursion, so no contraction assumption).
+    let z_engine = Tensor::from_fn(L, sc.steps, |l, k| engine.z[k * L + l]);
+    let x_host = rom.decode(&z_engine);
+    for k in 0..sc.steps {
+        let z: Vec<f32> = engine.z[k * L..(k + 1) * L]
+            .iter()
+            .map(|&v| v as f32)
+            .collect();
+        let bound = decoder_bound(&weights, &z);
+        for (i, b) in bound.iter().enumerate() {
+            let err = (engine.x[k * O + i] - x_host.get(i, k)).abs();
+            prop_assert!(
+                err <= *b,
+                "decoder DOF {i} at step {k}: |Δx| = {err:.3e} m > bound {b:.3e} m"
+            );
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(check::config(48))]
+
+    /// The study's architecture, f32 file, up to 300 steps.
+    #[test]
+    fn f32_engine_matches_host_study(sc in check::scenario(300)) {
+        engine_matches_host::<4, 4, 45, 62, 62>(&sc, Precision::F32)?;
+    }
+
+    /// The study's architecture, int8 file vs the host model of the dequantised weights.
+    #[test]
+    fn int8_engine_matches_dequantised_host_study(sc in check::scenario(300)) {
+        engine_matches_host::<4, 4, 45, 62, 62>(&sc, Precision::Int8)?;
+    }
+}
+
+proptest! {
+    #![proptest_config(check::config(128))]
+
+    /// Every size 1: the smallest model the const-generic API admits.
+    #[test]
+    fn f32_engine_matches_host_all_ones(sc in check::scenario(300)) {
+        engine_matches_host::<1, 1, 1, 1, 1>(&sc, Precision::F32)?;
+    }
+
+    /// Odd sizes, none of them a multiple of the kernels' four lanes, 3 forcing channels.
+    #[test]
+    fn f32_engine_matches_host_odd(sc in check::scenario(300)) {
+        engine_matches_host::<3, 5, 7, 9, 11>(&sc, Precision::F32)?;
+    }
+
+    /// A small four-channel model (the forcing rom-train trains on).
+    #[test]
+    fn f32_engine_matches_host_small(sc in check::scenario(300)) {
+        engine_matches_host::<4, 2, 8, 16, 12>(&sc, Precision::F32)?;
+    }
+
+    /// int8, odd sizes.
+    #[test]
+    fn int8_engine_matches_dequantised_host_odd(sc in check::scenario(300)) {
+        engine_matches_host::<3, 5, 7, 9, 11>(&sc, Precision::Int8)?;
+    }
+
+    /// int8, every size 1.
+    #[test]
+    fn int8_engine_matches_dequantised_host_all_ones(sc in check::scenario(300)) {
+        engine_matches_host::<1, 1, 1, 1, 1>(&sc, Precision::Int8)?;
+    }
+}

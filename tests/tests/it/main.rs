@@ -1,0 +1,9 @@
+//! The cross-crate tests of ssi-rom, one integration binary (see `tests/README.md`).
+//!
+//! - `equivalence`: rom-infer (f32, int8) against the rom-train host model (f64).
+//! - `format`: export round trips, corrupted files, arbitrary bytes.
+//! - `end_to_end`: dataset → training → export → prediction by both engines.
+
+mod end_to_end;
+mod equivalence;
+mod format;
