@@ -28,7 +28,8 @@ pub struct AeConfig {
     pub batch_size: usize,
     /// Adam step size at epoch 0 (default 3e-3).
     pub lr: f64,
-    /// Step size decays linearly (cosine) to `lr · lr_final_factor` at the last epoch (default 0.03).
+    /// Step size follows a half cosine down to `lr · lr_final_factor` at the last epoch
+    /// (default 0.03).
     pub lr_final_factor: f64,
     /// Stop when the validation loss has not improved for this many epochs (default 8).
     pub patience: usize,
