@@ -175,3 +175,41 @@ fn record(r: &mut Response, d: &Dynamics, t: f64, outputs: Outputs) {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn progress_rises_to_one_and_stats_count_the_steps() {
+        let mut model = Model::default();
+        model.pile.elements = 6;
+        let mut loads = LoadHistory::zeros(2, 1.0);
+        loads.fx = vec![0.0, 1e6];
+        let mut seen = Vec::new();
+        let (r, stats) =
+            simulate_with(&model, &loads, &Options::default(), &mut |f| seen.push(f)).unwrap();
+        assert_eq!(stats.steps, 100);
+        assert_eq!(r.rows(), 51);
+        assert_eq!(seen.len(), 100);
+        assert!(seen.windows(2).all(|w| w[1] > w[0]));
+        assert_eq!(seen.last(), Some(&1.0));
+    }
+
+    #[test]
+    fn load_history_must_start_at_zero() {
+        let mut loads = LoadHistory::zeros(3, 0.1);
+        loads.time = vec![0.5, 0.6, 0.7];
+        let e = simulate(&Model::default(), &loads).unwrap_err().to_string();
+        assert!(e.contains("`time`") && e.contains("t = 0"), "{e}");
+    }
+
+    #[test]
+    fn load_scales_respect_the_floors() {
+        let mut loads = LoadHistory::zeros(2, 1.0);
+        assert_eq!(load_scales(&loads, 9.5), (1.0, 1.0));
+        loads.my = vec![0.0, 95e6];
+        // No force: the force scale is the moment over the diameter.
+        assert_eq!(load_scales(&loads, 9.5), (10e6, 95e6));
+    }
+}
