@@ -98,25 +98,57 @@ fn read_prediction(path: &Path) -> fom_sim::Response {
 fn cli_trains_exports_and_both_engines_predict_alike() {
     let exe = rom_train_exe();
     let dir = tempfile::tempdir().unwrap();
-    let p = |name: &str| dir.path().join(name);
-    let os = |s: &'static str| std::ffi::OsStr::new(s);
-
-    // Three synthetic cases of 20 s at 50 Hz: two to train on, the last held out (the fom-sim
-    // dataset pipeline is not on main yet; rom-train's synthetic set has the same layout).
+    let data = dir.path().join("data");
+    // Three synthetic cases of 20 s at 50 Hz: two to train on, the last held out.
     cli(
         &exe,
         &[
-            os("synth-dataset"),
-            os("--out"),
-            p("data").as_os_str(),
-            os("--duration"),
-            os("20"),
-            os("--cases"),
-            os("3"),
-            os("--seed"),
-            os("5"),
+            "synth-dataset".as_ref(),
+            "--out".as_ref(),
+            data.as_os_str(),
+            "--duration".as_ref(),
+            "20".as_ref(),
+            "--cases".as_ref(),
+            "3".as_ref(),
+            "--seed".as_ref(),
+            "5".as_ref(),
         ],
     );
+    train_and_predict_through_cli(&exe, dir.path());
+}
+
+#[test]
+fn cli_end_to_end_on_fom_sim_data() {
+    // The same, on data from the FOM itself: fom-sim's default monopile under its operational
+    // load histories (library entry points `fom_sim::simulate` and
+    // `synthetic::operational_loads`), three cases of 10 s, written in the dataset layout.
+    let exe = rom_train_exe();
+    let dir = tempfile::tempdir().unwrap();
+    let model = fom_sim::Model::default();
+    let cases: Vec<rom_train::data::Case> = (0..3)
+        .map(|c| {
+            let loads = fom_sim::synthetic::operational_loads(10.0, 0.02, 40 + c);
+            let response = fom_sim::simulate(&model, &loads).expect("FOM run");
+            rom_train::data::Case::from_fom(&format!("fom-{c}"), &loads, &response)
+                .expect("FOM case")
+        })
+        .collect();
+    let (train, test) = cases.split_at(2);
+    rom_train::data::Dataset {
+        train: train.to_vec(),
+        test: test.to_vec(),
+    }
+    .write_dir(&dir.path().join("data"))
+    .unwrap();
+    train_and_predict_through_cli(&exe, dir.path());
+}
+
+/// `rom-train train` on `<dir>/data` with [`TINY_CONFIG`], then `rom-train predict` of the
+/// held-out case's loads with every engine and model file; checks the results agree.
+fn train_and_predict_through_cli(exe: &Path, dir: &Path) {
+    let p = |name: &str| dir.join(name);
+    let os = |s: &'static str| std::ffi::OsStr::new(s);
+    let exe = exe.to_path_buf();
     std::fs::write(p("tiny.toml"), TINY_CONFIG).unwrap();
     cli(
         &exe,
