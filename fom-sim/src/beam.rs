@@ -195,6 +195,113 @@ mod tests {
         }
     }
 
+    /// The exact Timoshenko element's shape functions (ξ = x/l), written out independently
+    /// of the matrices above: deflection w = Σ N_w,k q_k and rotation ψ = Σ N_ψ,k q_k.
+    fn shape(xi: f64, l: f64, p: f64) -> ([f64; 4], [f64; 4], [f64; 4], [f64; 4]) {
+        let c = 1.0 / (1.0 + p);
+        let (x2, x3) = (xi * xi, xi * xi * xi);
+        let nw = [
+            c * (2.0 * x3 - 3.0 * x2 - p * xi + 1.0 + p),
+            c * l * (x3 - (2.0 + p / 2.0) * x2 + (1.0 + p / 2.0) * xi),
+            -c * (2.0 * x3 - 3.0 * x2 - p * xi),
+            c * l * (x3 - (1.0 - p / 2.0) * x2 - p / 2.0 * xi),
+        ];
+        // d/dx = (1/l) d/dξ
+        let dnw = [
+            c * (6.0 * x2 - 6.0 * xi - p) / l,
+            c * (3.0 * x2 - (4.0 + p) * xi + (1.0 + p / 2.0)),
+            -c * (6.0 * x2 - 6.0 * xi - p) / l,
+            c * (3.0 * x2 - (2.0 - p) * xi - p / 2.0),
+        ];
+        let npsi = [
+            c * 6.0 * (x2 - xi) / l,
+            c * (3.0 * x2 - (4.0 + p) * xi + 1.0 + p),
+            -c * 6.0 * (x2 - xi) / l,
+            c * (3.0 * x2 - (2.0 - p) * xi),
+        ];
+        let dnpsi = [
+            c * 6.0 * (2.0 * xi - 1.0) / (l * l),
+            c * (6.0 * xi - (4.0 + p)) / l,
+            -c * 6.0 * (2.0 * xi - 1.0) / (l * l),
+            c * (6.0 * xi - (2.0 - p)) / l,
+        ];
+        (nw, dnw, npsi, dnpsi)
+    }
+
+    #[test]
+    fn timoshenko_matrices_equal_the_integrals_of_the_exact_shape_functions() {
+        // Independent check of the closed forms: K = ∫ EI ψ'ᵀψ' + κGA γᵀγ dx (γ = w' − ψ) and
+        // M = ∫ ρA wᵀw + ρI ψᵀψ dx by 5-point Gauss quadrature (exact for these degree ≤ 6
+        // polynomials), for a shear-dominated element (Φ ≈ 700, as in the study's 1 m
+        // elements) and a slender one. First, the shape functions themselves: nodal values,
+        // and the homogeneous Timoshenko equations EI ψ'' + κGA γ = 0 with γ constant.
+        let gauss = [
+            (-0.906_179_845_938_664, 0.236_926_885_056_189),
+            (-0.538_469_310_105_683, 0.478_628_670_499_366),
+            (0.0, 0.568_888_888_888_889),
+            (0.538_469_310_105_683, 0.478_628_670_499_366),
+            (0.906_179_845_938_664, 0.236_926_885_056_189),
+        ];
+        for shear in [9.56e10, 5e13] {
+            let mut e = element(Theory::Timoshenko);
+            e.shear_n = shear;
+            let (l, p) = (e.length_m, e.phi());
+            let (nw0, _, np0, _) = shape(0.0, l, p);
+            let (nw1, _, np1, _) = shape(1.0, l, p);
+            let unit = |k: usize| std::array::from_fn::<f64, 4, _>(|j| f64::from(u8::from(j == k)));
+            for (vals, k) in [(nw0, 0), (np0, 1), (nw1, 2), (np1, 3)] {
+                for (a, b) in vals.iter().zip(unit(k)) {
+                    assert!((a - b).abs() < 1e-12, "nodal value {k}");
+                }
+            }
+            for xi in [0.1, 0.5, 0.77] {
+                let (_, dnw, npsi, _) = shape(xi, l, p);
+                let (_, dnw2, npsi2, _) = shape(0.3, l, p);
+                for k in 0..4 {
+                    let gamma = dnw[k] - npsi[k];
+                    assert!((gamma - (dnw2[k] - npsi2[k])).abs() < 1e-12 * (1.0 + gamma.abs()));
+                    // ψ'' is constant for a quadratic ψ: (dnpsi(1) − dnpsi(0)) / l.
+                    let d2 = (shape(1.0, l, p).3[k] - shape(0.0, l, p).3[k]) / l;
+                    let eq = e.ei_nm2 * d2 + e.shear_n * gamma;
+                    assert!(eq.abs() < 1e-9 * e.ei_nm2 * (1.0 + d2.abs()), "k={k}: {eq}");
+                }
+            }
+            let (mut k_int, mut m_int) = ([[0.0; 4]; 4], [[0.0; 4]; 4]);
+            for (g, w) in gauss {
+                let xi = 0.5 * (g + 1.0);
+                let wl = 0.5 * w * l;
+                let (nw, dnw, np, dnp) = shape(xi, l, p);
+                for i in 0..4 {
+                    for j in 0..4 {
+                        let gi = dnw[i] - np[i];
+                        let gj = dnw[j] - np[j];
+                        k_int[i][j] += wl * (e.ei_nm2 * dnp[i] * dnp[j] + e.shear_n * gi * gj);
+                        m_int[i][j] += wl
+                            * (e.mass_per_length * nw[i] * nw[j]
+                                + e.rotary_per_length * np[i] * np[j]);
+                    }
+                }
+            }
+            let (k, m) = (e.stiffness(), e.consistent_mass());
+            for i in 0..4 {
+                for j in 0..4 {
+                    assert!(
+                        (k[i][j] - k_int[i][j]).abs() < 1e-9 * k[1][1],
+                        "K[{i}][{j}] Φ={p}: {} vs {}",
+                        k[i][j],
+                        k_int[i][j]
+                    );
+                    assert!(
+                        (m[i][j] - m_int[i][j]).abs() < 1e-9 * m[0][0],
+                        "M[{i}][{j}] Φ={p}: {} vs {}",
+                        m[i][j],
+                        m_int[i][j]
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn timoshenko_reduces_to_euler_bernoulli_when_shear_is_stiff() {
         let mut t = element(Theory::Timoshenko);
