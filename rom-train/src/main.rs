@@ -101,6 +101,15 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
+    /// Time ROM predictions of a 500 s operational load history (host f64 and rom-infer).
+    Bench {
+        /// Host model (`model-host.json`).
+        #[arg(long)]
+        model: PathBuf,
+        /// Repetitions; the fastest on-CPU time is reported.
+        #[arg(long, default_value_t = 5)]
+        repeat: usize,
+    },
     /// Print the default configuration as TOML.
     Config,
 }
@@ -206,7 +215,61 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             rom_train::synthetic::dataset(&spec, seed).write_dir(&out)?;
             println!("wrote {}", out.join("manifest.json").display());
         }
+        Command::Bench { model, repeat } => bench(&model, repeat.max(1))?,
         Command::Config => print!("{}", Config::default().to_toml()),
+    }
+    Ok(())
+}
+
+fn bench(model: &Path, repeat: usize) -> anyhow::Result<()> {
+    let rom = Rom::load(model)?;
+    let loads = fom_sim::synthetic::operational_loads(500.0, rom.dt_s, 7);
+    let ch = loads.channels();
+    let u = Tensor::from_fn(4, loads.len(), |i, j| ch[i][j]);
+    let f32_file = export::encode(&rom, Precision::F32)?;
+    let int8_file = export::encode(&rom, Precision::Int8)?;
+    type Run<'a> = Box<dyn Fn() -> anyhow::Result<()> + 'a>;
+    let runs: [(&str, Run<'_>); 3] = [
+        (
+            "host f64",
+            Box::new(|| {
+                std::hint::black_box(rom.predict(&u));
+                Ok(())
+            }),
+        ),
+        (
+            "rom-infer f32",
+            Box::new(|| {
+                std::hint::black_box(export::predict_embedded(&f32_file, &u)?);
+                Ok(())
+            }),
+        ),
+        (
+            "rom-infer int8",
+            Box::new(|| {
+                std::hint::black_box(export::predict_embedded(&int8_file, &u)?);
+                Ok(())
+            }),
+        ),
+    ];
+    println!(
+        "ROM prediction of {} steps (500 s), best of {repeat}:",
+        u.cols()
+    );
+    for (name, run) in runs {
+        let (mut best_wall, mut best_cpu) = (f64::INFINITY, f64::INFINITY);
+        for _ in 0..repeat {
+            let sw = rom_train::cpu::Stopwatch::start();
+            run()?;
+            let (w, c) = sw.elapsed();
+            best_wall = best_wall.min(w);
+            best_cpu = best_cpu.min(c);
+        }
+        println!(
+            "  {name:<15} {:7.1} ms on-CPU, {:7.1} ms wall",
+            best_cpu * 1e3,
+            best_wall * 1e3
+        );
     }
     Ok(())
 }

@@ -53,7 +53,11 @@ pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
         rollout_probability: 0.0,
         ..base.clone()
     };
-    vec![
+    let half = LstmConfig {
+        rollout_probability: 0.5,
+        ..base.clone()
+    };
+    let mut v = vec![
         Variant {
             name: "teacher-forcing".into(),
             description: "study: pure teacher forcing, no noise, no own-prediction feeds".into(),
@@ -67,7 +71,15 @@ pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
             ),
             lstm: noise,
         },
-    ]
+    ];
+    if base.rollout_probability != 0.5 {
+        v.push(Variant {
+            name: "sampling-0.5".into(),
+            description: "noise + scheduled sampling to p = 0.5".into(),
+            lstm: half,
+        });
+    }
+    v
 }
 
 /// Result of one ablation variant on the held-out case.
@@ -543,10 +555,16 @@ pub fn load(source: &Source, seed: u64) -> Result<(Dataset, String, Option<f64>)
     match source {
         Source::Fom(dir) => {
             if dir.join("manifest.json").exists() {
+                let ds = Dataset::read_dir(dir)?;
+                // Time the FOM on the held-out loads again, for the ROM-vs-FOM headline.
+                let loads = ds.test[0].load_history();
+                let t = Stopwatch::start();
+                fom_sim::simulate(&fom_sim::Model::default(), &loads)?;
+                let (fom_wall, _) = t.elapsed();
                 return Ok((
-                    Dataset::read_dir(dir)?,
+                    ds,
                     format!("fom-sim dataset in {} (built earlier)", dir.display()),
-                    None,
+                    Some(fom_wall),
                 ));
             }
             let (ds, secs) = crate::fom::build(dir, 12, 500.0, 0.02, seed)?;

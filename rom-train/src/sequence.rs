@@ -44,7 +44,8 @@ pub struct LstmConfig {
     /// latent units (default 0.02; 0 disables).
     pub feedback_noise: f64,
     /// Final probability that a step is fed the model's own prediction instead of the true
-    /// latent (scheduled sampling; 1 = multi-step rollout loss). Default 0.5.
+    /// latent (scheduled sampling; 1 = multi-step rollout loss). Default 0.9: on the fom-sim
+    /// dataset 0.9 gave 0.32 % steady-state NMSE where 0.5 gave 0.45 % (same seed, epochs).
     pub rollout_probability: f64,
     /// Epochs over which that probability ramps linearly from 0 (default 10).
     pub rollout_ramp_epochs: usize,
@@ -71,7 +72,7 @@ impl Default for LstmConfig {
             lr_final_factor: 0.03,
             clip_norm: 1.0,
             feedback_noise: 0.02,
-            rollout_probability: 0.5,
+            rollout_probability: 0.9,
             rollout_ramp_epochs: 10,
             restart_from_truth: true,
             validation_fraction: 0.1,
