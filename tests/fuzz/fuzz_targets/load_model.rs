@@ -35,7 +35,11 @@ fn check<const F: usize, const L: usize, const H: usize, const D: usize, const O
     };
     match Model::<F, L, H, D, O>::from_bytes(bytes) {
         Ok(model) => {
-            assert_eq!(host_dims, Some(want), "from_bytes accepted what decode rejects");
+            assert_eq!(
+                host_dims,
+                Some(want),
+                "from_bytes accepted what decode rejects"
+            );
             let mut state = model.new_state();
             let mut u = [0.0f32; F];
             for k in 0..4 {
@@ -43,10 +47,17 @@ fn check<const F: usize, const L: usize, const H: usize, const D: usize, const O
                     *v = 1.0e6 * (k * F + c) as f32;
                 }
                 model.step(&mut state, &u);
-                assert!(state.latent().iter().all(|z| z.is_nan() || (-1.0..=1.0).contains(z)));
+                assert!(state
+                    .latent()
+                    .iter()
+                    .all(|z| z.is_nan() || (-1.0..=1.0).contains(z)));
             }
         }
-        Err(_) => assert_ne!(host_dims, Some(want), "decode accepted what from_bytes rejects"),
+        Err(_) => assert_ne!(
+            host_dims,
+            Some(want),
+            "decode accepted what from_bytes rejects"
+        ),
     }
 }
 

@@ -116,11 +116,12 @@ proptest! {
     }
 }
 
-/// `from_bytes` of `bytes` at an aligned address, for the sizes `M` was compiled with.
+/// `from_bytes` of `bytes` (copied to an aligned address) as a model of the small sizes.
 fn load_small(bytes: &[u8]) -> Result<(), Error> {
     SmallModel::from_bytes(AlignedBytes::new(bytes).bytes()).map(|_| ())
 }
 
+/// The same for the study sizes.
 fn load_study(bytes: &[u8]) -> Result<(), Error> {
     StudyModel::from_bytes(AlignedBytes::new(bytes).bytes()).map(|_| ())
 }
