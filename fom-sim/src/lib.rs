@@ -4,9 +4,12 @@
 //! dataset pipeline). What exists so far:
 //! - [`io`]: the load-history and response file formats shared by the whole toolchain.
 //! - [`error`]: the one error type.
+//! - [`loads`]: synthetic mudline load cases, the twelve presets, OpenFAST import.
 
 pub mod error;
 pub mod io;
+pub mod loads;
 
 pub use error::{Error, Result};
 pub use io::{atomic_write, displacement_columns, LoadHistory, Response};
+pub use loads::{read_any, CaseParams, CaseSpec, CaseTable};
