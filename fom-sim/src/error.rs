@@ -44,6 +44,15 @@ pub enum Error {
     /// The nonlinear solver did not converge even after cutting the step back.
     #[error("{0}")]
     NoConvergence(String),
+    /// One case of a dataset failed; `source` says why.
+    #[error("case `{name}`: {source}")]
+    Case {
+        /// The case name.
+        name: String,
+        /// What went wrong.
+        #[source]
+        source: Box<Error>,
+    },
 }
 
 impl Error {

@@ -1,0 +1,740 @@
+//! The training-data pipeline: for every case of a [`CaseTable`], the synthetic mudline loads
+//! and the FOM response, written into one folder per case with a JSON manifest.
+//!
+//! Layout of `DIR` (read by rom-train):
+//! ```text
+//! DIR/manifest.json          {"format":"ssi-rom-dataset","version":1,"model":{…},"cases":[…]}
+//! DIR/NAME/loads.csv         time,fx,fy,mx,my
+//! DIR/NAME/response.csv      time,x1..x31,y1..y31
+//! DIR/NAME/case.json         the case's manifest entry plus the SHA-256 of the model JSON
+//! ```
+//!
+//! - **Atomic**: every file goes through [`atomic_write`](crate::atomic_write); `case.json` is
+//!   written last and marks a case complete, so an interrupted run leaves whole files only.
+//! - **Resumable**: a case is skipped when its `case.json` names the same parameters and
+//!   model and both files still have the recorded SHA-256.
+//! - **Sharded**: `Shard { index: i, count: n }` computes the cases whose position `k` in the
+//!   table has `k mod n = i` (round-robin, so every shard gets a mix of cheap and costly
+//!   cases). Each shard writes only its own case folders. A run writes `manifest.json` when
+//!   every case of the table is complete (checked from the `case.json` files), so on a shared
+//!   filesystem the last shard to finish writes it; the content does not depend on which one
+//!   does. On separate machines, copy the case folders together and run the merge step
+//!   ([`merge_with`], `fom-sim dataset --merge`), which verifies every file's hash and writes
+//!   the manifest. Either way the result is bit for bit that of one unsharded run.
+
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::error::{Error, Result};
+use crate::io::{atomic_write, LoadHistory, Response};
+use crate::loads::{self, CaseParams, CaseSpec, CaseTable};
+
+/// The `format` string of a manifest.
+pub const FORMAT: &str = "ssi-rom-dataset";
+/// The manifest version this crate writes and reads.
+pub const VERSION: u32 = 1;
+
+/// One data file of a case.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FileEntry {
+    /// Path relative to the dataset folder, `/`-separated (`NAME/loads.csv`).
+    pub path: String,
+    /// SHA-256 of the file's bytes, lowercase hex.
+    pub sha256: String,
+    /// Number of data rows (samples).
+    pub rows: usize,
+    /// Sample interval (s).
+    pub dt: f64,
+}
+
+/// One case of a manifest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaseEntry {
+    /// Case name (its folder).
+    pub name: String,
+    /// True for the case(s) kept out of training.
+    pub held_out: bool,
+    /// The parameters the loads were made with (defaults resolved).
+    pub params: CaseParams,
+    /// The mudline load history.
+    pub loads: FileEntry,
+    /// The FOM response.
+    pub response: FileEntry,
+}
+
+impl CaseEntry {
+    /// Reads the case's loads and response from the dataset folder `dir`.
+    pub fn read(&self, dir: &Path) -> Result<(LoadHistory, Response)> {
+        let loads = LoadHistory::read_csv(&dir.join(&self.loads.path))?;
+        let response = Response::read(&dir.join(&self.response.path))?;
+        Ok((loads, response))
+    }
+}
+
+/// `DIR/manifest.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    /// Always [`FORMAT`].
+    pub format: String,
+    /// Always [`VERSION`].
+    pub version: u32,
+    /// The FOM model the responses were computed with, as JSON.
+    pub model: serde_json::Value,
+    /// The cases, in table order.
+    pub cases: Vec<CaseEntry>,
+}
+
+impl Manifest {
+    /// Reads and checks a manifest (format and version).
+    pub fn read(path: &Path) -> Result<Self> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let m: Manifest = serde_json::from_slice(&bytes)
+            .map_err(|e| Error::parse(path, e.line(), e.to_string()))?;
+        if m.format != FORMAT || m.version != VERSION {
+            return Err(Error::parse(
+                path,
+                0,
+                format!(
+                    "format {:?} version {}; expected {FORMAT:?} version {VERSION}",
+                    m.format, m.version
+                ),
+            ));
+        }
+        Ok(m)
+    }
+
+    /// Checks that every file listed exists under `dir` with its recorded SHA-256.
+    pub fn verify(&self, dir: &Path) -> Result<()> {
+        for c in &self.cases {
+            for f in [&c.loads, &c.response] {
+                let p = dir.join(&f.path);
+                let h = sha256_file(&p)?;
+                if h != f.sha256 {
+                    return Err(Error::parse(p, 0, "SHA-256 differs from the manifest"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The held-out cases.
+    pub fn held_out(&self) -> impl Iterator<Item = &CaseEntry> {
+        self.cases.iter().filter(|c| c.held_out)
+    }
+
+    /// The training cases.
+    pub fn training(&self) -> impl Iterator<Item = &CaseEntry> {
+        self.cases.iter().filter(|c| !c.held_out)
+    }
+}
+
+/// `NAME/case.json`: the manifest entry and the model it belongs to.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CaseRecord {
+    entry: CaseEntry,
+    model_sha256: String,
+}
+
+/// Which part of the table a run computes: cases `k` with `k mod count == index`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// 0-based shard index, `< count`.
+    pub index: usize,
+    /// Number of shards, ≥ 1.
+    pub count: usize,
+}
+
+impl Default for Shard {
+    fn default() -> Self {
+        Shard { index: 0, count: 1 }
+    }
+}
+
+impl std::str::FromStr for Shard {
+    type Err = Error;
+
+    /// Parses `I/N` with `0 ≤ I < N` (the Slurm array index or the Kubernetes
+    /// `JOB_COMPLETION_INDEX`, both 0-based).
+    fn from_str(s: &str) -> Result<Self> {
+        let bad = || Error::invalid("shard", format!("`{s}`: expected I/N with 0 ≤ I < N"));
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let index: usize = i.trim().parse().map_err(|_| bad())?;
+        let count: usize = n.trim().parse().map_err(|_| bad())?;
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+impl Shard {
+    /// True when case number `k` of the table belongs to this shard.
+    pub fn owns(&self, k: usize) -> bool {
+        k % self.count == self.index
+    }
+}
+
+/// Whether to draw a progress bar on stderr.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Progress {
+    /// An indicatif bar (drawn only when stderr is a terminal).
+    #[default]
+    Bar,
+    /// Nothing.
+    Hidden,
+}
+
+/// What to build.
+#[derive(Debug, Clone)]
+pub struct DatasetOptions {
+    /// The cases (default: the twelve presets).
+    pub cases: CaseTable,
+    /// The dataset folder.
+    pub out: PathBuf,
+    /// Worker threads; `None` = one per core (rayon's default).
+    pub jobs: Option<usize>,
+    /// The part of the table to compute.
+    pub shard: Shard,
+    /// Progress display.
+    pub progress: Progress,
+}
+
+impl DatasetOptions {
+    /// The presets into `out`, all cores, unsharded, with a progress bar.
+    pub fn new(out: impl Into<PathBuf>) -> Self {
+        DatasetOptions {
+            cases: loads::presets(),
+            out: out.into(),
+            jobs: None,
+            shard: Shard::default(),
+            progress: Progress::Bar,
+        }
+    }
+}
+
+/// What a run did.
+#[derive(Debug, Clone)]
+pub struct BuildReport {
+    /// Cases computed in this run.
+    pub computed: Vec<String>,
+    /// Cases of this shard found complete and skipped.
+    pub skipped: Vec<String>,
+    /// The manifest, when every case of the table is complete (it was written to
+    /// `out/manifest.json`); `None` while other shards are missing.
+    pub manifest: Option<Manifest>,
+    /// Wall-clock time of the run (s).
+    pub seconds: f64,
+}
+
+/// SHA-256 of a file, lowercase hex.
+pub fn sha256_file(path: &Path) -> Result<String> {
+    let mut f = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut h = Sha256::new();
+    let mut buf = vec![0u8; 1 << 20];
+    loop {
+        let n = f.read(&mut buf).map_err(|e| Error::io(path, e))?;
+        if n == 0 {
+            break;
+        }
+        h.update(&buf[..n]);
+    }
+    Ok(hex(&h.finalize()))
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn model_sha256(model: &serde_json::Value) -> Result<String> {
+    let bytes = serde_json::to_vec(model).map_err(|e| Error::invalid("model", e.to_string()))?;
+    Ok(hex(&Sha256::digest(&bytes)))
+}
+
+fn case_error(name: &str, e: Error) -> Error {
+    Error::Case {
+        name: name.to_string(),
+        source: Box::new(e),
+    }
+}
+
+/// Reads `NAME/case.json` and returns its entry when it belongs to `spec` and `model`; when
+/// `check_files`, the files' hashes are verified too.
+fn complete_entry(
+    dir: &Path,
+    spec: &CaseSpec,
+    model_hash: &str,
+    check_files: bool,
+) -> Option<CaseEntry> {
+    let bytes = std::fs::read(dir.join(&spec.name).join("case.json")).ok()?;
+    let rec: CaseRecord = serde_json::from_slice(&bytes).ok()?;
+    let e = rec.entry;
+    let matches = rec.model_sha256 == model_hash
+        && e.name == spec.name
+        && e.held_out == spec.held_out
+        && e.params == spec.params.resolved();
+    if !matches {
+        return None;
+    }
+    if check_files {
+        for f in [&e.loads, &e.response] {
+            if sha256_file(&dir.join(&f.path)).ok()? != f.sha256 {
+                return None;
+            }
+        }
+    }
+    Some(e)
+}
+
+/// Computes one case and writes its folder; `case.json` last.
+fn run_case(
+    dir: &Path,
+    spec: &CaseSpec,
+    model_hash: &str,
+    solve: &(dyn Fn(&LoadHistory) -> Result<Response> + Sync),
+) -> Result<CaseEntry> {
+    let folder = dir.join(&spec.name);
+    std::fs::create_dir_all(&folder).map_err(|e| Error::io(&folder, e))?;
+    let loads = loads::generate(&spec.params)?;
+    let response = solve(&loads)?;
+    let lp = folder.join("loads.csv");
+    let rp = folder.join("response.csv");
+    loads.write_csv(&lp)?;
+    response.write_csv(&rp)?;
+    let step = |t: &[f64]| if t.len() > 1 { t[1] - t[0] } else { 0.0 };
+    let entry = CaseEntry {
+        name: spec.name.clone(),
+        held_out: spec.held_out,
+        params: spec.params.resolved(),
+        loads: FileEntry {
+            path: format!("{}/loads.csv", spec.name),
+            sha256: sha256_file(&lp)?,
+            rows: loads.len(),
+            dt: spec.params.dt,
+        },
+        response: FileEntry {
+            path: format!("{}/response.csv", spec.name),
+            sha256: sha256_file(&rp)?,
+            rows: response.rows(),
+            dt: step(&response.time),
+        },
+    };
+    let rec = CaseRecord {
+        entry: entry.clone(),
+        model_sha256: model_hash.to_string(),
+    };
+    write_json(&folder.join("case.json"), &rec)?;
+    Ok(entry)
+}
+
+fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
+    let bytes =
+        serde_json::to_vec_pretty(value).map_err(|e| Error::invalid("json", e.to_string()))?;
+    atomic_write(path, |w| {
+        w.write_all(&bytes)?;
+        w.write_all(b"\n")
+    })
+}
+
+fn write_manifest(
+    dir: &Path,
+    model: &serde_json::Value,
+    cases: Vec<CaseEntry>,
+) -> Result<Manifest> {
+    let m = Manifest {
+        format: FORMAT.into(),
+        version: VERSION,
+        model: model.clone(),
+        cases,
+    };
+    write_json(&dir.join("manifest.json"), &m)?;
+    Ok(m)
+}
+
+/// Runs the pipeline for `opts` with any solver: `model` is the model's JSON (recorded in the
+/// manifest; its hash keys resumption) and `solve` maps a load history to the response.
+/// [`build`] calls it with fom-sim's solver.
+///
+/// Every case is validated before anything is written. A failing case does not stop the
+/// others (their results are kept for the next run); the first failure is returned after
+/// all cases ran.
+pub fn build_with(
+    opts: &DatasetOptions,
+    model: &serde_json::Value,
+    solve: &(dyn Fn(&LoadHistory) -> Result<Response> + Sync),
+) -> Result<BuildReport> {
+    let start = Instant::now();
+    opts.cases.check_names()?;
+    for c in &opts.cases.cases {
+        c.params.validate().map_err(|e| case_error(&c.name, e))?;
+    }
+    if opts.shard.count == 0 || opts.shard.index >= opts.shard.count {
+        return Err(Error::invalid("shard", "index must be below count"));
+    }
+    let dir = &opts.out;
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let hash = model_sha256(model)?;
+
+    let mine: Vec<&CaseSpec> = opts
+        .cases
+        .cases
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| opts.shard.owns(*k))
+        .map(|(_, c)| c)
+        .collect();
+    let bar = match opts.progress {
+        Progress::Bar => indicatif::ProgressBar::new(mine.len() as u64),
+        Progress::Hidden => indicatif::ProgressBar::hidden(),
+    };
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} cases {elapsed} {msg}")
+    {
+        bar.set_style(style);
+    }
+    let work = || {
+        mine.par_iter()
+            .map(|spec| {
+                let r = match complete_entry(dir, spec, &hash, true) {
+                    Some(e) => Ok((e, false)),
+                    None => run_case(dir, spec, &hash, solve)
+                        .map(|e| (e, true))
+                        .map_err(|e| case_error(&spec.name, e)),
+                };
+                bar.set_message(spec.name.clone());
+                bar.inc(1);
+                r
+            })
+            .collect::<Vec<_>>()
+    };
+    let results = match opts.jobs {
+        Some(j) => rayon::ThreadPoolBuilder::new()
+            .num_threads(j.max(1))
+            .build()
+            .map_err(|e| Error::invalid("jobs", e.to_string()))?
+            .install(work),
+        None => work(),
+    };
+    bar.finish_and_clear();
+
+    let mut report = BuildReport {
+        computed: Vec::new(),
+        skipped: Vec::new(),
+        manifest: None,
+        seconds: 0.0,
+    };
+    let mut first_error = None;
+    for (spec, r) in mine.iter().zip(results) {
+        match r {
+            Ok((_, true)) => report.computed.push(spec.name.clone()),
+            Ok((_, false)) => report.skipped.push(spec.name.clone()),
+            Err(e) => {
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    if let Some(e) = first_error {
+        return Err(e);
+    }
+    // Our own cases were just verified; the other shards' are trusted from their case.json
+    // (hashing every shard's files on every shard would cost O(dataset) each; `merge_with`
+    // verifies them all).
+    let all: Option<Vec<CaseEntry>> = opts
+        .cases
+        .cases
+        .iter()
+        .map(|c| complete_entry(dir, c, &hash, false))
+        .collect();
+    if let Some(cases) = all {
+        report.manifest = Some(write_manifest(dir, model, cases)?);
+    }
+    report.seconds = start.elapsed().as_secs_f64();
+    Ok(report)
+}
+
+/// The merge step after sharded runs: checks that every case of the table is complete
+/// (`case.json` matching the parameters and model, files matching their hashes) and writes
+/// `manifest.json`. Computes nothing; the error lists the cases that are missing or stale.
+pub fn merge_with(opts: &DatasetOptions, model: &serde_json::Value) -> Result<Manifest> {
+    opts.cases.check_names()?;
+    let hash = model_sha256(model)?;
+    let dir = &opts.out;
+    let mut cases = Vec::new();
+    let mut missing = Vec::new();
+    for c in &opts.cases.cases {
+        match complete_entry(dir, c, &hash, true) {
+            Some(e) => cases.push(e),
+            None => missing.push(c.name.as_str()),
+        }
+    }
+    if !missing.is_empty() {
+        return Err(Error::invalid(
+            "dataset",
+            format!(
+                "{} of {} cases missing or stale in {}: {}",
+                missing.len(),
+                opts.cases.cases.len(),
+                dir.display(),
+                missing.join(", ")
+            ),
+        ));
+    }
+    write_manifest(dir, model, cases)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::displacement_columns;
+
+    /// A cheap stand-in for the FOM with the same output shape (31 nodes at 0.02 s): node i
+    /// moves as fx·i·1e-9 and fy·i·1e-9. The pipeline's behaviour does not depend on the
+    /// solver; the real solver is exercised by the integration test.
+    fn fake_solve(l: &LoadHistory) -> Result<Response> {
+        let r = l.resample(0.02)?;
+        let cols = displacement_columns(31);
+        let mut values = Vec::with_capacity(r.len() * 62);
+        for j in 0..r.len() {
+            for i in 1..=31 {
+                values.push(r.fx[j] * i as f64 * 1e-9);
+            }
+            for i in 1..=31 {
+                values.push(r.fy[j] * i as f64 * 1e-9);
+            }
+        }
+        Ok(Response {
+            time: r.time,
+            columns: cols,
+            values,
+        })
+    }
+
+    fn small_table(n: usize) -> CaseTable {
+        let mut t = loads::presets();
+        t.cases.truncate(n);
+        for c in &mut t.cases {
+            c.params.duration = 20.0;
+        }
+        t
+    }
+
+    fn opts(dir: &Path, cases: CaseTable, shard: Shard, jobs: usize) -> DatasetOptions {
+        DatasetOptions {
+            cases,
+            out: dir.to_path_buf(),
+            jobs: Some(jobs),
+            shard,
+            progress: Progress::Hidden,
+        }
+    }
+
+    fn model() -> serde_json::Value {
+        serde_json::json!({"nodes": 31, "fake": true})
+    }
+
+    /// Every file under `dir` with its bytes, by relative path.
+    fn tree(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+        let mut out = std::collections::BTreeMap::new();
+        let mut stack = vec![dir.to_path_buf()];
+        while let Some(d) = stack.pop() {
+            for e in std::fs::read_dir(&d).unwrap() {
+                let p = e.unwrap().path();
+                if p.is_dir() {
+                    stack.push(p);
+                } else {
+                    let rel = p.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
+                    out.insert(rel, std::fs::read(&p).unwrap());
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn manifest_has_the_agreed_layout() {
+        let dir = tempfile::tempdir().unwrap();
+        let r = build_with(
+            &opts(dir.path(), small_table(2), Shard::default(), 2),
+            &model(),
+            &fake_solve,
+        )
+        .unwrap();
+        assert_eq!(r.computed.len(), 2);
+        let m = r.manifest.unwrap();
+        assert_eq!(
+            Manifest::read(&dir.path().join("manifest.json")).unwrap(),
+            m
+        );
+        m.verify(dir.path()).unwrap();
+        let v: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.path().join("manifest.json")).unwrap())
+                .unwrap();
+        assert_eq!(v["format"], "ssi-rom-dataset");
+        assert_eq!(v["version"], 1);
+        assert_eq!(v["model"]["nodes"], 31);
+        let c = &v["cases"][0];
+        assert_eq!(c["name"], "prod-05");
+        assert_eq!(c["held_out"], false);
+        assert_eq!(c["params"]["wind_speed"], 5.0);
+        assert!(c["params"]["turbulence_intensity"].as_f64().unwrap() > 0.2);
+        assert_eq!(c["loads"]["path"], "prod-05/loads.csv");
+        assert_eq!(c["loads"]["rows"], 1001);
+        assert_eq!(c["loads"]["dt"], 0.02);
+        assert_eq!(c["response"]["path"], "prod-05/response.csv");
+        assert_eq!(c["response"]["rows"], 1001);
+        assert_eq!(c["response"]["sha256"].as_str().unwrap().len(), 64);
+        let (l, resp) = m.cases[1].read(dir.path()).unwrap();
+        assert_eq!(l.len(), 1001);
+        assert_eq!(resp.nodes(), 31);
+    }
+
+    #[test]
+    fn shards_together_equal_one_run_bit_for_bit() {
+        let one = tempfile::tempdir().unwrap();
+        build_with(
+            &opts(one.path(), small_table(3), Shard::default(), 1),
+            &model(),
+            &fake_solve,
+        )
+        .unwrap();
+        // Shared filesystem: shards 0/2 and 1/2 into one folder; the last writes the manifest.
+        let shared = tempfile::tempdir().unwrap();
+        let r0 = build_with(
+            &opts(
+                shared.path(),
+                small_table(3),
+                Shard { index: 0, count: 2 },
+                2,
+            ),
+            &model(),
+            &fake_solve,
+        )
+        .unwrap();
+        assert_eq!(r0.computed, vec!["prod-05", "prod-09"]);
+        assert!(r0.manifest.is_none(), "shard 1 still missing");
+        let r1 = build_with(
+            &opts(
+                shared.path(),
+                small_table(3),
+                Shard { index: 1, count: 2 },
+                2,
+            ),
+            &model(),
+            &fake_solve,
+        )
+        .unwrap();
+        assert!(r1.manifest.is_some());
+        assert_eq!(tree(one.path()), tree(shared.path()));
+        // Separate machines: three shards in three folders, copied together, then merged.
+        let merged = tempfile::tempdir().unwrap();
+        for i in 0..3 {
+            let d = tempfile::tempdir().unwrap();
+            build_with(
+                &opts(d.path(), small_table(3), Shard { index: i, count: 3 }, 1),
+                &model(),
+                &fake_solve,
+            )
+            .unwrap();
+            for (rel, bytes) in tree(d.path()) {
+                let p = merged.path().join(rel);
+                std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+                std::fs::write(p, bytes).unwrap();
+            }
+        }
+        merge_with(
+            &opts(merged.path(), small_table(3), Shard::default(), 1),
+            &model(),
+        )
+        .unwrap();
+        assert_eq!(tree(one.path()), tree(merged.path()));
+    }
+
+    #[test]
+    fn resume_skips_complete_cases_and_redoes_damaged_ones() {
+        let dir = tempfile::tempdir().unwrap();
+        let o = opts(dir.path(), small_table(3), Shard::default(), 2);
+        build_with(&o, &model(), &fake_solve).unwrap();
+        let before = tree(dir.path());
+        let r = build_with(&o, &model(), &fake_solve).unwrap();
+        assert!(r.computed.is_empty());
+        assert_eq!(r.skipped.len(), 3);
+        // Damage one file, delete another case's marker: exactly those two are recomputed.
+        std::fs::write(dir.path().join("prod-07/response.csv"), "time,x1\n0,0\n").unwrap();
+        std::fs::remove_file(dir.path().join("prod-09/case.json")).unwrap();
+        let r = build_with(&o, &model(), &fake_solve).unwrap();
+        assert_eq!(r.computed, vec!["prod-07", "prod-09"]);
+        assert_eq!(tree(dir.path()), before);
+        // A changed model or changed parameters invalidate the cases.
+        let r = build_with(&o, &serde_json::json!({"nodes": 30}), &fake_solve).unwrap();
+        assert_eq!(r.computed.len(), 3);
+        let mut t = small_table(3);
+        t.cases[0].params.seed = 99;
+        let r = build_with(
+            &opts(dir.path(), t, Shard::default(), 2),
+            &serde_json::json!({"nodes": 30}),
+            &fake_solve,
+        )
+        .unwrap();
+        assert_eq!(r.computed, vec!["prod-05"]);
+    }
+
+    #[test]
+    fn bad_input_writes_nothing() {
+        let root = tempfile::tempdir().unwrap();
+        let dir = root.path().join("ds");
+        let mut t = small_table(2);
+        t.cases[1].params.wave_height = -1.0;
+        let e = build_with(&opts(&dir, t, Shard::default(), 1), &model(), &fake_solve).unwrap_err();
+        assert!(
+            e.to_string().contains("prod-07") && e.to_string().contains("wave_height"),
+            "{e}"
+        );
+        assert!(!dir.exists());
+        let mut t = small_table(2);
+        t.cases[0].params.dt = 30.0;
+        assert!(build_with(&opts(&dir, t, Shard::default(), 1), &model(), &fake_solve).is_err());
+        assert!(!dir.exists());
+        // A missing shard makes the merge fail with the names.
+        let e = merge_with(&opts(&dir, small_table(2), Shard::default(), 1), &model()).unwrap_err();
+        assert!(e.to_string().contains("prod-05, prod-07"), "{e}");
+        assert!("3/3".parse::<Shard>().is_err());
+        assert!("a/3".parse::<Shard>().is_err());
+        assert_eq!(
+            "2/3".parse::<Shard>().unwrap(),
+            Shard { index: 2, count: 3 }
+        );
+    }
+
+    #[test]
+    fn a_failing_case_keeps_the_others() {
+        // prod-05 and prod-09 blow along +x with aligned waves, so their fy is exactly zero;
+        // prod-07 (wind at 30°) has fy ≠ 0 and is made to fail.
+        let dir = tempfile::tempdir().unwrap();
+        let fail = |l: &LoadHistory| {
+            if l.fy.iter().any(|v| v.abs() > 1.0) {
+                Err(Error::NoConvergence("did not converge at t = 3 s".into()))
+            } else {
+                fake_solve(l)
+            }
+        };
+        let o = opts(dir.path(), small_table(3), Shard::default(), 2);
+        let e = build_with(&o, &model(), &fail).unwrap_err().to_string();
+        assert!(e.contains("case `prod-07`") && e.contains("t = 3 s"), "{e}");
+        assert!(dir.path().join("prod-05/case.json").exists());
+        assert!(dir.path().join("prod-09/case.json").exists());
+        assert!(!dir.path().join("prod-07/case.json").exists());
+        assert!(!dir.path().join("manifest.json").exists());
+        // The next run computes only the missing case.
+        let r = build_with(&o, &model(), &fake_solve).unwrap();
+        assert_eq!(r.computed, vec!["prod-07"]);
+        assert!(r.manifest.is_some());
+    }
+}
