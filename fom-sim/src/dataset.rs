@@ -19,7 +19,7 @@
 //!   every case of the table is complete (checked from the `case.json` files), so on a shared
 //!   filesystem the last shard to finish writes it; the content does not depend on which one
 //!   does. On separate machines, copy the case folders together and run the merge step
-//!   ([`merge_with`], `fom-sim dataset --merge`), which verifies every file's hash and writes
+//!   ([`merge`], `fom-sim dataset --merge`), which verifies every file's hash and writes
 //!   the manifest. Either way the result is bit for bit that of one unsharded run.
 
 use std::io::{Read, Write};
@@ -33,6 +33,7 @@ use sha2::{Digest, Sha256};
 use crate::error::{Error, Result};
 use crate::io::{atomic_write, LoadHistory, Response};
 use crate::loads::{self, CaseParams, CaseSpec, CaseTable};
+use crate::model::Model;
 
 /// The `format` string of a manifest.
 pub const FORMAT: &str = "ssi-rom-dataset";
@@ -198,6 +199,8 @@ pub enum Progress {
 pub struct DatasetOptions {
     /// The cases (default: the twelve presets).
     pub cases: CaseTable,
+    /// The FOM (default: the study's monopile).
+    pub model: Model,
     /// The dataset folder.
     pub out: PathBuf,
     /// Worker threads; `None` = one per core (rayon's default).
@@ -209,10 +212,19 @@ pub struct DatasetOptions {
 }
 
 impl DatasetOptions {
-    /// The presets into `out`, all cores, unsharded, with a progress bar.
+    /// The presets and the default model into `out`, all cores, unsharded, with a progress
+    /// bar.
+    ///
+    /// ```no_run
+    /// let report = fom_sim::dataset::build(&fom_sim::DatasetOptions::new("data"))?;
+    /// let manifest = report.manifest.expect("unsharded runs write the manifest");
+    /// assert_eq!(manifest.held_out().count(), 1);
+    /// # Ok::<(), fom_sim::Error>(())
+    /// ```
     pub fn new(out: impl Into<PathBuf>) -> Self {
         DatasetOptions {
             cases: loads::presets(),
+            model: Model::default(),
             out: out.into(),
             jobs: None,
             shard: Shard::default(),
@@ -254,9 +266,11 @@ fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
-fn model_sha256(model: &serde_json::Value) -> Result<String> {
-    let bytes = serde_json::to_vec(model).map_err(|e| Error::invalid("model", e.to_string()))?;
-    Ok(hex(&Sha256::digest(&bytes)))
+/// The model as JSON and the SHA-256 of that JSON (which keys resumption).
+fn model_json(model: &Model) -> Result<(serde_json::Value, String)> {
+    let v = serde_json::to_value(model).map_err(|e| Error::invalid("model", e.to_string()))?;
+    let bytes = serde_json::to_vec(&v).map_err(|e| Error::invalid("model", e.to_string()))?;
+    Ok((v, hex(&Sha256::digest(&bytes))))
 }
 
 fn case_error(name: &str, e: Error) -> Error {
@@ -359,16 +373,25 @@ fn write_manifest(
     Ok(m)
 }
 
-/// Runs the pipeline for `opts` with any solver: `model` is the model's JSON (recorded in the
-/// manifest; its hash keys resumption) and `solve` maps a load history to the response.
-/// [`build`] calls it with fom-sim's solver.
+/// Runs the pipeline for `opts` with fom-sim's solver, [`simulate`](crate::simulate()).
+///
+/// Every case is validated before anything is written. A failing case does not stop the
+/// others (their results are kept for the next run); the first failure is returned after
+/// all cases ran.
+pub fn build(opts: &DatasetOptions) -> Result<BuildReport> {
+    opts.model.validate()?;
+    let model = &opts.model;
+    build_with(opts, &|l| crate::simulate::simulate(model, l))
+}
+
+/// [`build`] with another solver in place of the FOM (`solve` maps a load history to the
+/// response; the manifest still records `opts.model`). For tests and for alternative solvers.
 ///
 /// Every case is validated before anything is written. A failing case does not stop the
 /// others (their results are kept for the next run); the first failure is returned after
 /// all cases ran.
 pub fn build_with(
     opts: &DatasetOptions,
-    model: &serde_json::Value,
     solve: &(dyn Fn(&LoadHistory) -> Result<Response> + Sync),
 ) -> Result<BuildReport> {
     let start = Instant::now();
@@ -381,7 +404,8 @@ pub fn build_with(
     }
     let dir = &opts.out;
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let hash = model_sha256(model)?;
+    let (model, hash) = model_json(&opts.model)?;
+    let model = &model;
 
     let mine: Vec<&CaseSpec> = opts
         .cases
@@ -445,7 +469,7 @@ pub fn build_with(
         return Err(e);
     }
     // Our own cases were just verified; the other shards' are trusted from their case.json
-    // (hashing every shard's files on every shard would cost O(dataset) each; `merge_with`
+    // (hashing every shard's files on every shard would cost O(dataset) each; `merge`
     // verifies them all).
     let all: Option<Vec<CaseEntry>> = opts
         .cases
@@ -463,9 +487,10 @@ pub fn build_with(
 /// The merge step after sharded runs: checks that every case of the table is complete
 /// (`case.json` matching the parameters and model, files matching their hashes) and writes
 /// `manifest.json`. Computes nothing; the error lists the cases that are missing or stale.
-pub fn merge_with(opts: &DatasetOptions, model: &serde_json::Value) -> Result<Manifest> {
+pub fn merge(opts: &DatasetOptions) -> Result<Manifest> {
     opts.cases.check_names()?;
-    let hash = model_sha256(model)?;
+    let (model, hash) = model_json(&opts.model)?;
+    let model = &model;
     let dir = &opts.out;
     let mut cases = Vec::new();
     let mut missing = Vec::new();
@@ -529,15 +554,12 @@ mod tests {
     fn opts(dir: &Path, cases: CaseTable, shard: Shard, jobs: usize) -> DatasetOptions {
         DatasetOptions {
             cases,
+            model: Model::default(),
             out: dir.to_path_buf(),
             jobs: Some(jobs),
             shard,
             progress: Progress::Hidden,
         }
-    }
-
-    fn model() -> serde_json::Value {
-        serde_json::json!({"nodes": 31, "fake": true})
     }
 
     /// Every file under `dir` with its bytes, by relative path.
@@ -563,7 +585,6 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let r = build_with(
             &opts(dir.path(), small_table(2), Shard::default(), 2),
-            &model(),
             &fake_solve,
         )
         .unwrap();
@@ -579,7 +600,7 @@ mod tests {
                 .unwrap();
         assert_eq!(v["format"], "ssi-rom-dataset");
         assert_eq!(v["version"], 1);
-        assert_eq!(v["model"]["nodes"], 31);
+        assert_eq!(v["model"], serde_json::to_value(Model::default()).unwrap());
         let c = &v["cases"][0];
         assert_eq!(c["name"], "prod-05");
         assert_eq!(c["held_out"], false);
@@ -601,7 +622,6 @@ mod tests {
         let one = tempfile::tempdir().unwrap();
         build_with(
             &opts(one.path(), small_table(3), Shard::default(), 1),
-            &model(),
             &fake_solve,
         )
         .unwrap();
@@ -614,7 +634,6 @@ mod tests {
                 Shard { index: 0, count: 2 },
                 2,
             ),
-            &model(),
             &fake_solve,
         )
         .unwrap();
@@ -627,7 +646,6 @@ mod tests {
                 Shard { index: 1, count: 2 },
                 2,
             ),
-            &model(),
             &fake_solve,
         )
         .unwrap();
@@ -639,7 +657,6 @@ mod tests {
             let d = tempfile::tempdir().unwrap();
             build_with(
                 &opts(d.path(), small_table(3), Shard { index: i, count: 3 }, 1),
-                &model(),
                 &fake_solve,
             )
             .unwrap();
@@ -649,11 +666,7 @@ mod tests {
                 std::fs::write(p, bytes).unwrap();
             }
         }
-        merge_with(
-            &opts(merged.path(), small_table(3), Shard::default(), 1),
-            &model(),
-        )
-        .unwrap();
+        merge(&opts(merged.path(), small_table(3), Shard::default(), 1)).unwrap();
         assert_eq!(tree(one.path()), tree(merged.path()));
     }
 
@@ -661,28 +674,24 @@ mod tests {
     fn resume_skips_complete_cases_and_redoes_damaged_ones() {
         let dir = tempfile::tempdir().unwrap();
         let o = opts(dir.path(), small_table(3), Shard::default(), 2);
-        build_with(&o, &model(), &fake_solve).unwrap();
+        build_with(&o, &fake_solve).unwrap();
         let before = tree(dir.path());
-        let r = build_with(&o, &model(), &fake_solve).unwrap();
+        let r = build_with(&o, &fake_solve).unwrap();
         assert!(r.computed.is_empty());
         assert_eq!(r.skipped.len(), 3);
         // Damage one file, delete another case's marker: exactly those two are recomputed.
         std::fs::write(dir.path().join("prod-07/response.csv"), "time,x1\n0,0\n").unwrap();
         std::fs::remove_file(dir.path().join("prod-09/case.json")).unwrap();
-        let r = build_with(&o, &model(), &fake_solve).unwrap();
+        let r = build_with(&o, &fake_solve).unwrap();
         assert_eq!(r.computed, vec!["prod-07", "prod-09"]);
         assert_eq!(tree(dir.path()), before);
         // A changed model or changed parameters invalidate the cases.
-        let r = build_with(&o, &serde_json::json!({"nodes": 30}), &fake_solve).unwrap();
+        let mut o2 = o.clone();
+        o2.model.solver.dt *= 0.5;
+        let r = build_with(&o2, &fake_solve).unwrap();
         assert_eq!(r.computed.len(), 3);
-        let mut t = small_table(3);
-        t.cases[0].params.seed = 99;
-        let r = build_with(
-            &opts(dir.path(), t, Shard::default(), 2),
-            &serde_json::json!({"nodes": 30}),
-            &fake_solve,
-        )
-        .unwrap();
+        o2.cases.cases[0].params.seed = 99;
+        let r = build_with(&o2, &fake_solve).unwrap();
         assert_eq!(r.computed, vec!["prod-05"]);
     }
 
@@ -692,7 +701,7 @@ mod tests {
         let dir = root.path().join("ds");
         let mut t = small_table(2);
         t.cases[1].params.wave_height = -1.0;
-        let e = build_with(&opts(&dir, t, Shard::default(), 1), &model(), &fake_solve).unwrap_err();
+        let e = build_with(&opts(&dir, t, Shard::default(), 1), &fake_solve).unwrap_err();
         assert!(
             e.to_string().contains("prod-07") && e.to_string().contains("wave_height"),
             "{e}"
@@ -700,10 +709,10 @@ mod tests {
         assert!(!dir.exists());
         let mut t = small_table(2);
         t.cases[0].params.dt = 30.0;
-        assert!(build_with(&opts(&dir, t, Shard::default(), 1), &model(), &fake_solve).is_err());
+        assert!(build_with(&opts(&dir, t, Shard::default(), 1), &fake_solve).is_err());
         assert!(!dir.exists());
         // A missing shard makes the merge fail with the names.
-        let e = merge_with(&opts(&dir, small_table(2), Shard::default(), 1), &model()).unwrap_err();
+        let e = merge(&opts(&dir, small_table(2), Shard::default(), 1)).unwrap_err();
         assert!(e.to_string().contains("prod-05, prod-07"), "{e}");
         assert!("3/3".parse::<Shard>().is_err());
         assert!("a/3".parse::<Shard>().is_err());
@@ -726,14 +735,14 @@ mod tests {
             }
         };
         let o = opts(dir.path(), small_table(3), Shard::default(), 2);
-        let e = build_with(&o, &model(), &fail).unwrap_err().to_string();
+        let e = build_with(&o, &fail).unwrap_err().to_string();
         assert!(e.contains("case `prod-07`") && e.contains("t = 3 s"), "{e}");
         assert!(dir.path().join("prod-05/case.json").exists());
         assert!(dir.path().join("prod-09/case.json").exists());
         assert!(!dir.path().join("prod-07/case.json").exists());
         assert!(!dir.path().join("manifest.json").exists());
         // The next run computes only the missing case.
-        let r = build_with(&o, &model(), &fake_solve).unwrap();
+        let r = build_with(&o, &fake_solve).unwrap();
         assert_eq!(r.computed, vec!["prod-07"]);
         assert!(r.manifest.is_some());
     }

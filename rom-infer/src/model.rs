@@ -1,0 +1,554 @@
+//! The runtime: an immutable [`Model`] borrowed from a model file, a small mutable [`State`], and
+//! the autoregressive step of docs/rom-math.md.
+
+use crate::activation::{sigmoid, tanh};
+use crate::error::Error;
+use crate::format::{parse, Dims, Parsed, Precision};
+
+/// A loaded, validated ROM whose weights stay in the byte string it was loaded from.
+///
+/// `Model` is a handful of slices into the file (about 200 bytes on a 32-bit target): put the
+/// file in flash with `include_bytes!` and the weights never touch RAM. It is immutable; all that
+/// changes from step to step lives in [`State`], so one model can drive several states.
+///
+/// # Generics
+/// - `FORCING`: forcing channels, the physical input of a step (study: 4, fx, fy in N and mx, my
+///   in N·m at the mudline).
+/// - `LATENT`: latent variables of the autoencoder bottleneck, fed back into the LSTM (study: 4).
+/// - `HIDDEN`: LSTM cells (study: 45); the gate matrices have `4 · HIDDEN` rows in blocks
+///   i, f, g, o.
+/// - `DEC_HIDDEN`: width of the decoder's tanh hidden layer (study: 62).
+/// - `OUTPUT`: output DOFs, the physical displacements a step returns, in metres
+///   (study: 62, x1..x31 then y1..y31).
+///
+/// [`Model::from_bytes`] rejects a file whose dimensions differ from these.
+#[derive(Debug, Clone, Copy)]
+pub struct Model<
+    'a,
+    const FORCING: usize,
+    const LATENT: usize,
+    const HIDDEN: usize,
+    const DEC_HIDDEN: usize,
+    const OUTPUT: usize,
+> {
+    p: Parsed<'a>,
+}
+
+/// The study's architecture (docs/rom-math.md): 4 forcing channels, 4 latent, 45 LSTM cells,
+/// decoder 4 → 62 (tanh) → 62 (linear) DOFs.
+pub type StudyModel<'a> = Model<'a, 4, 4, 45, 62, 62>;
+
+/// The state that goes with [`StudyModel`].
+pub type StudyState = State<4, 45, 62>;
+
+/// Everything that changes from step to step: LSTM hidden and cell state, the fed-back latent,
+/// and the last output. For the study: 4·4 + 2·45·4 + 4·4 + 62·4 = 640 bytes.
+///
+/// Make one with [`Model::new_state`] (or [`State::zeroed`] for a `static`, followed by
+/// [`Model::reset`]).
+///
+/// # Generics
+/// - `LATENT`, `HIDDEN`, `OUTPUT`: as in [`Model`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct State<const LATENT: usize, const HIDDEN: usize, const OUTPUT: usize> {
+    h: [f32; HIDDEN],
+    c: [f32; HIDDEN],
+    /// Normalised latent fed into the next step, `ẑ_prev`.
+    z_fed: [f32; LATENT],
+    /// Latent of the last step in bottleneck units, clamped to [−1, 1] (`z_k`).
+    z: [f32; LATENT],
+    /// Physical output of the last step, metres.
+    x: [f32; OUTPUT],
+}
+
+impl<const LATENT: usize, const HIDDEN: usize, const OUTPUT: usize> State<LATENT, HIDDEN, OUTPUT> {
+    /// All zeros, for `static` placement. Not a valid start state: call [`Model::reset`] before
+    /// the first [`Model::step`] (it sets the fed-back latent from the model's `z_init`).
+    pub const fn zeroed() -> Self {
+        State {
+            h: [0.0; HIDDEN],
+            c: [0.0; HIDDEN],
+            z_fed: [0.0; LATENT],
+            z: [0.0; LATENT],
+            x: [0.0; OUTPUT],
+        }
+    }
+
+    /// Latent `z_k` of the last step in bottleneck units (the encoder's tanh range, clamped to
+    /// [−1, 1]); after a reset, `z_init`.
+    pub fn latent(&self) -> &[f32; LATENT] {
+        &self.z
+    }
+
+    /// The normalised latent `ẑ_prev = (z_k − latent_offset) / latent_scale` that the next step
+    /// feeds into the LSTM.
+    pub fn fed_back_latent(&self) -> &[f32; LATENT] {
+        &self.z_fed
+    }
+
+    /// Physical output of the last step (metres, DOF order of the model file); zeros after a reset.
+    pub fn output(&self) -> &[f32; OUTPUT] {
+        &self.x
+    }
+
+    /// LSTM hidden state `h`.
+    pub fn hidden(&self) -> &[f32; HIDDEN] {
+        &self.h
+    }
+
+    /// LSTM cell state `c`.
+    pub fn cell(&self) -> &[f32; HIDDEN] {
+        &self.c
+    }
+}
+
+impl<
+        'a,
+        const FORCING: usize,
+        const LATENT: usize,
+        const HIDDEN: usize,
+        const DEC_HIDDEN: usize,
+        const OUTPUT: usize,
+    > Model<'a, FORCING, LATENT, HIDDEN, DEC_HIDDEN, OUTPUT>
+{
+    const NONZERO: () = assert!(
+        FORCING > 0 && LATENT > 0 && HIDDEN > 0 && DEC_HIDDEN > 0 && OUTPUT > 0,
+        "every Model dimension must be at least 1"
+    );
+
+    /// Validates a model file and borrows its weights.
+    ///
+    /// Checks magic, format version, CRC-32, the postcard body, dimensions against the compiled
+    /// sizes, decoder activations, DOF names, every array length, that every value is finite,
+    /// that all scales (and `dt_s`) are > 0 and that `z_init` lies in [−1, 1]. Any byte string
+    /// that fails gives an [`Error`]; none panics.
+    ///
+    /// ```
+    /// # #[cfg(feature = "std")] {
+    /// use rom_infer::{encode, Dims, ModelSpec, Precision, StudyModel};
+    /// let bytes = encode(&ModelSpec::random(7, Dims::STUDY), Precision::Int8)?;
+    /// let model = StudyModel::from_bytes(&bytes)?;
+    /// assert_eq!(model.precision(), Precision::Int8);
+    /// assert_eq!(model.dof_name(31), Some("y1"));
+    /// // A flipped bit anywhere is caught (here: by the CRC).
+    /// let mut bad = bytes.clone();
+    /// bad[100] ^= 0x10;
+    /// assert!(StudyModel::from_bytes(&bad).is_err());
+    /// # }
+    /// # Ok::<(), rom_infer::Error>(())
+    /// ```
+    pub fn from_bytes(bytes: &'a [u8]) -> Result<Self, Error> {
+        let () = Self::NONZERO;
+        let expected = Dims {
+            forcing: dim(FORCING),
+            latent: dim(LATENT),
+            hidden: dim(HIDDEN),
+            dec_hidden: dim(DEC_HIDDEN),
+            output: dim(OUTPUT),
+        };
+        Ok(Model {
+            p: parse(bytes, Some(expected))?,
+        })
+    }
+
+    /// Weight precision of the file.
+    pub fn precision(&self) -> Precision {
+        self.p.precision
+    }
+
+    /// Layer sizes stored in the file (equal to the compiled generics).
+    pub fn dims(&self) -> Dims {
+        self.p.dims
+    }
+
+    /// Sample period the model was trained for, seconds: call [`Model::step`] at this rate.
+    pub fn dt_s(&self) -> f32 {
+        self.p.dt_s
+    }
+
+    /// Name of output DOF `index` (study: `x1`..`x31`, `y1`..`y31`), `None` past the end.
+    pub fn dof_name(&self, index: usize) -> Option<&'a str> {
+        self.p.dof_names.split('\n').nth(index)
+    }
+
+    /// All DOF names in output order.
+    pub fn dof_names(&self) -> impl Iterator<Item = &'a str> {
+        self.p.dof_names.split('\n')
+    }
+
+    /// A state reset to rest (see [`Model::reset`]).
+    pub fn new_state(&self) -> State<LATENT, HIDDEN, OUTPUT> {
+        let mut s = State::zeroed();
+        self.reset(&mut s);
+        s
+    }
+
+    /// Puts `state` at rest: `h = c = 0`, latent `z_init`, fed-back latent
+    /// `(z_init − latent_offset) / latent_scale`, output zeros.
+    pub fn reset(&self, state: &mut State<LATENT, HIDDEN, OUTPUT>) {
+        state.h = [0.0; HIDDEN];
+        state.c = [0.0; HIDDEN];
+        state.x = [0.0; OUTPUT];
+        copy(&mut state.z, self.p.z_init);
+        self.feed_back(state);
+    }
+
+    /// `ẑ_prev ← (z − latent_offset) / latent_scale`.
+    #[inline(always)]
+    fn feed_back(&self, state: &mut State<LATENT, HIDDEN, OUTPUT>) {
+        let lat = self.p.latent_offset.iter().zip(self.p.latent_scale);
+        for ((zf, &z), (&off, &scale)) in state.z_fed.iter_mut().zip(&state.z).zip(lat) {
+            *zf = (z - off) / scale;
+        }
+    }
+
+    /// One sample: physical forcing in, physical displacements out (docs/rom-math.md, "One step").
+    ///
+    /// `forcing` is in SI units in the model's channel order (study: fx, fy in N, mx, my in N·m).
+    /// Returns the `OUTPUT` displacements in metres, also kept in `state` ([`State::output`]);
+    /// the latent is available as [`State::latent`]. The step is autoregressive: the LSTM sees
+    /// this forcing and the latent the previous step predicted, clamped to the encoder's tanh
+    /// range [−1, 1] so a drifting free run stays on the decoder's domain.
+    ///
+    /// This returns a reference into `state` rather than taking an output argument, so a control
+    /// loop keeps a single object per ROM instance. Non-finite forcing makes the state non-finite
+    /// until the next [`Model::reset`].
+    ///
+    /// ```
+    /// # #[cfg(feature = "std")] {
+    /// use rom_infer::{encode, Dims, ModelSpec, Precision, StudyModel};
+    /// let bytes = encode(&ModelSpec::random(1, Dims::STUDY), Precision::F32)?;
+    /// let model = StudyModel::from_bytes(&bytes)?;
+    /// let mut state = model.new_state();
+    /// let x = model.step(&mut state, &[2.0e6, -1.0e6, 3.0e7, 5.0e7]);
+    /// assert!(x.iter().all(|v| v.is_finite()));
+    /// assert!(state.latent().iter().all(|z| (-1.0..=1.0).contains(z)));
+    /// # }
+    /// # Ok::<(), rom_infer::Error>(())
+    /// ```
+    pub fn step<'s>(
+        &self,
+        state: &'s mut State<LATENT, HIDDEN, OUTPUT>,
+        forcing: &[f32; FORCING],
+    ) -> &'s [f32; OUTPUT] {
+        let p = &self.p;
+
+        // 1. Scaled forcing s; the fed-back latent is state.z_fed.
+        let mut s = [0.0f32; FORCING];
+        let fscale = p.forcing_offset.iter().zip(p.forcing_scale);
+        for ((sv, &u), (&off, &scale)) in s.iter_mut().zip(forcing).zip(fscale) {
+            *sv = (u - off) / scale;
+        }
+
+        // 2. Gate pre-activations a = b + w_ih[:, ..FORCING]·s + w_ih[:, FORCING..]·ẑ_prev + w_hh·h,
+        //    summed in that order, rows in blocks i, f, g, o.
+        let mut gates = [[0.0f32; HIDDEN]; 4];
+        let a = gates.as_flattened_mut();
+        copy(a, p.b);
+        p.w_ih.mul_acc(a, FORCING + LATENT, 0, &s);
+        p.w_ih.mul_acc(a, FORCING + LATENT, FORCING, &state.z_fed);
+        p.w_hh.mul_acc(a, HIDDEN, 0, &state.h);
+
+        // 3. Cell update, elementwise.
+        let [ai, af, ag, ao] = &gates;
+        let cells = state.c.iter_mut().zip(state.h.iter_mut());
+        for ((c, h), (((&i, &f), &g), &o)) in cells.zip(ai.iter().zip(af).zip(ag).zip(ao)) {
+            let i = sigmoid(i);
+            let f = sigmoid(f);
+            let g = tanh(g);
+            let o = sigmoid(o);
+            *c = f * *c + i * g;
+            *h = o * tanh(*c);
+        }
+
+        // 4. Linear head ẑ_k = b_head + w_head·h.
+        let mut z_hat = [0.0f32; LATENT];
+        copy(&mut z_hat, p.b_head);
+        p.w_head.mul_acc(&mut z_hat, HIDDEN, 0, &state.h);
+
+        // 5. Bottleneck range, then feed back the clamped value.
+        let lat = p.latent_offset.iter().zip(p.latent_scale);
+        for ((z, zh), (&off, &scale)) in state.z.iter_mut().zip(z_hat).zip(lat) {
+            // `clamp` keeps NaN as NaN (a poisoned state stays visibly poisoned).
+            *z = (zh * scale + off).clamp(-1.0, 1.0);
+        }
+        self.feed_back(state);
+
+        // 6. Decoder d = tanh(b_dec1 + w_dec1·z), x̂ = b_dec2 + w_dec2·d.
+        let mut d = [0.0f32; DEC_HIDDEN];
+        copy(&mut d, p.b_dec1);
+        p.w_dec1.mul_acc(&mut d, LATENT, 0, &state.z);
+        for v in d.iter_mut() {
+            *v = tanh(*v);
+        }
+        copy(&mut state.x, p.b_dec2);
+        p.w_dec2.mul_acc(&mut state.x, DEC_HIDDEN, 0, &d);
+
+        // 7. Physical output x = x̂ · output_scale + output_offset.
+        let oscale = p.output_scale.iter().zip(p.output_offset);
+        for (x, (&scale, &off)) in state.x.iter_mut().zip(oscale) {
+            *x = *x * scale + off;
+        }
+        &state.x
+    }
+}
+
+/// Dimensions above u32 cannot come from a file; saturating keeps the comparison honest.
+const fn dim(n: usize) -> u32 {
+    if n > u32::MAX as usize {
+        u32::MAX
+    } else {
+        n as u32
+    }
+}
+
+#[inline(always)]
+fn copy(out: &mut [f32], v: &[f32]) {
+    for (o, x) in out.iter_mut().zip(v) {
+        *o = *x;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{encode, random_forcing, ModelSpec};
+
+    /// Second, straightforward implementation of docs/rom-math.md in f64 with plain indexing,
+    /// sharing nothing with the runtime but the `ModelSpec` it reads.
+    struct Reference {
+        m: ModelSpec,
+        h: Vec<f64>,
+        c: Vec<f64>,
+        z_prev: Vec<f64>,
+        z: Vec<f64>,
+    }
+
+    // Index loops on purpose: the reference should read like the formulas, not like the runtime.
+    #[allow(clippy::needless_range_loop, clippy::manual_memcpy)]
+    impl Reference {
+        fn new(m: &ModelSpec) -> Self {
+            let l = m.dims.latent as usize;
+            let h = m.dims.hidden as usize;
+            let z_prev = (0..l)
+                .map(|j| {
+                    (f64::from(m.z_init[j]) - f64::from(m.latent_offset[j]))
+                        / f64::from(m.latent_scale[j])
+                })
+                .collect();
+            Reference {
+                m: m.clone(),
+                h: vec![0.0; h],
+                c: vec![0.0; h],
+                z_prev,
+                z: m.z_init.iter().map(|&v| f64::from(v)).collect(),
+            }
+        }
+
+        fn step(&mut self, u: &[f32]) -> Vec<f64> {
+            let m = &self.m;
+            let g = |v: &[f32], i: usize| f64::from(v[i]);
+            let (nf, nl, nh, nd, no) = (
+                m.dims.forcing as usize,
+                m.dims.latent as usize,
+                m.dims.hidden as usize,
+                m.dims.dec_hidden as usize,
+                m.dims.output as usize,
+            );
+            let mut v = vec![0.0; nf + nl];
+            for i in 0..nf {
+                v[i] = (f64::from(u[i]) - g(&m.forcing_offset, i)) / g(&m.forcing_scale, i);
+            }
+            for j in 0..nl {
+                v[nf + j] = self.z_prev[j];
+            }
+            let mut a = vec![0.0; 4 * nh];
+            for r in 0..4 * nh {
+                let mut s = g(&m.b, r);
+                for k in 0..nf + nl {
+                    s += g(&m.w_ih, r * (nf + nl) + k) * v[k];
+                }
+                for k in 0..nh {
+                    s += g(&m.w_hh, r * nh + k) * self.h[k];
+                }
+                a[r] = s;
+            }
+            let sig = |x: f64| 1.0 / (1.0 + (-x).exp());
+            for j in 0..nh {
+                let i = sig(a[j]);
+                let f = sig(a[nh + j]);
+                let gg = a[2 * nh + j].tanh();
+                let o = sig(a[3 * nh + j]);
+                self.c[j] = f * self.c[j] + i * gg;
+                self.h[j] = o * self.c[j].tanh();
+            }
+            for l in 0..nl {
+                let mut s = g(&m.b_head, l);
+                for k in 0..nh {
+                    s += g(&m.w_head, l * nh + k) * self.h[k];
+                }
+                let z = (s * g(&m.latent_scale, l) + g(&m.latent_offset, l)).clamp(-1.0, 1.0);
+                self.z[l] = z;
+                self.z_prev[l] = (z - g(&m.latent_offset, l)) / g(&m.latent_scale, l);
+            }
+            let mut d = vec![0.0; nd];
+            for r in 0..nd {
+                let mut s = g(&m.b_dec1, r);
+                for k in 0..nl {
+                    s += g(&m.w_dec1, r * nl + k) * self.z[k];
+                }
+                d[r] = s.tanh();
+            }
+            (0..no)
+                .map(|r| {
+                    let mut s = g(&m.b_dec2, r);
+                    for k in 0..nd {
+                        s += g(&m.w_dec2, r * nd + k) * d[k];
+                    }
+                    s * g(&m.output_scale, r) + g(&m.output_offset, r)
+                })
+                .collect()
+        }
+    }
+
+    /// Largest |runtime − reference| / output_scale over all DOFs and steps, and the same for
+    /// the latent.
+    fn compare(spec: &ModelSpec, precision: Precision, seed: u64, steps: usize) -> (f64, f64) {
+        let file = encode(spec, precision).unwrap();
+        let model = StudyModel::from_bytes(&file).unwrap();
+        let reference_spec = match precision {
+            Precision::F32 => spec.clone(),
+            Precision::Int8 => spec.quantised(),
+        };
+        let mut reference = Reference::new(&reference_spec);
+        let mut state = model.new_state();
+        let u = random_forcing(seed, spec, steps);
+        let (mut worst_x, mut worst_z) = (0.0f64, 0.0f64);
+        for uk in u.chunks_exact(4) {
+            let forcing: [f32; 4] = uk.try_into().unwrap();
+            let x = *model.step(&mut state, &forcing);
+            let xr = reference.step(uk);
+            for ((a, b), s) in x.iter().zip(&xr).zip(&spec.output_scale) {
+                worst_x = worst_x.max((f64::from(*a) - b).abs() / f64::from(*s));
+            }
+            for (a, b) in state.latent().iter().zip(&reference.z) {
+                worst_z = worst_z.max((f64::from(*a) - b).abs());
+            }
+        }
+        (worst_x, worst_z)
+    }
+
+    // Tolerance for runtime (f32) vs reference (f64) on the same weights, in normalised output
+    // units (and latent units): one step's rounding is at most ~ (terms per dot product ≈ 50) ·
+    // 2⁻²⁴ ≈ 3e-6; the forget gate (|f| < 1) makes the recurrence contracting, so errors do not
+    // accumulate beyond that order. Measured worst case over 2000 steps and 4 seeds: 3e-7.
+    // Any arithmetic slip (gate order, a missed clamp or scaling) gives errors of order 0.1–1.
+    const F32_VS_F64_TOL: f64 = 5e-6;
+
+    #[test]
+    fn f32_step_matches_f64_reference() {
+        for seed in 0..4 {
+            let spec = ModelSpec::random(seed, Dims::STUDY);
+            let (x, z) = compare(&spec, Precision::F32, 100 + seed, 2000);
+            assert!(x < F32_VS_F64_TOL, "seed {seed}: output error {x:e}");
+            assert!(z < F32_VS_F64_TOL, "seed {seed}: latent error {z:e}");
+        }
+    }
+
+    #[test]
+    fn int8_step_matches_f64_reference_on_dequantised_weights() {
+        for seed in 0..4 {
+            let spec = ModelSpec::random(seed, Dims::STUDY);
+            let (x, z) = compare(&spec, Precision::Int8, 200 + seed, 2000);
+            assert!(x < F32_VS_F64_TOL, "seed {seed}: output error {x:e}");
+            assert!(z < F32_VS_F64_TOL, "seed {seed}: latent error {z:e}");
+        }
+    }
+
+    #[test]
+    fn clamp_pins_a_saturated_latent_to_the_tanh_range() {
+        // A head bias of ±50 normalised units drives z = ẑ·scale + offset far outside (−1, 1):
+        // the runtime must return exactly ±1 and feed back (±1 − offset)/scale, as the reference
+        // (which clamps in f64) does.
+        let mut spec = ModelSpec::random(11, Dims::STUDY);
+        spec.b_head = vec![50.0, -50.0, 50.0, -50.0];
+        let file = encode(&spec, Precision::F32).unwrap();
+        let model = StudyModel::from_bytes(&file).unwrap();
+        let mut state = model.new_state();
+        for uk in random_forcing(3, &spec, 50).chunks_exact(4) {
+            model.step(&mut state, uk.try_into().unwrap());
+            assert_eq!(state.latent(), &[1.0, -1.0, 1.0, -1.0]);
+            for j in 0..4 {
+                let expected = (state.latent()[j] - spec.latent_offset[j]) / spec.latent_scale[j];
+                assert_eq!(state.fed_back_latent()[j], expected);
+            }
+        }
+        let (x, z) = compare(&spec, Precision::F32, 3, 500);
+        assert!(x < F32_VS_F64_TOL && z < F32_VS_F64_TOL, "{x:e} {z:e}");
+    }
+
+    #[test]
+    fn reset_restores_the_rest_state_and_replays_identically() {
+        let spec = ModelSpec::random(2, Dims::STUDY);
+        let file = encode(&spec, Precision::Int8).unwrap();
+        let model = StudyModel::from_bytes(&file).unwrap();
+        let fresh = model.new_state();
+        assert_eq!(fresh.latent().as_slice(), spec.z_init.as_slice());
+        let u = random_forcing(8, &spec, 300);
+        let run = |state: &mut StudyState| -> Vec<[f32; 62]> {
+            u.chunks_exact(4)
+                .map(|uk| *model.step(state, uk.try_into().unwrap()))
+                .collect()
+        };
+        let mut state = model.new_state();
+        let first = run(&mut state);
+        assert_ne!(state, fresh);
+        model.reset(&mut state);
+        assert_eq!(state, fresh);
+        let second = run(&mut state);
+        // Bit-identical replay: same inputs, same state, deterministic arithmetic.
+        assert!(first
+            .iter()
+            .flatten()
+            .zip(second.iter().flatten())
+            .all(|(a, b)| a.to_bits() == b.to_bits()));
+    }
+
+    #[test]
+    fn a_file_of_other_dimensions_is_rejected_with_the_dimension() {
+        let dims = Dims {
+            hidden: 20,
+            ..Dims::STUDY
+        };
+        let file = encode(&ModelSpec::random(1, dims), Precision::F32).unwrap();
+        assert_eq!(
+            StudyModel::from_bytes(&file).unwrap_err(),
+            Error::DimensionMismatch {
+                field: "hidden",
+                expected: 45,
+                found: 20
+            }
+        );
+        assert!(Model::<4, 4, 20, 62, 62>::from_bytes(&file).is_ok());
+    }
+
+    #[test]
+    fn study_state_is_640_bytes() {
+        assert_eq!(core::mem::size_of::<StudyState>(), 640);
+    }
+
+    #[test]
+    fn accessors_report_the_file() {
+        let spec = ModelSpec::random(4, Dims::STUDY);
+        let file = encode(&spec, Precision::F32).unwrap();
+        let model = StudyModel::from_bytes(&file).unwrap();
+        assert_eq!(model.dims(), Dims::STUDY);
+        assert_eq!(model.dt_s(), spec.dt_s);
+        assert_eq!(model.dof_name(0), Some("x1"));
+        assert_eq!(model.dof_name(61), Some("y31"));
+        assert_eq!(model.dof_name(62), None);
+        assert!(model
+            .dof_names()
+            .eq(spec.dof_names.iter().map(String::as_str)));
+    }
+}
