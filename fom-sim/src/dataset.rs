@@ -581,6 +581,18 @@ mod tests {
     }
 
     #[test]
+    fn every_preset_survives_the_json_round_trip_exactly() {
+        // Resume compares the parameters read back from case.json with the requested ones;
+        // that needs exact float round trips (serde_json's float_roundtrip).
+        for c in loads::presets().cases {
+            let p = c.params.resolved();
+            let back: CaseParams =
+                serde_json::from_slice(&serde_json::to_vec(&p).unwrap()).unwrap();
+            assert_eq!(back, p, "{}", c.name);
+        }
+    }
+
+    #[test]
     fn manifest_has_the_agreed_layout() {
         let dir = tempfile::tempdir().unwrap();
         let r = build_with(

@@ -34,19 +34,19 @@ pub struct Args {
     #[arg(long, value_parser = ["production", "idle"])]
     mode: Option<String>,
     /// Hub-height 10-min mean wind speed (m/s).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     wind_speed: Option<f64>,
     /// Turbulence intensity σ/V (default IEC NTM class B).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     turbulence_intensity: Option<f64>,
     /// Significant wave height Hs (m).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     wave_height: Option<f64>,
     /// Peak period Tp (s).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     wave_period: Option<f64>,
     /// JONSWAP γ (default from the DNV Tp/√Hs rule).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     wave_gamma: Option<f64>,
     /// Direction the wind blows towards (deg from +x towards +y).
     #[arg(long, allow_negative_numbers = true)]
@@ -55,16 +55,16 @@ pub struct Args {
     #[arg(long, allow_negative_numbers = true)]
     misalignment: Option<f64>,
     /// Record length (s).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     duration: Option<f64>,
     /// Sample interval (s).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     dt: Option<f64>,
     /// Seed of the random phases.
     #[arg(long)]
     seed: Option<u64>,
     /// Cosine ramp length (s); 0 = loads in full from t = 0.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     ramp: Option<f64>,
 }
 

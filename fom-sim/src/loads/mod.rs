@@ -648,19 +648,31 @@ mod tests {
 
     #[test]
     fn near_rated_mean_mudline_moment_is_150_to_250_mn_m() {
-        // Issue 3: of order 150–250 MN·m near rated. Second computation: the quasi-steady
-        // thrust at the mean speed times the lever arm, ½ρA C_T(V) V² (h + d), within 10 %
-        // (turbulence raises the mean of C_T(u) u²; waves and the tower mode average out).
+        // Issue 3: of order 150–250 MN·m near rated.
         let p = CaseParams::default();
+        let parts = generate_parts(&p).unwrap();
         let h = generate(&p).unwrap();
-        let (my, _) = mean_std(&h.my[..h.len() - 1]);
+        let n = p.period_samples();
+        let (my, _) = mean_std(&h.my[..n]);
         assert!((150e6..250e6).contains(&my), "mean my = {my}");
+        // Closed form: the quasi-steady thrust at the mean speed times the lever arm,
+        // ½ρA C_T(V) V² (h + d). The thrust curve peaks at rated, so turbulence lowers the
+        // mean of C_T(u) u² (Jensen); allow 15 %.
         let t = &p.turbine;
-        let qs = 0.5 * 1.225 * t.area() * t.ct(11.0) * 121.0 * (t.hub_height + 30.0);
-        assert!((my / qs - 1.0).abs() < 0.1, "{my} vs quasi-steady {qs}");
-        // Wind along +x: mx carries only side-side loads (waves aligned, so ≈ 0).
-        let (mx, _) = mean_std(&h.mx);
-        assert!(mx.abs() < 1e-3 * my);
+        let lever = t.hub_height + p.site.water_depth;
+        let qs = 0.5 * 1.225 * t.area() * t.ct(11.0) * 121.0 * lever;
+        assert!(my < qs && my > 0.85 * qs, "{my} vs quasi-steady {qs}");
+        // Second computation: the mean of the generated rotor force times the lever arm plus
+        // the tower drag; waves and the tower-mode inertia average out over the period. The
+        // tower drag is below 2 % of the total, the bound.
+        let (rf, _) = mean_std(&parts.rotor_force);
+        assert!(
+            (my / (rf * lever) - 1.0).abs() < 0.02,
+            "{my} vs {}",
+            rf * lever
+        );
+        // Wind along +x and aligned waves: no side-side load at all.
+        assert!(h.mx.iter().all(|&v| v == 0.0));
     }
 
     #[test]
