@@ -9,7 +9,7 @@
 //! DIR/NAME/case.json         the case's manifest entry plus the SHA-256 of the model JSON
 //! ```
 //!
-//! - **Atomic**: every file goes through [`atomic_write`](crate::atomic_write); `case.json` is
+//! - **Atomic**: every file goes through [`atomic_write`]; `case.json` is
 //!   written last and marks a case complete, so an interrupted run leaves whole files only.
 //! - **Resumable**: a case is skipped when its `case.json` names the same parameters and
 //!   model and both files still have the recorded SHA-256.

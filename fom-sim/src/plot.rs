@@ -75,7 +75,9 @@ pub fn plot_loads(
                 let mut chart = ChartBuilder::on(area);
                 chart.margin(6);
                 if text {
-                    chart.x_label_area_size(22).y_label_area_size(48);
+                    chart
+                        .x_label_area_size(if c == 3 { 36 } else { 20 })
+                        .y_label_area_size(70);
                 }
                 let mut chart = chart
                     .build_cartesian_2d(0.0..t1, (lo - pad)..(hi + pad))
@@ -86,6 +88,13 @@ pub fn plot_loads(
                         .configure_mesh()
                         .y_desc(format!("{name} ({unit})"))
                         .x_desc(if c == 3 { "t (s)" } else { "" })
+                        .x_label_formatter(&|v| format!("{v:.0}"))
+                        .y_label_formatter(&|v| match v.abs() {
+                            a if a >= 10.0 => format!("{v:.0}"),
+                            a if a >= 1.0 => format!("{v:.1}"),
+                            _ => format!("{v:.3}"),
+                        })
+                        .y_labels(6)
                         .label_style(("sans-serif", 13))
                         .light_line_style(WHITE)
                         .draw()

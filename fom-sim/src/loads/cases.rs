@@ -87,7 +87,17 @@ const ROWS: [Row; 12] = [
     ),
     ("idle-15", I, 15.0, None, 3.0, 8.0, 90.0, 60.0, false),
     ("idle-30", I, 30.0, None, 7.0, 11.5, 30.0, 30.0, false),
-    ("storm-50y", I, 50.0, Some(0.11), 9.5, 14.0, 0.0, 0.0, false),
+    (
+        "storm-50y",
+        I,
+        50.0,
+        Some(0.11),
+        9.5,
+        14.0,
+        30.0,
+        10.0,
+        false,
+    ),
 ];
 
 /// The twelve presets, in order; exactly one (`prod-13`, mid-range production) is held out.
