@@ -315,10 +315,11 @@ fn run_case(
     model_hash: &str,
     solve: &(dyn Fn(&LoadHistory) -> Result<Response> + Sync),
 ) -> Result<CaseEntry> {
-    let folder = dir.join(&spec.name);
-    std::fs::create_dir_all(&folder).map_err(|e| Error::io(&folder, e))?;
     let loads = loads::generate(&spec.params)?;
     let response = solve(&loads)?;
+    // The folder only once there is something to put in it.
+    let folder = dir.join(&spec.name);
+    std::fs::create_dir_all(&folder).map_err(|e| Error::io(&folder, e))?;
     let lp = folder.join("loads.csv");
     let rp = folder.join("response.csv");
     loads.write_csv(&lp)?;
@@ -751,7 +752,10 @@ mod tests {
         assert!(e.contains("case `prod-07`") && e.contains("t = 3 s"), "{e}");
         assert!(dir.path().join("prod-05/case.json").exists());
         assert!(dir.path().join("prod-09/case.json").exists());
-        assert!(!dir.path().join("prod-07/case.json").exists());
+        assert!(
+            !dir.path().join("prod-07").exists(),
+            "no folder for the failed case"
+        );
         assert!(!dir.path().join("manifest.json").exists());
         // The next run computes only the missing case.
         let r = build_with(&o, &fake_solve).unwrap();

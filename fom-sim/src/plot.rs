@@ -45,10 +45,21 @@ pub fn plot_loads(
     width: u32,
     height: u32,
 ) -> Result<bool> {
+    let text = font_available();
+    draw(path, cases, (width, height), text)?;
+    Ok(text)
+}
+
+/// Draws the plot, with text or without.
+fn draw(
+    path: &Path,
+    cases: &[(&str, &LoadHistory)],
+    (width, height): (u32, u32),
+    text: bool,
+) -> Result<()> {
     if cases.is_empty() {
         return Err(Error::invalid("plot", "no cases to plot"));
     }
-    let text = font_available();
     let err = |e: String| Error::io(path, std::io::Error::other(e));
     // plotters writes the file itself; give it a temporary name and rename, like atomic_write.
     let tmp = path.with_extension("tmp.png");
@@ -124,7 +135,7 @@ pub fn plot_loads(
         let _ = std::fs::remove_file(&tmp);
         Error::io(path, e)
     })?;
-    Ok(text)
+    Ok(())
 }
 
 #[cfg(test)]
@@ -144,5 +155,10 @@ mod tests {
         let bytes = std::fs::read(&p).unwrap();
         assert_eq!(&bytes[1..4], b"PNG");
         assert!(!dir.path().join("loads.tmp.png").exists());
+        // A machine without fonts (CI without fonts-dejavu-core) still gets the curves.
+        let q = dir.path().join("bare.png");
+        draw(&q, &[("a", &h)], (300, 300), false).unwrap();
+        assert_eq!(&std::fs::read(&q).unwrap()[1..4], b"PNG");
+        assert!(plot_loads(&q, &[], 10, 10).is_err());
     }
 }
