@@ -743,6 +743,40 @@ mod tests {
     }
 
     #[test]
+    fn steady_wind_thrust_carries_the_1p_and_3p_harmonics() {
+        // Closed form: with no turbulence the rotor turns at the scheduled speed Ω(V) and the
+        // thrust is T₀ (1 + a₁ sin(ψ + φ₁) + a₃ sin(3ψ + φ₃)). Demodulating at 1P and 3P must
+        // return a₁ T₀ and a₃ T₀; over ~80 and ~250 cycles the leakage of a non-integer number
+        // of cycles (of the other harmonic; the mean is removed first) is below 1 %, the bound.
+        let p = CaseParams {
+            turbulence_intensity: Some(0.0),
+            wave_height: 0.0,
+            ..CaseParams::default()
+        };
+        let parts = generate_parts(&p).unwrap();
+        let t = &p.turbine;
+        let t0 = 0.5 * p.site.air_density * t.area() * t.ct(11.0) * 121.0;
+        let omega = t.rotor_speed(11.0);
+        let (mean, _) = mean_std(&parts.rotor_force);
+        assert!((mean / t0 - 1.0).abs() < 1e-3);
+        for (h, a) in [(1.0, t.thrust_1p), (3.0, t.thrust_3p)] {
+            let (mut c, mut s) = (0.0, 0.0);
+            for (j, f) in parts.rotor_force.iter().map(|f| f - mean).enumerate() {
+                let ph = h * omega * j as f64 * p.dt;
+                c += f * ph.cos();
+                s += f * ph.sin();
+            }
+            let n = parts.rotor_force.len() as f64;
+            let amp = 2.0 * (c * c + s * s).sqrt() / n;
+            assert!(
+                (amp / (a * t0) - 1.0).abs() < 0.01,
+                "{h}P: {amp} vs {}",
+                a * t0
+            );
+        }
+    }
+
+    #[test]
     fn ramp_starts_from_zero() {
         let p = short(CaseParams {
             ramp: 20.0,
