@@ -10,6 +10,7 @@
 //! - [`integrator`]: Newmark / HHT-α / generalised-α stepping with cut-back;
 //! - [`simulate`](mod@simulate): the dynamic run ([`simulate()`], [`simulate_with`]);
 //! - [`pushover`]: the static, load-controlled solver;
+//! - [`synthetic`]: the seeded operational load history of the benchmark;
 //! - [`io`]: load-history and response files; [`error`]: the error type.
 //!
 //! Around the solver (issue 3):
@@ -32,6 +33,7 @@ pub mod plot;
 pub mod pushover;
 pub mod simulate;
 pub mod soil;
+pub mod synthetic;
 
 pub use dataset::{DatasetOptions, Manifest};
 pub use error::{Error, Result};

@@ -249,16 +249,26 @@ impl<
         p.w_ih.mul_acc(a, FORCING + LATENT, FORCING, &state.z_fed);
         p.w_hh.mul_acc(a, HIDDEN, 0, &state.h);
 
-        // 3. Cell update, elementwise.
-        let [ai, af, ag, ao] = &gates;
-        let cells = state.c.iter_mut().zip(state.h.iter_mut());
-        for ((c, h), (((&i, &f), &g), &o)) in cells.zip(ai.iter().zip(af).zip(ag).zip(ao)) {
-            let i = sigmoid(i);
-            let f = sigmoid(f);
-            let g = tanh(g);
-            let o = sigmoid(o);
+        // 3. Gate activations, then the cell update, elementwise (separate simple loops so the
+        //    host compiler vectorises them; the order of operations per element is the same).
+        let [ai, af, ag, ao] = &mut gates;
+        for block in [&mut *ai, &mut *af, &mut *ao] {
+            for v in block.iter_mut() {
+                *v = sigmoid(*v);
+            }
+        }
+        for v in ag.iter_mut() {
+            *v = tanh(*v);
+        }
+        for (c, ((&i, &f), &g)) in state
+            .c
+            .iter_mut()
+            .zip(ai.iter().zip(af.iter()).zip(ag.iter()))
+        {
             *c = f * *c + i * g;
-            *h = o * tanh(*c);
+        }
+        for ((h, &c), &o) in state.h.iter_mut().zip(&state.c).zip(ao.iter()) {
+            *h = o * tanh(c);
         }
 
         // 4. Linear head ẑ_k = b_head + w_head·h.
@@ -462,6 +472,38 @@ mod tests {
             let (x, z) = compare(&spec, Precision::Int8, 200 + seed, 2000);
             assert!(x < F32_VS_F64_TOL, "seed {seed}: output error {x:e}");
             assert!(z < F32_VS_F64_TOL, "seed {seed}: latent error {z:e}");
+        }
+    }
+
+    #[test]
+    fn int8_costs_a_few_percent_of_the_output_range_at_most() {
+        // int8 vs f32 file of the same random model, free run: per-row quantisation perturbs each
+        // weight by ≤ max|w_row|/254; `examples/int8_accuracy.rs` measures over 20 000 steps and
+        // 8 seeds a worst difference of 4.0 % of a DOF's range (RMS 0.45 %). A broken quantiser
+        // (wrong scale, sign, or row) gives differences of the order of the range itself.
+        for seed in 0..2 {
+            let spec = ModelSpec::random(seed, Dims::STUDY);
+            let f_file = encode(&spec, Precision::F32).unwrap();
+            let q_file = encode(&spec, Precision::Int8).unwrap();
+            let (f, q) = (
+                StudyModel::from_bytes(&f_file).unwrap(),
+                StudyModel::from_bytes(&q_file).unwrap(),
+            );
+            let (mut fs, mut qs) = (f.new_state(), q.new_state());
+            let (mut lo, mut hi, mut worst) = ([f32::MAX; 62], [f32::MIN; 62], [0.0f32; 62]);
+            for uk in random_forcing(1000 + seed, &spec, 2000).chunks_exact(4) {
+                let uk: &[f32; 4] = uk.try_into().unwrap();
+                let (xf, xq) = (*f.step(&mut fs, uk), *q.step(&mut qs, uk));
+                for i in 0..62 {
+                    lo[i] = lo[i].min(xf[i]);
+                    hi[i] = hi[i].max(xf[i]);
+                    worst[i] = worst[i].max((xf[i] - xq[i]).abs());
+                }
+            }
+            for i in 0..62 {
+                let rel = worst[i] / (hi[i] - lo[i]);
+                assert!(rel < 0.06, "seed {seed} DOF {i}: {rel}");
+            }
         }
     }
 

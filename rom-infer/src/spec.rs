@@ -594,6 +594,26 @@ mod tests {
     }
 
     #[test]
+    fn encode_decode_round_trips() {
+        // f32 is lossless; int8 comes back as the dequantised weights; both for a non-study shape
+        // (odd sizes exercise every tail path of the writer's padding).
+        let dims = Dims {
+            forcing: 3,
+            latent: 5,
+            hidden: 7,
+            dec_hidden: 9,
+            output: 11,
+        };
+        let spec = ModelSpec::random(17, dims);
+        let f = encode(&spec, Precision::F32).unwrap();
+        assert_eq!(decode(&f).unwrap(), (spec.clone(), Precision::F32));
+        let q = encode(&spec, Precision::Int8).unwrap();
+        assert_eq!(decode(&q).unwrap(), (spec.quantised(), Precision::Int8));
+        assert_eq!(spec.dof_names.first().map(String::as_str), Some("x1"));
+        assert_eq!(spec.dof_names.last().map(String::as_str), Some("y5"));
+    }
+
+    #[test]
     fn an_all_zero_row_quantises_to_zeros_with_scale_one() {
         let (q, s) = quantise(&[0.0, 0.0, 1.0, -0.5], 2);
         assert_eq!(q, vec![0, 0, 127, (-64i8) as u8]);
@@ -645,9 +665,9 @@ mod tests {
         // 180 + 4 + 62 + 62); 229 name bytes (x1..x9, y1..y9: 2 each, x10..x31, y10..y31: 3 each,
         // 61 separators); for int8 also 488 row scales (180 + 180 + 4 + 62 + 62 rows).
         // Overhead: 17 header bytes (magic 4, version 1, precision 1, dims 5, activations 2,
-        // dt 4), 4 CRC bytes, the varint lengths of the names and the 24 data strings (35 bytes
-        // for f32, 38 for int8, whose row-scale strings are non-empty), one pad-length byte per
-        // blob (24) and 0–3 pad bytes per blob.
+        // dt 4), 4 CRC bytes, the varint lengths of the names and the 21 data strings (34 bytes
+        // for f32, 37 for int8, whose row-scale strings are non-empty), one pad-length byte per
+        // blob (21) and 0–3 pad bytes per blob.
         let spec = ModelSpec::random(0, Dims::STUDY);
         let f = encode(&spec, Precision::F32).unwrap().len();
         let q = encode(&spec, Precision::Int8).unwrap().len();

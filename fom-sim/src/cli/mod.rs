@@ -1,6 +1,7 @@
 //! The subcommands. To add one: a file with an `Args` struct and a `run(args)` function, a
 //! variant in [`Command`] and a line in [`run`].
 
+mod bench;
 mod cases;
 mod dataset;
 mod loads;
@@ -27,6 +28,8 @@ enum Command {
     Simulate(simulate::Args),
     /// Static, load-controlled pushover: pile-head load–displacement curve as CSV.
     Pushover(pushover::Args),
+    /// Time the benchmark case: the model under the synthetic operational loads.
+    Bench(bench::Args),
     /// Synthetic mudline loads for one case, or convert OpenFAST/CSV output to a loads CSV.
     Loads(Box<loads::Args>),
     /// List the load-case presets (or a cases.toml) with their parameters.
@@ -43,6 +46,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Model(a) => model::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Pushover(a) => pushover::run(a),
+        Command::Bench(a) => bench::run(a),
         Command::Loads(a) => loads::run(*a),
         Command::Cases(a) => cases::run(a),
         Command::Dataset(a) => dataset::run(a),
