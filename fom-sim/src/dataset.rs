@@ -359,6 +359,10 @@ fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
     })
 }
 
+/// Writes `manifest.json`. Several shards may do this at the same moment on a shared
+/// filesystem, and all pods of a Kubernetes job can have the same PID (1), so the temporary
+/// file is named by host, PID and time rather than by PID alone (as `atomic_write` does);
+/// every writer renames a complete file with the same bytes over the target.
 fn write_manifest(
     dir: &Path,
     model: &serde_json::Value,
@@ -370,7 +374,40 @@ fn write_manifest(
         model: model.clone(),
         cases,
     };
-    write_json(&dir.join("manifest.json"), &m)?;
+    let mut bytes =
+        serde_json::to_vec_pretty(&m).map_err(|e| Error::invalid("json", e.to_string()))?;
+    bytes.push(b'\n');
+    let path = dir.join("manifest.json");
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .or_else(|_| std::env::var("HOSTNAME"))
+        .unwrap_or_default();
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or(0);
+    static SEQ: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let seq = SEQ.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tag: String = format!("{}-{}-{nanos}-{seq}", host.trim(), std::process::id())
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let tmp = dir.join(format!(".manifest.json.{tag}"));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(&bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, &path)
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(Error::io(&path, e));
+    }
     Ok(m)
 }
 
@@ -681,6 +718,27 @@ mod tests {
         }
         merge(&opts(merged.path(), small_table(3), Shard::default(), 1)).unwrap();
         assert_eq!(tree(one.path()), tree(merged.path()));
+    }
+
+    #[test]
+    fn concurrent_manifest_writers_do_not_clash() {
+        // Shards finishing together all write the same manifest; each must succeed and leave
+        // one complete file and no temporary files.
+        let dir = tempfile::tempdir().unwrap();
+        let r = build_with(
+            &opts(dir.path(), small_table(2), Shard::default(), 1),
+            &fake_solve,
+        )
+        .unwrap();
+        let m = r.manifest.unwrap();
+        let (model, _) = model_json(&Model::default()).unwrap();
+        let before = tree(dir.path());
+        std::thread::scope(|s| {
+            for _ in 0..8 {
+                s.spawn(|| write_manifest(dir.path(), &model, m.cases.clone()).unwrap());
+            }
+        });
+        assert_eq!(tree(dir.path()), before);
     }
 
     #[test]

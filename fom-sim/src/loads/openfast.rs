@@ -122,13 +122,29 @@ fn split_row(line: &str) -> Vec<&str> {
 pub fn read_openfast(path: &Path, import: &OpenFastImport) -> Result<LoadHistory> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let lines: Vec<&str> = text.lines().collect();
-    let header = lines
+    // The channel-name row starts with the time channel and is followed by a unit row of
+    // the same width (a description line may also start with "Time").
+    let is_units = |l: &str, width: usize| {
+        let u = split_row(l);
+        u.len() == width && u.iter().all(|t| t.starts_with('(') && t.ends_with(')'))
+    };
+    let starts_with_time = |l: &&str| {
+        split_row(l)
+            .first()
+            .is_some_and(|t| t.eq_ignore_ascii_case(&import.time))
+    };
+    let candidates: Vec<usize> = (0..lines.len())
+        .filter(|&i| starts_with_time(&lines[i]))
+        .collect();
+    let header = candidates
         .iter()
-        .position(|l| {
-            split_row(l)
-                .first()
-                .is_some_and(|t| t.eq_ignore_ascii_case(&import.time))
+        .copied()
+        .find(|&i| {
+            lines
+                .get(i + 1)
+                .is_some_and(|u| is_units(u, split_row(lines[i]).len()))
         })
+        .or(candidates.first().copied())
         .ok_or_else(|| {
             Error::parse(
                 path,
@@ -294,6 +310,7 @@ Predictions were generated on 13-Dec-2026 at 10:00:00 using OpenFAST, compiled a
 linked with NWTC Subroutine Library
 
 Description from the FAST input file: 8 MW monopile, DLC 1.2
+Time series of the mudline reactions follow
 
 Time\tWind1VelX\tReactFXss\tReactFYss\tReactFZss\tReactMXss\tReactMYss\tReactMZss
 (s)\t(m/s)\t(kN)\t(kN)\t(kN)\t(kN-m)\t(kN-m)\t(kN-m)
@@ -365,7 +382,7 @@ Time   -ReactFXss  -ReactFYss  -ReactMXss  -ReactMYss  TwrBsFxt TwrBsFyt TwrBsMx
             .unwrap_err()
             .to_string();
         assert!(
-            e.contains("m.out:6") && e.contains("missing channel `ReactMYss`"),
+            e.contains("m.out:7") && e.contains("missing channel `ReactMYss`"),
             "{e}"
         );
         let p = write(
@@ -381,7 +398,7 @@ Time   -ReactFXss  -ReactFYss  -ReactMXss  -ReactMYss  TwrBsFxt TwrBsFyt TwrBsMx
         let e = read_openfast(&p, &OpenFastImport::default())
             .unwrap_err()
             .to_string();
-        assert!(e.contains("n.out:9") && e.contains("not a number"), "{e}");
+        assert!(e.contains("n.out:10") && e.contains("not a number"), "{e}");
         let p = write(&dir, "x.out", "just text\n1 2 3\n");
         let e = read_openfast(&p, &OpenFastImport::default())
             .unwrap_err()
