@@ -12,21 +12,32 @@
 //! - [`pushover`]: the static, load-controlled solver;
 //! - [`synthetic`]: the seeded operational load history of the benchmark;
 //! - [`io`]: load-history and response files; [`error`]: the error type.
+//!
+//! Around the solver (issue 3):
+//! - [`loads`]: synthetic mudline load cases (wind, waves, turbine), the twelve presets,
+//!   OpenFAST import and [`read_any`];
+//! - [`dataset`]: the training-data pipeline (case folders, manifest, resume, shards);
+//! - [`plot`]: PNG plots of load histories.
 
 pub mod assembly;
 pub mod band;
 pub mod beam;
+pub mod dataset;
 pub mod error;
 pub mod integrator;
 pub mod io;
+pub mod loads;
 pub mod model;
 pub mod newton;
+pub mod plot;
 pub mod pushover;
 pub mod simulate;
 pub mod soil;
 pub mod synthetic;
 
+pub use dataset::{DatasetOptions, Manifest};
 pub use error::{Error, Result};
 pub use io::{atomic_write, displacement_columns, LoadHistory, Response};
+pub use loads::{read_any, CaseParams, CaseSpec, CaseTable};
 pub use model::Model;
 pub use simulate::{simulate, simulate_with, Options, Outputs, Stats};

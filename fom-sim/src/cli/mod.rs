@@ -2,7 +2,11 @@
 //! variant in [`Command`] and a line in [`run`].
 
 mod bench;
+mod cases;
+mod dataset;
+mod loads;
 mod model;
+mod plot_loads;
 mod pushover;
 mod simulate;
 
@@ -26,6 +30,14 @@ enum Command {
     Pushover(pushover::Args),
     /// Time the benchmark case: the model under the synthetic operational loads.
     Bench(bench::Args),
+    /// Synthetic mudline loads for one case, or convert OpenFAST/CSV output to a loads CSV.
+    Loads(Box<loads::Args>),
+    /// List the load-case presets (or a cases.toml) with their parameters.
+    Cases(cases::Args),
+    /// Loads and FOM responses for a table of cases: case folders plus manifest.json.
+    Dataset(dataset::Args),
+    /// Plot load histories of presets or files into a PNG.
+    PlotLoads(plot_loads::Args),
 }
 
 /// Runs the chosen subcommand.
@@ -35,6 +47,10 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Simulate(a) => simulate::run(a),
         Command::Pushover(a) => pushover::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Loads(a) => loads::run(*a),
+        Command::Cases(a) => cases::run(a),
+        Command::Dataset(a) => dataset::run(a),
+        Command::PlotLoads(a) => plot_loads::run(a),
     }
 }
 

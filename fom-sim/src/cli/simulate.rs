@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Context;
-use fom_sim::{simulate_with, LoadHistory, Options, Outputs};
+use fom_sim::{simulate_with, Options, Outputs};
 
 /// Arguments of `fom-sim simulate`.
 #[derive(Debug, clap::Args)]
@@ -13,7 +13,8 @@ pub struct Args {
     /// Model file (TOML); the default model if omitted.
     #[arg(long)]
     model: Option<PathBuf>,
-    /// Mudline loads: CSV with header time,fx,fy,mx,my (s, N, N, N·m, N·m).
+    /// Mudline loads: CSV with header time,fx,fy,mx,my (s, N, N, N·m, N·m), or OpenFAST text
+    /// output (.out, channels ReactFXss…ReactMYss; see fom-sim/LOADS.md).
     #[arg(long)]
     loads: PathBuf,
     /// Response file: CSV (time,x1..xN,y1..yN), or .npy when the name ends in .npy.
@@ -33,7 +34,7 @@ pub struct Args {
 /// Runs the simulation and writes the response atomically.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let model = super::load_model(args.model.as_deref())?;
-    let loads = LoadHistory::read_csv(&args.loads)?;
+    let loads = fom_sim::read_any(&args.loads)?;
     let options = Options {
         outputs: Outputs {
             rotations: args.rotations,
