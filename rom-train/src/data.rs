@@ -4,6 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
+use fom_sim::dataset::{FileEntry, FORMAT, VERSION};
 use fom_sim::{LoadHistory, Response};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -184,16 +185,16 @@ impl Dataset {
         Ok(())
     }
 
-    /// Reads a dataset directory written by fom-sim's dataset builder (`manifest.json`),
-    /// verifying each file's SHA-256 and row count.
+    /// Reads a dataset directory written by fom-sim's dataset builder (`manifest.json`, see
+    /// [`Manifest`]), verifying each file's SHA-256, row count and time step.
     pub fn read_dir(dir: &Path) -> Result<Self, Error> {
         let path = dir.join("manifest.json");
         let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
         let manifest: Manifest = serde_json::from_str(&text)
             .map_err(|e| Error::Data(format!("{}: {e}", path.display())))?;
-        if manifest.format != "ssi-rom-dataset" || manifest.version != 1 {
+        if manifest.format != FORMAT || manifest.version != VERSION {
             return Err(Error::Data(format!(
-                "{}: format `{}` version {}, expected `ssi-rom-dataset` version 1",
+                "{}: format `{}` version {}, expected `{FORMAT}` version {VERSION}",
                 path.display(),
                 manifest.format,
                 manifest.version
@@ -204,16 +205,26 @@ impl Dataset {
         }
         let (mut train, mut test) = (Vec::new(), Vec::new());
         for c in &manifest.cases {
-            let loads = c.loads.check(dir, &c.name)?;
-            let response = c.response.check(dir, &c.name)?;
+            let loads = check_file(&c.loads, dir, &c.name)?;
+            let response = check_file(&c.response, dir, &c.name)?;
             let case = Case::read(&c.name, &loads, &response)?;
-            if case.steps() != c.loads.rows {
-                return Err(Error::Data(format!(
-                    "case `{}`: manifest says {} rows, files have {}",
-                    c.name,
-                    c.loads.rows,
-                    case.steps()
-                )));
+            for (what, f) in [("loads", &c.loads), ("response", &c.response)] {
+                if case.steps() != f.rows {
+                    return Err(Error::Data(format!(
+                        "case `{}`: manifest says {} {what} rows, files have {}",
+                        c.name,
+                        f.rows,
+                        case.steps()
+                    )));
+                }
+                // fom-sim records the response's dt as t[1] − t[0] of the printed times, so
+                // it agrees with the grid to print precision, not bit for bit.
+                if (f.dt - case.dt).abs() > 1e-6 * case.dt {
+                    return Err(Error::Data(format!(
+                        "case `{}`: manifest says {what} dt {} s, files have {} s",
+                        c.name, f.dt, case.dt
+                    )));
+                }
             }
             if c.held_out {
                 test.push(case);
@@ -227,58 +238,54 @@ impl Dataset {
     }
 }
 
-/// `manifest.json` of a dataset directory (fom-sim's dataset builder).
-#[derive(Clone, Debug, Serialize, Deserialize)]
+/// `manifest.json` of a dataset directory: fom-sim's [`fom_sim::Manifest`] schema, with the
+/// two fields a dataset not made by fom-sim's FOM cannot fill (`model`, a case's `params`)
+/// optional. Unknown fields are errors, as in fom-sim, so the two readers accept the same
+/// files (tested against `fom_sim::dataset::build`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Manifest {
-    /// Always `ssi-rom-dataset`.
+    /// Always [`fom_sim::dataset::FORMAT`].
     pub format: String,
-    /// Schema version (1).
+    /// Always [`fom_sim::dataset::VERSION`].
     pub version: u32,
-    /// The cases.
+    /// The FOM model the responses were computed with, as JSON (absent for synthetic data).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<serde_json::Value>,
+    /// The cases, in table order.
     pub cases: Vec<ManifestCase>,
 }
 
-/// One case of a [`Manifest`].
-#[derive(Clone, Debug, Serialize, Deserialize)]
+/// One case of a [`Manifest`] (fom-sim's [`fom_sim::dataset::CaseEntry`], `params` optional).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ManifestCase {
-    /// Case name.
+    /// Case name (its folder).
     pub name: String,
-    /// True for the test case.
+    /// True for the test case(s).
     pub held_out: bool,
+    /// The load-case parameters (absent for synthetic data).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub params: Option<fom_sim::CaseParams>,
     /// Loads file.
-    pub loads: ManifestFile,
+    pub loads: FileEntry,
     /// Response file.
-    pub response: ManifestFile,
+    pub response: FileEntry,
 }
 
-/// A file entry of a [`ManifestCase`].
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct ManifestFile {
-    /// Path relative to the dataset directory.
-    pub path: String,
-    /// Hex SHA-256 of the file.
-    pub sha256: String,
-    /// Number of data rows.
-    pub rows: usize,
-    /// Time step (s).
-    pub dt: f64,
-}
-
-impl ManifestFile {
-    fn check(&self, dir: &Path, case: &str) -> Result<PathBuf, Error> {
-        let path = dir.join(&self.path);
-        let bytes = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
-        let digest = Sha256::digest(&bytes);
-        let hex: String = digest.iter().map(|b| format!("{b:02x}")).collect();
-        if !hex.eq_ignore_ascii_case(&self.sha256) {
-            return Err(Error::Data(format!(
-                "case `{case}`: {} has SHA-256 {hex}, manifest says {}",
-                path.display(),
-                self.sha256
-            )));
-        }
-        Ok(path)
+/// Verifies a file's SHA-256 against its entry; returns its path.
+fn check_file(f: &FileEntry, dir: &Path, case: &str) -> Result<PathBuf, Error> {
+    let path = dir.join(&f.path);
+    let bytes = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
+    let hex = sha256_hex(&bytes);
+    if !hex.eq_ignore_ascii_case(&f.sha256) {
+        return Err(Error::Data(format!(
+            "case `{case}`: {} has SHA-256 {hex}, manifest says {}",
+            path.display(),
+            f.sha256
+        )));
     }
+    Ok(path)
 }
 
 fn sha256_hex(bytes: &[u8]) -> String {
@@ -305,9 +312,9 @@ impl Dataset {
             c.load_history().write_csv(&lp)?;
             let rp = sub.join("response.csv");
             to_response(&c.response, &c.dof_names, c.dt).write_csv(&rp)?;
-            let file = |p: &Path, rel: String| -> Result<ManifestFile, Error> {
+            let file = |p: &Path, rel: String| -> Result<FileEntry, Error> {
                 let bytes = std::fs::read(p).map_err(|e| Error::io(p, e))?;
-                Ok(ManifestFile {
+                Ok(FileEntry {
                     path: rel,
                     sha256: sha256_hex(&bytes),
                     rows: c.steps(),
@@ -317,13 +324,15 @@ impl Dataset {
             cases.push(ManifestCase {
                 name: c.name.clone(),
                 held_out,
+                params: None,
                 loads: file(&lp, format!("{}/loads.csv", c.name))?,
                 response: file(&rp, format!("{}/response.csv", c.name))?,
             });
         }
         let m = Manifest {
-            format: "ssi-rom-dataset".into(),
-            version: 1,
+            format: FORMAT.into(),
+            version: VERSION,
+            model: None,
             cases,
         };
         let text = serde_json::to_string_pretty(&m).map_err(|e| Error::Data(e.to_string()))?;

@@ -5,7 +5,6 @@ use std::path::Path;
 
 use rom_infer::{Dims, ModelSpec, Precision, StudyModel};
 
-use crate::data::FORCING;
 use crate::tensor::Tensor;
 use crate::{Error, Rom};
 
@@ -21,7 +20,7 @@ fn infer_err(e: rom_infer::Error) -> Error {
 pub fn spec(rom: &Rom) -> ModelSpec {
     let l = &rom.lstm;
     let dims = Dims {
-        forcing: FORCING as u32,
+        forcing: l.forcing() as u32,
         latent: l.latent() as u32,
         hidden: l.hidden() as u32,
         dec_hidden: rom.autoencoder.dec1.n_out() as u32,
@@ -95,4 +94,51 @@ pub fn spec_dt(bytes: &[u8]) -> Result<f32, Error> {
 /// The precision of a model file.
 pub fn precision_of(bytes: &[u8]) -> Result<Precision, Error> {
     rom_infer::decode(bytes).map(|(_, p)| p).map_err(infer_err)
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+    use crate::autoencoder::Autoencoder;
+    use crate::scaling::Scaling;
+    use crate::sequence::LatentLstm;
+
+    /// A random model of the given sizes (every scaling of the right length).
+    fn rom(forcing: usize, latent: usize, hidden: usize, dofs: usize) -> Rom {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let scaling = |n: usize| Scaling {
+            offset: (0..n).map(|i| 0.1 * i as f64).collect(),
+            scale: (0..n).map(|i| 1.0 + i as f64).collect(),
+        };
+        Rom {
+            format: crate::rom::HOST_FORMAT.into(),
+            dt_s: 0.02,
+            dof_names: fom_sim::displacement_columns(dofs / 2),
+            forcing: scaling(forcing),
+            output: scaling(dofs),
+            autoencoder: Autoencoder::new(dofs, 6, latent, &mut rng),
+            lstm: LatentLstm::new(forcing, scaling(latent), hidden, &mut rng),
+            z_init: vec![0.0; latent],
+        }
+    }
+
+    #[test]
+    fn the_file_records_the_models_own_sizes() {
+        // A forcing width other than fom-sim's 4 channels: the header must say 2, as the
+        // weights (w_ih has 4·hidden × (2 + latent) entries) and the forcing scaling do.
+        for forcing in [2, 4] {
+            let r = rom(forcing, 3, 5, 8);
+            let (back, _) = rom_infer::decode(&encode(&r, Precision::F32).unwrap()).unwrap();
+            let d = back.dims;
+            assert_eq!(
+                (d.forcing, d.latent, d.hidden, d.dec_hidden, d.output),
+                (forcing as u32, 3, 5, 6, 8)
+            );
+            assert_eq!(back.forcing_scale.len(), forcing);
+            assert_eq!(back.w_ih.len(), 4 * 5 * (forcing + 3));
+        }
+    }
 }

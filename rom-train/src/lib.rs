@@ -13,8 +13,8 @@
 //!
 //! Building blocks: [`tensor`] (column-major f64 storage viewed by faer), [`layers`] (dense,
 //! LSTM cell; forward/backward pairs), [`math`] (fast exp/tanh/σ), [`optim`] (Adam),
-//! [`scaling`], [`config`] (TOML), [`cpu`] (on-CPU timing), [`synthetic`] (a modal test
-//! system) and [`fom`] (a dataset built with fom-sim).
+//! [`scaling`], [`config`] (TOML), [`cpu`] (on-CPU timing) and [`synthetic`] (a modal test
+//! system). FOM datasets come from `fom_sim::dataset` ([`pipeline::build_fom`]).
 //!
 //! ```
 //! use rom_train::synthetic::{dataset, SyntheticSpec};
@@ -42,7 +42,6 @@ pub mod data;
 pub mod error;
 pub mod eval;
 pub mod export;
-pub mod fom;
 pub mod layers;
 pub mod math;
 pub mod metrics;

@@ -42,10 +42,14 @@ enum Command {
         /// Output directory (report, model files, checkpoints; an interrupted run resumes).
         #[arg(long)]
         out: PathBuf,
-        /// Existing dataset directory (fom-sim layout with manifest.json). Default: build
-        /// the 12-case dataset with fom-sim into OUT/dataset (reused when present).
+        /// Existing dataset directory (fom-sim layout with manifest.json), read as it is.
+        /// Default: build fom-sim's 12 preset cases (default model) into OUT/dataset; cases
+        /// already complete there are reused, an interrupted build resumes.
         #[arg(long, conflicts_with = "synthetic")]
         data: Option<PathBuf>,
+        /// Threads for building the FOM dataset (default: one per core).
+        #[arg(long, conflicts_with_all = ["data", "synthetic"])]
+        jobs: Option<usize>,
         /// Use the synthetic modal system instead of FOM data (development, CI).
         #[arg(long)]
         synthetic: bool,
@@ -141,6 +145,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Pipeline {
             out,
             data,
+            jobs,
             synthetic,
             synthetic_duration,
             config: cfg_path,
@@ -153,7 +158,15 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     duration_s: synthetic_duration,
                     ..SyntheticSpec::default()
                 }),
-                (None, false) => Source::Fom(out.join("dataset")),
+                (None, false) => Source::Fom(Box::new(fom_sim::DatasetOptions {
+                    jobs,
+                    progress: if cli.quiet {
+                        fom_sim::dataset::Progress::Hidden
+                    } else {
+                        fom_sim::dataset::Progress::Bar
+                    },
+                    ..fom_sim::DatasetOptions::new(out.join("dataset"))
+                })),
             };
             let (ds, desc, fom_seconds) =
                 pipeline::load(&source, cfg.seed).context("building or loading the dataset")?;

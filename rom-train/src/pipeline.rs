@@ -540,43 +540,65 @@ pub fn headline(m: &Metrics) -> String {
 /// Where the pipeline's data come from.
 #[derive(Clone, Debug)]
 pub enum Source {
-    /// Build the 12-case dataset with fom-sim into this directory (or reuse it if its
-    /// `manifest.json` exists).
-    Fom(PathBuf),
-    /// An existing dataset directory (fom-sim's `manifest.json` layout).
+    /// Build (or resume, or reuse: fom-sim skips every case whose files are complete) a
+    /// dataset with [`fom_sim::dataset::build`]; the pipeline's default is
+    /// [`fom_sim::DatasetOptions::new`]`(OUT/dataset)`: the twelve presets, 500 s each, the
+    /// default model, `prod-13` held out.
+    Fom(Box<fom_sim::DatasetOptions>),
+    /// An existing dataset directory (fom-sim's `manifest.json` layout), read as it is.
     Dir(PathBuf),
     /// The crate's synthetic modal system (development and CI; not the monopile).
     Synthetic(crate::synthetic::SyntheticSpec),
 }
 
-/// Loads the dataset for `source`; returns it, a description and, when this call ran the
-/// FOM, its wall time for the held-out case.
+/// Builds the dataset of `opts` with fom-sim, reads it back with [`Dataset::read_dir`] and
+/// times the FOM once more on the held-out case alone (wall s, for the ROM-vs-FOM headline;
+/// the build itself runs cases in parallel and, when resuming, not at all).
+pub fn build_fom(opts: &fom_sim::DatasetOptions) -> Result<(Dataset, f64), Error> {
+    let report = fom_sim::dataset::build(opts)?;
+    if report.manifest.is_none() {
+        return Err(Error::Data(format!(
+            "{}: the dataset is incomplete (a sharded build with other shards missing)",
+            opts.out.display()
+        )));
+    }
+    let ds = Dataset::read_dir(&opts.out)?;
+    let loads = ds.test[0].load_history();
+    let t = Stopwatch::start();
+    fom_sim::simulate(&opts.model, &loads)?;
+    let (fom_wall, _) = t.elapsed();
+    Ok((ds, fom_wall))
+}
+
+/// Loads the dataset for `source` (`seed` drives the synthetic system only); returns it, a
+/// description and, for a FOM dataset, the FOM's wall time on the held-out case.
 pub fn load(source: &Source, seed: u64) -> Result<(Dataset, String, Option<f64>), Error> {
     match source {
-        Source::Fom(dir) => {
-            if dir.join("manifest.json").exists() {
-                let ds = Dataset::read_dir(dir)?;
-                // Time the FOM on the held-out loads again, for the ROM-vs-FOM headline.
-                let loads = ds.test[0].load_history();
-                let t = Stopwatch::start();
-                fom_sim::simulate(&fom_sim::Model::default(), &loads)?;
-                let (fom_wall, _) = t.elapsed();
-                return Ok((
-                    ds,
-                    format!("fom-sim dataset in {} (built earlier)", dir.display()),
-                    Some(fom_wall),
-                ));
-            }
-            let (ds, secs) = crate::fom::build(dir, 12, 500.0, 0.02, seed)?;
-            Ok((
-                ds,
-                format!(
-                    "fom-sim default model, 12 operational load histories of 500 s \
-                     (severity 0.5–1.6), written to {}",
-                    dir.display()
-                ),
-                Some(secs),
-            ))
+        Source::Fom(opts) => {
+            let (ds, fom_wall) = build_fom(opts)?;
+            let names = |cases: &[Case]| {
+                cases
+                    .iter()
+                    .map(|c| c.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            let desc = format!(
+                "fom-sim dataset in {}: {} load cases of {:.0} s at dt {} s, {} model; \
+                 training {}; held out {}",
+                opts.out.display(),
+                ds.train.len() + ds.test.len(),
+                ds.test[0].steps().saturating_sub(1) as f64 * ds.test[0].dt,
+                ds.test[0].dt,
+                if opts.model == fom_sim::Model::default() {
+                    "default"
+                } else {
+                    "custom"
+                },
+                names(&ds.train),
+                names(&ds.test)
+            );
+            Ok((ds, desc, Some(fom_wall)))
         }
         Source::Dir(dir) => Ok((
             Dataset::read_dir(dir)?,
@@ -838,5 +860,78 @@ mod tests {
         std::fs::write(&p, text).unwrap();
         let e = Dataset::read_dir(dir.path()).unwrap_err();
         assert!(e.to_string().contains("SHA-256"), "{e}");
+    }
+
+    #[test]
+    fn the_fom_dataset_is_fom_sims_presets_read_back_exactly() {
+        // fom-sim's builder with its real solver on the twelve presets, shortened to 20 s
+        // (1001 samples each) so the test takes seconds.
+        let root = tempfile::tempdir().unwrap();
+        let mut opts = fom_sim::DatasetOptions {
+            jobs: Some(2),
+            progress: fom_sim::dataset::Progress::Hidden,
+            ..fom_sim::DatasetOptions::new(root.path().join("dataset"))
+        };
+        for c in &mut opts.cases.cases {
+            c.params.duration = 20.0;
+        }
+        let (ds, desc, fom_wall) = load(&Source::Fom(Box::new(opts.clone())), 0).unwrap();
+        assert!(fom_wall.is_some_and(|t| t > 0.0), "{fom_wall:?}");
+        assert!(desc.contains("12 load cases of 20 s"), "{desc}");
+        let presets = fom_sim::loads::presets();
+        let train: Vec<&str> = ds.train.iter().map(|c| c.name.as_str()).collect();
+        let expect: Vec<&str> = presets
+            .cases
+            .iter()
+            .filter(|c| !c.held_out)
+            .map(|c| c.name.as_str())
+            .collect();
+        assert_eq!(train, expect);
+        assert_eq!(ds.test.len(), 1);
+        assert_eq!(ds.test[0].name, "prod-13");
+
+        // Against the second reader, fom-sim's own: the same cases with the same numbers.
+        let dir = &opts.out.clone();
+        let theirs = fom_sim::Manifest::read(&dir.join("manifest.json")).unwrap();
+        assert_eq!(theirs.cases.len(), 12);
+        for entry in &theirs.cases {
+            assert_eq!(entry.held_out, entry.name == "prod-13");
+            let (l, r) = entry.read(dir).unwrap();
+            let direct = Case::from_fom(&entry.name, &l, &r).unwrap();
+            let ours = ds
+                .train
+                .iter()
+                .chain(&ds.test)
+                .find(|c| c.name == entry.name)
+                .unwrap();
+            assert_eq!(ours, &direct);
+            assert_eq!((ours.steps(), ours.response.rows()), (1001, 62));
+        }
+        // The schemas agree field for field: rom-train's manifest type re-serialises
+        // fom-sim's file to the same JSON value (nothing dropped, nothing renamed).
+        let text = std::fs::read_to_string(dir.join("manifest.json")).unwrap();
+        let file: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let ours: crate::data::Manifest = serde_json::from_str(&text).unwrap();
+        assert_eq!(serde_json::to_value(&ours).unwrap(), file);
+        assert_eq!(serde_json::to_value(&theirs).unwrap(), file);
+
+        // A second build reuses every case (the files are not rewritten; the solver is
+        // deterministic, so only their modification time would tell).
+        let stamp = || {
+            std::fs::metadata(dir.join("prod-05/response.csv"))
+                .and_then(|m| m.modified())
+                .unwrap()
+        };
+        let before = stamp();
+        let (again, _, _) = load(&Source::Fom(Box::new(opts)), 0).unwrap();
+        assert_eq!(stamp(), before);
+        assert_eq!(again.test[0], ds.test[0]);
+
+        // A field neither reader knows is refused by both.
+        let bad = text.replacen("\"format\"", "\"extra\": 1, \"format\"", 1);
+        std::fs::write(dir.join("manifest.json"), bad).unwrap();
+        let e = Dataset::read_dir(dir).unwrap_err();
+        assert!(e.to_string().contains("unknown field `extra`"), "{e}");
+        assert!(fom_sim::Manifest::read(&dir.join("manifest.json")).is_err());
     }
 }
