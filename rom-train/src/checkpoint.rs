@@ -8,17 +8,17 @@ use serde::{Deserialize, Serialize};
 
 use crate::Error;
 
-/// Writes `bytes` to `path` through a temporary file and a rename, so a crash never leaves a
-/// half-written file behind.
+/// Writes `bytes` to `path` atomically (fom-sim's [`fom_sim::atomic_write`]: temporary file
+/// in the same directory, synced, renamed; removed on failure), creating the parent
+/// directory first, so a crash never leaves a half-written file behind.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), Error> {
     if let Some(dir) = path.parent() {
         if !dir.as_os_str().is_empty() {
             std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         }
     }
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, bytes).map_err(|e| Error::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+    fom_sim::atomic_write(path, |w| std::io::Write::write_all(w, bytes))?;
+    Ok(())
 }
 
 /// A stage's state with the fingerprint of the run that produced it.
