@@ -18,7 +18,7 @@
 //! accepted only when its true residual meets the tolerance, whichever iterate reached it.
 //! Callers must [`Newton::invalidate`] when K changes.
 
-use crate::assembly::{add_spring_tangents, Dofs, System};
+use crate::assembly::{add_spring_tangents, Dofs, Springs, System};
 use crate::band::{Band, Ldlt};
 
 /// Residual scales: a step has converged when every translational residual is at most
@@ -162,29 +162,9 @@ impl Newton {
         // the springs' previous tangent). It costs no factorisation and removes the linear
         // part of the error, so the full Newton iterations that follow start close to the
         // solution. Convergence is always judged on the true residual.
-        if let Some(k_old) = &self.factored {
+        if self.factored.is_some() {
             self.counters.predictor_solves += 1;
-            self.ldlt.solve_in_place(&mut self.r);
-            for ((d, u), r) in delta.iter_mut().zip(self.u.iter_mut()).zip(&self.r) {
-                *d += r;
-                *u += r;
-            }
-            self.old_force.copy_from_slice(&springs.force);
-            for ((kd, t), &[ix, iy]) in self.k_delta.iter_mut().zip(k_old).zip(&springs.index) {
-                let (dx, dy) = (self.r[ix], self.r[iy]);
-                *kd = [t[0] * dx + t[1] * dy, t[1] * dx + t[2] * dy];
-            }
-            springs.evaluate(&self.u);
-            self.r.fill(0.0);
-            for ((&[ix, iy], f), (o, kd)) in springs
-                .index
-                .iter()
-                .zip(&springs.force)
-                .zip(self.old_force.iter().zip(&self.k_delta))
-            {
-                self.r[ix] = kd[0] - (f[0] - o[0]);
-                self.r[iy] = kd[1] - (f[1] - o[1]);
-            }
+            self.correct(springs, delta);
             springs_only = true;
         }
         loop {
@@ -228,36 +208,39 @@ impl Newton {
                     None => self.factored = Some(springs.tangent.clone()),
                 }
             }
-            // r becomes the correction δ.
-            self.ldlt.solve_in_place(&mut self.r);
-            for ((d, u), r) in delta.iter_mut().zip(self.u.iter_mut()).zip(&self.r) {
-                *d += r;
-                *u += r;
-            }
-            self.old_force.copy_from_slice(&springs.force);
-            // New residual R' = K_s δ − Δf_s (see the module docs), with the tangent just
-            // factored (equal to springs.tangent here); zero off the springs.
-            for ((kd, t), &[ix, iy]) in self
-                .k_delta
-                .iter_mut()
-                .zip(&springs.tangent)
-                .zip(&springs.index)
-            {
-                let (dx, dy) = (self.r[ix], self.r[iy]);
-                *kd = [t[0] * dx + t[1] * dy, t[1] * dx + t[2] * dy];
-            }
-            springs.evaluate(&self.u);
-            self.r.fill(0.0);
-            for ((&[ix, iy], f), (o, kd)) in springs
-                .index
-                .iter()
-                .zip(&springs.force)
-                .zip(self.old_force.iter().zip(&self.k_delta))
-            {
-                self.r[ix] = kd[0] - (f[0] - o[0]);
-                self.r[iy] = kd[1] - (f[1] - o[1]);
-            }
+            self.correct(springs, delta);
             springs_only = true;
+        }
+    }
+
+    /// One Newton correction with the factorisation at hand: `r` (the residual) becomes the
+    /// correction δ, which is added to `delta` and `u`; the springs are evaluated at the new
+    /// `u`, and `r` becomes the new residual R' = K_s δ − Δf_s (see the module docs), with
+    /// K_s the tangent that was factored; it is zero off the springs.
+    fn correct(&mut self, springs: &mut Springs, delta: &mut [f64]) {
+        let Some(tangent) = self.factored.as_deref() else {
+            return;
+        };
+        self.ldlt.solve_in_place(&mut self.r);
+        for ((d, u), r) in delta.iter_mut().zip(self.u.iter_mut()).zip(&self.r) {
+            *d += r;
+            *u += r;
+        }
+        self.old_force.copy_from_slice(&springs.force);
+        for ((kd, t), &[ix, iy]) in self.k_delta.iter_mut().zip(tangent).zip(&springs.index) {
+            let (dx, dy) = (self.r[ix], self.r[iy]);
+            *kd = [t[0] * dx + t[1] * dy, t[1] * dx + t[2] * dy];
+        }
+        springs.evaluate(&self.u);
+        self.r.fill(0.0);
+        for ((&[ix, iy], f), (o, kd)) in springs
+            .index
+            .iter()
+            .zip(&springs.force)
+            .zip(self.old_force.iter().zip(&self.k_delta))
+        {
+            self.r[ix] = kd[0] - (f[0] - o[0]);
+            self.r[iy] = kd[1] - (f[1] - o[1]);
         }
     }
 
