@@ -97,7 +97,7 @@ pub fn precision_of(bytes: &[u8]) -> Result<Precision, Error> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
@@ -107,8 +107,14 @@ mod tests {
     use crate::sequence::LatentLstm;
 
     /// A random model of the given sizes (every scaling of the right length).
-    fn rom(forcing: usize, latent: usize, hidden: usize, dofs: usize) -> Rom {
-        let mut rng = ChaCha8Rng::seed_from_u64(5);
+    pub(crate) fn random_rom(
+        seed: u64,
+        forcing: usize,
+        latent: usize,
+        hidden: usize,
+        dofs: usize,
+    ) -> Rom {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let scaling = |n: usize| Scaling {
             offset: (0..n).map(|i| 0.1 * i as f64).collect(),
             scale: (0..n).map(|i| 1.0 + i as f64).collect(),
@@ -130,7 +136,7 @@ mod tests {
         // A forcing width other than fom-sim's 4 channels: the header must say 2, as the
         // weights (w_ih has 4·hidden × (2 + latent) entries) and the forcing scaling do.
         for forcing in [2, 4] {
-            let r = rom(forcing, 3, 5, 8);
+            let r = random_rom(5, forcing, 3, 5, 8);
             let (back, _) = rom_infer::decode(&encode(&r, Precision::F32).unwrap()).unwrap();
             let d = back.dims;
             assert_eq!(

@@ -35,6 +35,7 @@
 //! ```
 
 pub mod autoencoder;
+pub mod bound;
 pub mod checkpoint;
 pub mod config;
 pub mod cpu;

@@ -1,10 +1,11 @@
 //! Evaluation of a trained model on a held-out case: the study's NMSE windows for the ROM
-//! (free run) and the autoencoder alone, and the prediction time.
+//! (free run), the autoencoder alone and the decoder bound, and the prediction time.
 
 use crate::cpu::Stopwatch;
 
 use serde::{Deserialize, Serialize};
 
+use crate::bound::decoder_bound;
 use crate::config::EvalConfig;
 use crate::data::Case;
 use crate::eval::{nmse, window_steps, Nmse};
@@ -27,8 +28,12 @@ pub struct CaseEval {
     pub case: String,
     /// Free-run ROM vs truth.
     pub rom: WindowNmse,
-    /// Autoencoder reconstruction vs truth (the ROM's bound).
+    /// Autoencoder reconstruction vs truth: the study's reference, *not* a bound on the ROM
+    /// (see [`crate::bound`]).
     pub autoencoder: WindowNmse,
+    /// Best latent per snapshot through the decoder ([`decoder_bound`], from the encoder's and
+    /// the ROM's latents): no latent trajectory, the ROM's included, scores below it.
+    pub decoder_bound: WindowNmse,
     /// Host (f64) free-run prediction wall time for the whole case (s).
     pub predict_seconds: f64,
     /// The same, on-CPU time (s).
@@ -58,16 +63,39 @@ pub fn window_nmse(cfg: &EvalConfig, truth: &Tensor, pred: &Tensor, dt: f64) -> 
     }
 }
 
-/// Runs the ROM (free run from rest) and the autoencoder on `case`.
+/// The decoder bound in the steady-state and transient windows of `cfg`.
+fn window_bound(
+    cfg: &EvalConfig,
+    rom: &Rom,
+    truth: &Tensor,
+    starts: &[&Tensor],
+    dt: f64,
+) -> WindowNmse {
+    let n = truth.cols();
+    let (s0, s1) = window_steps(n, dt, cfg.steady_from_s, f64::INFINITY);
+    let (t0, t1) = window_steps(n, dt, 0.0, cfg.transient_to_s);
+    let (s0, t1) = (s0.min(n - 1), t1.max(1));
+    WindowNmse {
+        steady: decoder_bound(rom, truth, starts, s0, s1.max(s0 + 1)),
+        transient: decoder_bound(rom, truth, starts, t0, t1),
+    }
+}
+
+/// Runs the ROM (free run from rest) and the autoencoder on `case`, and searches the decoder
+/// bound from both their latents.
 pub fn evaluate(rom: &Rom, case: &Case, cfg: &EvalConfig) -> (CaseEval, Predictions) {
     let t = Stopwatch::start();
-    let pred = rom.predict(&case.loads);
+    let z_rom = rom.predict_latent(&case.loads);
+    let pred = rom.decode(&z_rom);
     let (predict_seconds, predict_cpu_seconds) = t.elapsed();
-    let ae = rom.reconstruct(&case.response);
+    let x = &case.response;
+    let z_enc = rom.encode(x);
+    let ae = rom.decode(&z_enc);
     let eval = CaseEval {
         case: case.name.clone(),
-        rom: window_nmse(cfg, &case.response, &pred, case.dt),
-        autoencoder: window_nmse(cfg, &case.response, &ae, case.dt),
+        rom: window_nmse(cfg, x, &pred, case.dt),
+        autoencoder: window_nmse(cfg, x, &ae, case.dt),
+        decoder_bound: window_bound(cfg, rom, x, &[&z_enc, &z_rom], case.dt),
         predict_seconds,
         predict_cpu_seconds,
         duration_s: (case.steps() - 1) as f64 * case.dt,

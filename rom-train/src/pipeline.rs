@@ -387,7 +387,13 @@ pub fn markdown(m: &Metrics, plots: &[(String, Option<String>)]) -> String {
     let _ = writeln!(s, "|---|---|---|");
     let _ = writeln!(
         s,
-        "| autoencoder alone (bound) | {} | {} |",
+        "| decoder bound: best latent per snapshot (no latent predictor scores lower) | {} | {} |",
+        pct(h.decoder_bound.steady.mean_percent),
+        pct(h.decoder_bound.transient.mean_percent)
+    );
+    let _ = writeln!(
+        s,
+        "| autoencoder alone (encoder's latent; the study's reference) | {} | {} |",
         pct(h.autoencoder.steady.mean_percent),
         pct(h.autoencoder.transient.mean_percent)
     );
@@ -506,12 +512,14 @@ pub fn markdown(m: &Metrics, plots: &[(String, Option<String>)]) -> String {
 pub fn headline(m: &Metrics) -> String {
     let h = &m.held_out;
     let mut s = format!(
-        "held-out `{}`: ROM NMSE steady {:.3} % (autoencoder alone {:.3} %), transient {:.3} %; \
+        "held-out `{}`: ROM NMSE steady {:.3} % (autoencoder alone {:.3} %, decoder bound {:.4} %), \
+         transient {:.3} %; \
          training AE {:.1} s + LSTM {:.1} s wall ({:.1} s + {:.1} s on-CPU); \
          ROM prediction of {:.0} s: host {:.1} ms ({:.1} ms on-CPU)",
         h.case,
         h.rom.steady.mean_percent,
         h.autoencoder.steady.mean_percent,
+        h.decoder_bound.steady.mean_percent,
         h.rom.transient.mean_percent,
         m.training.ae_seconds,
         m.training.lstm_seconds,
@@ -703,6 +711,24 @@ mod tests {
             "{:?}",
             h.rom.steady.mean_percent
         );
+        // The decoder bound starts from both latents and only accepts improving steps.
+        for (b, ae, rom) in [
+            (
+                &h.decoder_bound.steady,
+                &h.autoencoder.steady,
+                &h.rom.steady,
+            ),
+            (
+                &h.decoder_bound.transient,
+                &h.autoencoder.transient,
+                &h.rom.transient,
+            ),
+        ] {
+            assert!(
+                b.mean_percent <= ae.mean_percent.min(rom.mean_percent),
+                "{b:?}"
+            );
+        }
         // rom-infer runs the exported f32 file to f32 round-off of the host model.
         let f32_run = &m.embedded[0];
         let scale = ds.test[0]
