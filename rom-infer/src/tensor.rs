@@ -5,7 +5,8 @@
 //! every array to 4 bytes within the file and the loader requires the file itself to be 4-byte
 //! aligned, so f32 arrays are plain `&[f32]` (via `bytemuck`, no `unsafe` here) that the compiler
 //! reads with `VLDR`/`VLDM`. Lengths are checked once, when a view is made; afterwards every
-//! access goes through iterators (`chunks_exact`, `zip`), which cannot index out of bounds.
+//! access goes through iterators or `get`, which cannot index out of bounds (with the sizes
+//! known at compile time, the optimiser removes the checks).
 //!
 //! Summation order is fixed: per row, four interleaved partial sums over the columns, combined
 //! pairwise, then the leftover columns; Rust never contracts `a * b + c` into a fused
@@ -18,8 +19,18 @@ use crate::format::{Precision, WireMatrix};
 /// pipeline, few enough that short rows (4 or 8 columns) are not all tail.
 const LANES: usize = 4;
 /// Rows computed together, so each input value is loaded once per block instead of once per
-/// row (16 accumulators fit the Cortex-M4F's 32 single-precision registers).
-const BLOCK: usize = 4;
+/// row; rows are independent, so the block size changes no bit. Cortex-M4F: 4 rows, whose 16
+/// accumulators fit its 32 single-precision registers. Other targets (the x86-64 host, 16 SIMD
+/// registers of 4 lanes, one per row): 4 rows for f32 weights, 8 for int8, whose longer
+/// load-widen-convert chain per weight needs more independent rows in flight (measured with
+/// `examples/step_time.rs`: int8 3.1 µs per step with 8 rows, 3.5 µs with 4; f32 1.51 µs with 4,
+/// 1.57 µs with 8; 12 rows spill registers). Leftover rows go in a block of four (when the block
+/// is larger), then one by one.
+const BLOCK_F32: usize = 4;
+#[cfg(target_arch = "arm")]
+const BLOCK_INT8: usize = 4;
+#[cfg(not(target_arch = "arm"))]
+const BLOCK_INT8: usize = 8;
 
 /// A validated f32 array borrowed from a model file.
 pub(crate) fn f32s<'a>(
@@ -109,9 +120,25 @@ impl<'a> Matrix<'a> {
     #[inline(always)]
     pub fn mul_acc(&self, out: &mut [f32], cols: usize, col0: usize, x: &[f32]) {
         match *self {
-            Matrix::F32(w) => mul_acc_rows(out, w, cols, col0, x, |v: &f32| *v, &[]),
+            Matrix::F32(w) => {
+                let part = Part {
+                    w,
+                    scales: &[],
+                    cols,
+                    col0,
+                    x,
+                };
+                mul_acc_parts::<_, BLOCK_F32>(out, part, |v: &f32| *v);
+            }
             Matrix::Int8 { q, scales } => {
-                mul_acc_rows(out, q, cols, col0, x, |v: &i8| f32::from(*v), scales)
+                let part = Part {
+                    w: q,
+                    scales,
+                    cols,
+                    col0,
+                    x,
+                };
+                mul_acc_parts::<_, BLOCK_INT8>(out, part, |v: &i8| f32::from(*v));
             }
         }
     }
@@ -130,66 +157,103 @@ impl<'a> Matrix<'a> {
     }
 }
 
-/// The shared kernel: rows in blocks of four, then the leftover rows one by one; each row's
-/// sum is `scale[r] · dot(row[col0..col0 + x.len()], x)` in [`dot`]'s order, so blocking changes
-/// no bit. f32 matrices have no scales and use 1 (`1 · d = d` exactly).
+/// A matrix–vector product as the kernel sees it: columns `col0..col0 + x.len()` of a
+/// `cols`-column matrix with weights of type `T` and row scales (empty for f32), times `x`.
+struct Part<'m, 'x, T> {
+    w: &'m [T],
+    scales: &'m [f32],
+    cols: usize,
+    col0: usize,
+    x: &'x [f32],
+}
+
+// Not derived: the derive would require `T: Copy`, and the fields are references.
+impl<T> Clone for Part<'_, '_, T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<T> Copy for Part<'_, '_, T> {}
+
+/// The shared kernel: rows in blocks of `B`, then (if `B > 4`) a block of four, then the
+/// leftover rows one by one; each row's sum is `scale[r] · dot(row[col0..col0 + x.len()], x)` in
+/// [`dot`]'s order, so blocking changes no bit. f32 matrices have no scales and use 1
+/// (`1 · d = d` exactly).
 #[inline(always)]
-fn mul_acc_rows<T>(
+fn mul_acc_parts<T, const B: usize>(
     out: &mut [f32],
-    w: &[T],
+    p: Part<'_, '_, T>,
+    get: impl Fn(&T) -> f32 + Copy,
+) {
+    let r0 = mul_acc_blocks::<T, B>(out, 0, p, get);
+    let r0 = if B > 4 {
+        mul_acc_blocks::<T, 4>(out, r0, p, get)
+    } else {
+        r0
+    };
+    for (r, o) in out.iter_mut().enumerate().skip(r0) {
+        let s = p.scales.get(r).copied().unwrap_or(1.0);
+        let row = p.w.get(r * p.cols..(r + 1) * p.cols).unwrap_or(&[]);
+        *o += s * dot(seg(row, p.col0, p.x.len()), p.x, get);
+    }
+}
+
+/// Rows `r0..` in whole blocks of `B`: `out[r] += scale[r] · dot(row r, x)`; returns the
+/// first row not done.
+#[inline(always)]
+fn mul_acc_blocks<T, const B: usize>(
+    out: &mut [f32],
+    r0: usize,
+    p: Part<'_, '_, T>,
+    get: impl Fn(&T) -> f32 + Copy,
+) -> usize {
+    let mut r = r0;
+    for ob in out.get_mut(r0..).unwrap_or(&mut []).chunks_exact_mut(B) {
+        // f32 matrices have no scales: 1 for every row.
+        let s: [f32; B] = p
+            .scales
+            .get(r..r + B)
+            .and_then(|s| s.try_into().ok())
+            .unwrap_or([1.0; B]);
+        if let Some(wb) = p.w.get(r * p.cols..(r + B) * p.cols) {
+            block_mul_acc(ob, wb, p.cols, p.col0, p.x, get, s);
+        }
+        r += B;
+    }
+    r
+}
+
+/// `out[b] += s[b] · dot(row b, x)` for the `B` rows of `wb` (`B · cols` weights).
+#[inline(always)]
+fn block_mul_acc<T, const B: usize>(
+    ob: &mut [f32],
+    wb: &[T],
     cols: usize,
     col0: usize,
     x: &[f32],
     get: impl Fn(&T) -> f32 + Copy,
-    scales: &[f32],
+    s: [f32; B],
 ) {
-    let n = x.len();
-    let mut scale = scales.iter().copied().chain(core::iter::repeat(1.0));
-    let mut out_blocks = out.chunks_exact_mut(BLOCK);
-    let mut w_blocks = w.chunks_exact(BLOCK * cols);
-    for (ob, wb) in (&mut out_blocks).zip(&mut w_blocks) {
-        let mut rows = wb.chunks_exact(cols).map(|r| seg(r, col0, n));
-        let (Some(r0), Some(r1), Some(r2), Some(r3)) =
-            (rows.next(), rows.next(), rows.next(), rows.next())
-        else {
-            continue;
-        };
-        let mut acc = [[0.0f32; LANES]; BLOCK];
-        let [a0, a1, a2, a3] = &mut acc;
-        let (mut c0, mut c1, mut c2, mut c3) = (
-            r0.chunks_exact(LANES),
-            r1.chunks_exact(LANES),
-            r2.chunks_exact(LANES),
-            r3.chunks_exact(LANES),
-        );
-        let mut xc = x.chunks_exact(LANES);
-        for ((((xb, w0), w1), w2), w3) in (&mut xc)
-            .zip(&mut c0)
-            .zip(&mut c1)
-            .zip(&mut c2)
-            .zip(&mut c3)
-        {
-            lanes(a0, w0, xb, get);
-            lanes(a1, w1, xb, get);
-            lanes(a2, w2, xb, get);
-            lanes(a3, w3, xb, get);
-        }
-        let xt = xc.remainder();
-        let tails = [
-            tail(c0.remainder(), xt, get),
-            tail(c1.remainder(), xt, get),
-            tail(c2.remainder(), xt, get),
-            tail(c3.remainder(), xt, get),
-        ];
-        for ((o, a), t) in ob.iter_mut().zip(acc).zip(tails) {
-            let [l0, l1, l2, l3] = a;
-            let d = ((l0 + l1) + (l2 + l3)) + t;
-            *o += scale.next().unwrap_or(1.0) * d;
+    // Row b's columns col0 + k lie at wb[b · cols + col0 + k]; every bound is a constant once
+    // inlined, so the `get`s below compile to plain loads.
+    let mut acc = [[0.0f32; LANES]; B];
+    let mut xc = x.chunks_exact(LANES);
+    for (j, xb) in (&mut xc).enumerate() {
+        for (b, a) in acc.iter_mut().enumerate() {
+            let k = b * cols + col0 + j * LANES;
+            if let Some(wv) = wb.get(k..k + LANES) {
+                lanes(a, wv, xb, get);
+            }
         }
     }
-    let rest = w_blocks.remainder().chunks_exact(cols);
-    for (o, r) in out_blocks.into_remainder().iter_mut().zip(rest) {
-        *o += scale.next().unwrap_or(1.0) * dot(seg(r, col0, n), x, get);
+    let xt = xc.remainder();
+    let k_tail = col0 + (x.len() - xt.len());
+    for (b, ((o, a), s)) in ob.iter_mut().zip(acc).zip(s).enumerate() {
+        let k = b * cols + k_tail;
+        let wt = wb.get(k..k + xt.len()).unwrap_or(&[]);
+        let [l0, l1, l2, l3] = a;
+        let d = ((l0 + l1) + (l2 + l3)) + tail(wt, xt, get);
+        *o += s * d;
     }
 }
 
@@ -260,22 +324,33 @@ mod tests {
 
     #[test]
     fn blocked_rows_equal_single_row_dots_bit_for_bit() {
-        // 11 rows (two blocks of 4 + 3 leftover) × 13 columns of non-exact values: the blocked
-        // kernel must reproduce `dot` row by row exactly (same order of operations).
-        let (rows, cols) = (11, 13);
+        // 15 rows × 13 columns of non-exact values, so every path runs: blocks of 8 (int8 off
+        // ARM), of 4, and 3 single rows. The blocked kernel must reproduce `dot` row by row
+        // exactly (same order of operations), times the row scale for int8.
+        let (rows, cols) = (15, 13);
         let w: Vec<f32> = (0..rows * cols)
             .map(|i| ((i * 37 % 101) as f32 - 50.0) / 7.3)
             .collect();
+        let q: Vec<i8> = (0..rows * cols)
+            .map(|i| (i * 53 % 255) as i32 - 127)
+            .map(|v| v as i8)
+            .collect();
+        let scales: Vec<f32> = (0..rows).map(|r| 0.01 + r as f32 / 97.0).collect();
         let x: Vec<f32> = (0..9).map(|i| (i as f32 + 0.1).sin()).collect();
         let mut out = vec![0.5f32; rows];
         f32_mul_acc(&w, cols, 3, &x, &mut out);
-        for (r, o) in out.iter().enumerate() {
-            let row = &w[r * cols + 3..r * cols + 12];
-            assert_eq!(
-                o.to_bits(),
-                (0.5 + dot(row, &x, |v: &f32| *v)).to_bits(),
-                "row {r}"
-            );
+        let mut out_q = vec![0.5f32; rows];
+        Matrix::Int8 {
+            q: &q,
+            scales: &scales,
+        }
+        .mul_acc(&mut out_q, cols, 3, &x);
+        for r in 0..rows {
+            let seg = r * cols + 3..r * cols + 12;
+            let want = 0.5 + dot(&w[seg.clone()], &x, |v: &f32| *v);
+            assert_eq!(out[r].to_bits(), want.to_bits(), "f32 row {r}");
+            let want_q = 0.5 + scales[r] * dot(&q[seg], &x, |v: &i8| f32::from(*v));
+            assert_eq!(out_q[r].to_bits(), want_q.to_bits(), "int8 row {r}");
         }
     }
 
