@@ -24,7 +24,9 @@ pub struct AeConfig {
     pub latent: usize,
     /// Maximum number of epochs (default 60).
     pub epochs: usize,
-    /// Mini-batch size (default 256).
+    /// Mini-batch size (default 64: on the fom-sim presets, validated on `prod-11` with
+    /// `prod-13` left out entirely, 64 reached a 3–4× lower reconstruction NMSE than 256 for
+    /// 20 % more time; 240 epochs at 256 did as well for 4× the time).
     pub batch_size: usize,
     /// Adam step size at epoch 0 (default 3e-3).
     pub lr: f64,
@@ -46,7 +48,7 @@ impl Default for AeConfig {
             hidden: 62,
             latent: 4,
             epochs: 60,
-            batch_size: 256,
+            batch_size: 64,
             lr: 3e-3,
             lr_final_factor: 0.03,
             patience: 8,

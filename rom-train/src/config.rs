@@ -24,6 +24,11 @@ pub struct EvalConfig {
     pub steady_from_s: f64,
     /// The initial transient is `[0, transient_to_s)` (s); the study plots the first 50 s.
     pub transient_to_s: f64,
+    /// The onset: the first seconds of the transient, in which the structure, at rest with the
+    /// loads applied in full at t = 0, rings in its first mode (12.5 Hz on the default model,
+    /// decaying in about 2 s). The transient is also scored without it, over
+    /// `[onset_s, transient_to_s)` (default 3).
+    pub onset_s: f64,
     /// Length of the steady-state excerpt shown in the time-series plots (s).
     pub plot_window_s: f64,
 }
@@ -33,6 +38,7 @@ impl Default for EvalConfig {
         Self {
             steady_from_s: 100.0,
             transient_to_s: 50.0,
+            onset_s: 3.0,
             plot_window_s: 40.0,
         }
     }
@@ -79,6 +85,11 @@ impl Config {
         self.lstm.validate()?;
         if !(self.eval.steady_from_s >= 0.0 && self.eval.transient_to_s > 0.0) {
             return Err(Error::Config("eval: windows must be non-negative".into()));
+        }
+        if !(self.eval.onset_s >= 0.0 && self.eval.onset_s < self.eval.transient_to_s) {
+            return Err(Error::Config(
+                "eval: onset_s must be in [0, transient_to_s)".into(),
+            ));
         }
         Ok(())
     }

@@ -19,6 +19,20 @@ pub struct WindowNmse {
     pub steady: Nmse,
     /// `t < transient_to_s`.
     pub transient: Nmse,
+    /// `onset_s ≤ t < transient_to_s`: the transient without the ringing at its onset.
+    pub after_onset: Nmse,
+}
+
+/// Step ranges of the three windows (steady, transient, after onset), each non-empty.
+fn windows(cfg: &EvalConfig, n: usize, dt: f64) -> [(usize, usize); 3] {
+    let (s0, s1) = window_steps(n, dt, cfg.steady_from_s, f64::INFINITY);
+    let (t0, t1) = window_steps(n, dt, 0.0, cfg.transient_to_s);
+    let (o0, o1) = window_steps(n, dt, cfg.onset_s, cfg.transient_to_s);
+    let nonempty = |(a, b): (usize, usize)| {
+        let a = a.min(n - 1);
+        (a, b.max(a + 1))
+    };
+    [nonempty((s0, s1)), nonempty((t0, t1)), nonempty((o0, o1))]
 }
 
 /// Fidelity and cost of the ROM on one case.
@@ -53,13 +67,11 @@ pub struct Predictions {
 
 /// NMSE of `pred` against `truth` in the steady-state and transient windows of `cfg`.
 pub fn window_nmse(cfg: &EvalConfig, truth: &Tensor, pred: &Tensor, dt: f64) -> WindowNmse {
-    let n = truth.cols();
-    let (s0, s1) = window_steps(n, dt, cfg.steady_from_s, f64::INFINITY);
-    let (t0, t1) = window_steps(n, dt, 0.0, cfg.transient_to_s);
-    let (s0, t1) = (s0.min(n - 1), t1.max(1));
+    let [s, t, o] = windows(cfg, truth.cols(), dt);
     WindowNmse {
-        steady: nmse(truth, pred, s0, s1.max(s0 + 1)),
-        transient: nmse(truth, pred, t0, t1),
+        steady: nmse(truth, pred, s.0, s.1),
+        transient: nmse(truth, pred, t.0, t.1),
+        after_onset: nmse(truth, pred, o.0, o.1),
     }
 }
 
@@ -71,13 +83,11 @@ fn window_bound(
     starts: &[&Tensor],
     dt: f64,
 ) -> WindowNmse {
-    let n = truth.cols();
-    let (s0, s1) = window_steps(n, dt, cfg.steady_from_s, f64::INFINITY);
-    let (t0, t1) = window_steps(n, dt, 0.0, cfg.transient_to_s);
-    let (s0, t1) = (s0.min(n - 1), t1.max(1));
+    let [s, t, o] = windows(cfg, truth.cols(), dt);
     WindowNmse {
-        steady: decoder_bound(rom, truth, starts, s0, s1.max(s0 + 1)),
-        transient: decoder_bound(rom, truth, starts, t0, t1),
+        steady: decoder_bound(rom, truth, starts, s.0, s.1),
+        transient: decoder_bound(rom, truth, starts, t.0, t.1),
+        after_onset: decoder_bound(rom, truth, starts, o.0, o.1),
     }
 }
 
@@ -107,4 +117,30 @@ pub fn evaluate(rom: &Rom, case: &Case, cfg: &EvalConfig) -> (CaseEval, Predicti
             autoencoder: ae,
         },
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_three_windows_in_steps() {
+        // 500 s at 50 Hz with the defaults: t ≥ 100 s, t < 50 s, 3 s ≤ t < 50 s.
+        let w = windows(&EvalConfig::default(), 25_001, 0.02);
+        assert_eq!(w, [(5000, 25_001), (0, 2500), (150, 2500)]);
+        // A history shorter than every window still gets non-empty ranges.
+        let w = windows(&EvalConfig::default(), 100, 0.02);
+        assert_eq!(w, [(99, 100), (0, 100), (99, 100)]);
+    }
+
+    #[test]
+    fn onset_must_lie_inside_the_transient() {
+        let mut cfg = crate::Config::default();
+        cfg.eval.onset_s = cfg.eval.transient_to_s;
+        assert!(cfg.validate().unwrap_err().to_string().contains("onset_s"));
+        cfg.eval.onset_s = -1.0;
+        assert!(cfg.validate().is_err());
+        cfg.eval.onset_s = 0.0;
+        assert!(cfg.validate().is_ok());
+    }
 }

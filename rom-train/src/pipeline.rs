@@ -358,8 +358,14 @@ fn write_plots(
     done
 }
 
+/// A percentage with three decimals, or two significant digits below 0.01 %.
 fn pct(v: f64) -> String {
-    format!("{v:.3} %")
+    let decimals = if v.is_finite() && v > 0.0 && v < 0.01 {
+        (1 - v.log10().floor() as i64) as usize
+    } else {
+        3
+    };
+    format!("{v:.decimals$} %")
 }
 
 /// The report's Markdown.
@@ -379,38 +385,35 @@ pub fn markdown(m: &Metrics, plots: &[(String, Option<String>)]) -> String {
         s,
         "## Fidelity on the held-out case (NMSE, mean over DOFs)\n"
     );
+    let ev = &m.config.eval;
     let _ = writeln!(
         s,
-        "| model | steady state (t ≥ {} s) | transient (t < {} s) |",
-        m.config.eval.steady_from_s, m.config.eval.transient_to_s
+        "| model | steady state (t ≥ {} s) | transient (t < {} s) | transient after the onset ({} ≤ t < {} s) |",
+        ev.steady_from_s, ev.transient_to_s, ev.onset_s, ev.transient_to_s
     );
-    let _ = writeln!(s, "|---|---|---|");
-    let _ = writeln!(
-        s,
-        "| decoder bound: best latent per snapshot (no latent predictor scores lower) | {} | {} |",
-        pct(h.decoder_bound.steady.mean_percent),
-        pct(h.decoder_bound.transient.mean_percent)
-    );
-    let _ = writeln!(
-        s,
-        "| autoencoder alone (encoder's latent; the study's reference) | {} | {} |",
-        pct(h.autoencoder.steady.mean_percent),
-        pct(h.autoencoder.transient.mean_percent)
-    );
-    let _ = writeln!(
-        s,
-        "| ROM, host f64 (free run) | {} | {} |",
-        pct(h.rom.steady.mean_percent),
-        pct(h.rom.transient.mean_percent)
-    );
-    for e in &m.embedded {
+    let _ = writeln!(s, "|---|---|---|---|");
+    let mut row = |name: &str, w: &WindowNmse| {
         let _ = writeln!(
             s,
-            "| ROM, rom-infer {} ({} B) | {} | {} |",
-            e.precision,
-            e.bytes,
-            pct(e.rom.steady.mean_percent),
-            pct(e.rom.transient.mean_percent)
+            "| {name} | {} | {} | {} |",
+            pct(w.steady.mean_percent),
+            pct(w.transient.mean_percent),
+            pct(w.after_onset.mean_percent)
+        );
+    };
+    row(
+        "decoder bound: best latent per snapshot (no latent predictor scores lower)",
+        &h.decoder_bound,
+    );
+    row(
+        "autoencoder alone (the encoder's latent; the study's reference)",
+        &h.autoencoder,
+    );
+    row("ROM, host f64 (free run)", &h.rom);
+    for e in &m.embedded {
+        row(
+            &format!("ROM, rom-infer {} ({} B)", e.precision, e.bytes),
+            &e.rom,
         );
     }
     let _ = writeln!(
@@ -477,17 +480,18 @@ pub fn markdown(m: &Metrics, plots: &[(String, Option<String>)]) -> String {
         );
         let _ = writeln!(
             s,
-            "| LSTM training | steady NMSE | transient NMSE | best epoch | wall | on-CPU |"
+            "| LSTM training | steady NMSE | transient NMSE | after the onset | best epoch | wall | on-CPU |"
         );
-        let _ = writeln!(s, "|---|---|---|---|---|---|");
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|");
         for v in &m.ablation {
             let _ = writeln!(
                 s,
-                "| {}: {} | {} | {} | {} | {:.1} s | {:.1} s |",
+                "| {}: {} | {} | {} | {} | {} | {:.1} s | {:.1} s |",
                 v.name,
                 v.description,
                 pct(v.rom.steady.mean_percent),
                 pct(v.rom.transient.mean_percent),
+                pct(v.rom.after_onset.mean_percent),
                 v.best_epoch + 1,
                 v.lstm_seconds,
                 v.lstm_cpu_seconds
@@ -668,6 +672,7 @@ mod tests {
             eval: crate::config::EvalConfig {
                 steady_from_s: 20.0,
                 transient_to_s: 10.0,
+                onset_s: 1.0,
                 plot_window_s: 10.0,
             },
         };
@@ -722,6 +727,11 @@ mod tests {
                 &h.decoder_bound.transient,
                 &h.autoencoder.transient,
                 &h.rom.transient,
+            ),
+            (
+                &h.decoder_bound.after_onset,
+                &h.autoencoder.after_onset,
+                &h.rom.after_onset,
             ),
         ] {
             assert!(
@@ -959,5 +969,15 @@ mod tests {
         let e = Dataset::read_dir(dir).unwrap_err();
         assert!(e.to_string().contains("unknown field `extra`"), "{e}");
         assert!(fom_sim::Manifest::read(&dir.join("manifest.json")).is_err());
+    }
+
+    #[test]
+    fn percentages_keep_two_significant_digits_when_small() {
+        assert_eq!(pct(0.129), "0.129 %");
+        assert_eq!(pct(18.4931), "18.493 %");
+        assert_eq!(pct(0.0005), "0.00050 %");
+        assert_eq!(pct(0.0042), "0.0042 %");
+        assert_eq!(pct(0.0), "0.000 %");
+        assert_eq!(pct(f64::NAN), "NaN %");
     }
 }
