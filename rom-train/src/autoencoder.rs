@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::layers::{Activation, Dense, DenseGrad};
 use crate::optim::{Adam, AdamConfig};
+use crate::state::TrainState;
 use crate::tensor::Tensor;
 use crate::Error;
 
@@ -254,41 +255,14 @@ pub struct EpochLoss {
 }
 
 /// Everything needed to resume autoencoder training after any finished epoch.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct AeState {
-    /// Current weights.
-    pub model: Autoencoder,
-    /// Weights of the best validation epoch so far.
-    pub best: Autoencoder,
-    /// Optimiser state.
-    pub adam: Adam,
-    /// Epochs finished.
-    pub epoch: usize,
-    /// Losses per finished epoch.
-    pub history: Vec<EpochLoss>,
-    /// Best validation loss so far.
-    pub best_val: f64,
-    /// Epoch (0-based) of `best`.
-    pub best_epoch: usize,
-    /// True once early stopping (or the epoch limit) ended training.
-    pub done: bool,
-}
+pub type AeState = TrainState<Autoencoder, EpochLoss>;
 
 impl AeState {
     /// A fresh state with randomly initialised weights from `seed`.
     pub fn new(cfg: &AeConfig, dofs: usize, seed: u64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let model = Autoencoder::new(dofs, cfg.hidden, cfg.latent, &mut rng);
-        Self {
-            adam: Adam::new(&model.params()),
-            best: model.clone(),
-            model,
-            epoch: 0,
-            history: Vec::new(),
-            best_val: f64::INFINITY,
-            best_epoch: 0,
-            done: false,
-        }
+        TrainState::start(model.clone(), Adam::new(&model.params()))
     }
 }
 
@@ -381,21 +355,11 @@ pub fn train(
                 e + 1
             )));
         }
-        state.model = model;
-        state.adam = adam;
-        state.history.push(EpochLoss {
+        let entry = EpochLoss {
             train: train_loss,
             val,
-        });
-        if val < state.best_val {
-            state.best_val = val;
-            state.best = state.model.clone();
-            state.best_epoch = e;
-        }
-        state.epoch += 1;
-        if state.epoch >= cfg.epochs || state.epoch - 1 - state.best_epoch >= cfg.patience {
-            state.done = true;
-        }
+        };
+        state.finish_epoch(model, adam, entry, Some(val), cfg.epochs, cfg.patience);
         on_epoch(state)?;
     }
     Ok(())

@@ -52,6 +52,7 @@ pub mod report;
 pub mod rom;
 pub mod scaling;
 pub mod sequence;
+pub mod state;
 pub mod synthetic;
 pub mod tensor;
 pub mod train;

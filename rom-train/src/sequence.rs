@@ -19,6 +19,7 @@ use crate::autoencoder::cosine_lr;
 use crate::layers::{matvec_add, Activation, Dense, DenseGrad, Lstm, LstmGrad};
 use crate::optim::{Adam, AdamConfig};
 use crate::scaling::Scaling;
+use crate::state::TrainState;
 use crate::tensor::{add_bias, add_row_sums, gemm, view, Tensor};
 use crate::Error;
 
@@ -496,44 +497,14 @@ pub struct SeqEpoch {
 }
 
 /// Everything needed to resume LSTM training after any finished epoch.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct LstmState {
-    /// Current weights.
-    pub model: LatentLstm,
-    /// Weights of the best validation so far.
-    pub best: LatentLstm,
-    /// Optimiser state.
-    pub adam: Adam,
-    /// Epochs finished.
-    pub epoch: usize,
-    /// Losses per finished epoch.
-    pub history: Vec<SeqEpoch>,
-    /// Best validation loss.
-    pub best_val: f64,
-    /// Epoch (0-based) of `best`.
-    pub best_epoch: usize,
-    /// Validations since the best one.
-    pub since_best: usize,
-    /// True once training has ended.
-    pub done: bool,
-}
+pub type LstmState = TrainState<LatentLstm, SeqEpoch>;
 
 impl LstmState {
     /// Fresh state with random weights from `seed`.
     pub fn new(cfg: &LstmConfig, forcing: usize, latent_scaling: Scaling, seed: u64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let model = LatentLstm::new(forcing, latent_scaling, cfg.hidden, &mut rng);
-        Self {
-            adam: Adam::new(&model.params()),
-            best: model.clone(),
-            model,
-            epoch: 0,
-            history: Vec::new(),
-            best_val: f64::INFINITY,
-            best_epoch: 0,
-            since_best: 0,
-            done: false,
-        }
+        TrainState::start(model.clone(), Adam::new(&model.params()))
     }
 }
 
@@ -719,28 +690,14 @@ pub fn train(
         } else {
             f64::NAN
         };
-        state.model = model;
-        state.adam = adam;
-        state.history.push(SeqEpoch {
+        let entry = SeqEpoch {
             train: train_loss,
             val,
             rollout_probability: p_own,
-        });
-        if validate {
-            // A free run that blows up gives an infinite or NaN score: never "best".
-            if val < state.best_val {
-                state.best_val = val;
-                state.best = state.model.clone();
-                state.best_epoch = e;
-                state.since_best = 0;
-            } else {
-                state.since_best += 1;
-            }
-        }
-        state.epoch += 1;
-        if state.epoch >= cfg.epochs || state.since_best >= cfg.patience {
-            state.done = true;
-        }
+        };
+        // A free run that blows up gives an infinite or NaN score: never "best".
+        let val = validate.then_some(val);
+        state.finish_epoch(model, adam, entry, val, cfg.epochs, cfg.patience);
         on_epoch(state)?;
     }
     Ok(())
