@@ -224,11 +224,12 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
                 &fitted.latent,
                 state.best.clone(),
             );
-            let (ev, _) = evaluate(&vrom, test, &cfg.eval);
+            // Only the free-run NMSE: the autoencoder and its decoder bound are the main run's.
+            let pred = vrom.predict(&test.loads);
             ablation.push(VariantResult {
                 name: v.name,
                 description: v.description,
-                rom: ev.rom,
+                rom: crate::metrics::window_nmse(&cfg.eval, &test.response, &pred, test.dt),
                 lstm_seconds: secs,
                 lstm_cpu_seconds: cpu,
                 best_epoch: state.best_epoch,
