@@ -16,7 +16,7 @@
 //! the reported NMSE is ≤ that of the autoencoder and of the ROM by construction. It is a local
 //! search, so it is an upper estimate of the true minimum over the box.
 
-use crate::eval::Nmse;
+use crate::eval::{nmse, window_variance, Nmse};
 use crate::tensor::Tensor;
 use crate::Rom;
 
@@ -47,22 +47,12 @@ pub fn decoder_bound(
     let dofs = rom.dofs();
     assert_eq!(truth.rows(), dofs, "DOF count");
     assert!(start < end && end <= truth.cols(), "window");
-    let n = (end - start) as f64;
-    let var: Vec<f64> = (0..dofs)
-        .map(|j| {
-            let mean = (start..end).map(|k| truth.get(j, k)).sum::<f64>() / n;
-            (start..end)
-                .map(|k| (truth.get(j, k) - mean).powi(2))
-                .sum::<f64>()
-                / n
-        })
-        .collect();
-    let weight: Vec<f64> = var
+    let weight: Vec<f64> = window_variance(truth, start, end)
         .iter()
         .map(|&v| if v > 0.0 { 1.0 / v } else { 0.0 })
         .collect();
     let dec = Decoder::new(rom, &weight);
-    let mut se = vec![0.0; dofs];
+    let mut best_x = Tensor::zeros(dofs, end);
     let mut work = Work::new(&dec);
     for k in start..end {
         let x = truth.col(k);
@@ -78,27 +68,11 @@ pub fn decoder_bound(
             panic!("decoder_bound needs at least one start");
         };
         dec.residual(&z, x, &mut work);
-        for (e, r) in se.iter_mut().zip(&work.raw) {
-            *e += r * r;
+        for ((out, r), xj) in best_x.col_mut(k).iter_mut().zip(&work.raw).zip(x) {
+            *out = xj + r;
         }
     }
-    let per: Vec<Option<f64>> = se
-        .iter()
-        .zip(&var)
-        .map(|(&e, &v)| (v > 0.0).then(|| 100.0 * e / (n * v)))
-        .collect();
-    let valid: Vec<f64> = per.iter().flatten().copied().collect();
-    let mean_percent = if valid.is_empty() {
-        f64::NAN
-    } else {
-        valid.iter().sum::<f64>() / valid.len() as f64
-    };
-    Nmse {
-        mean_percent,
-        per_dof_percent: per,
-        start,
-        end,
-    }
+    nmse(truth, &best_x, start, end)
 }
 
 /// The decoder in physical units with the window's weights folded in.
@@ -310,8 +284,6 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     use super::*;
-    use crate::eval::nmse;
-    use crate::tensor::Tensor;
 
     fn rom(seed: u64) -> Rom {
         crate::export::tests::random_rom(seed, 4, 4, 8, 10)

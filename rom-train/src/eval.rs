@@ -34,13 +34,10 @@ pub fn nmse(truth: &Tensor, pred: &Tensor, start: usize, end: usize) -> Nmse {
         "window"
     );
     let n = (end - start) as f64;
-    let per: Vec<Option<f64>> = (0..truth.rows())
-        .map(|j| {
-            let mean = (start..end).map(|k| truth.get(j, k)).sum::<f64>() / n;
-            let var = (start..end)
-                .map(|k| (truth.get(j, k) - mean).powi(2))
-                .sum::<f64>()
-                / n;
+    let per: Vec<Option<f64>> = window_variance(truth, start, end)
+        .into_iter()
+        .enumerate()
+        .map(|(j, var)| {
             let se: f64 = (start..end)
                 .map(|k| (truth.get(j, k) - pred.get(j, k)).powi(2))
                 .sum();
@@ -59,6 +56,21 @@ pub fn nmse(truth: &Tensor, pred: &Tensor, start: usize, end: usize) -> Nmse {
         start,
         end,
     }
+}
+
+/// Variance σ_j² of every row of `truth` over steps `start..end` (population variance, the
+/// NMSE's normaliser).
+pub fn window_variance(truth: &Tensor, start: usize, end: usize) -> Vec<f64> {
+    let n = (end - start) as f64;
+    (0..truth.rows())
+        .map(|j| {
+            let mean = (start..end).map(|k| truth.get(j, k)).sum::<f64>() / n;
+            (start..end)
+                .map(|k| (truth.get(j, k) - mean).powi(2))
+                .sum::<f64>()
+                / n
+        })
+        .collect()
 }
 
 /// The steps `start..end` of the time window `[from_s, to_s)` for a history of `steps`
