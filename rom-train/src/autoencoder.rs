@@ -66,8 +66,8 @@ impl AeConfig {
         if self.hidden == 0 || self.latent == 0 {
             return bad("hidden and latent must be ≥ 1");
         }
-        if self.batch_size == 0 || self.stride == 0 {
-            return bad("batch_size and stride must be ≥ 1");
+        if self.batch_size == 0 || self.stride == 0 || self.patience == 0 {
+            return bad("batch_size, stride and patience must be ≥ 1");
         }
         if !(0.0..1.0).contains(&self.validation_fraction) {
             return bad("validation_fraction must be in [0, 1)");

@@ -1,5 +1,5 @@
-//! The decoder bound: the lowest NMSE any latent trajectory can reach through the trained
-//! decoder, found snapshot by snapshot.
+//! The decoder bound: the lowest NMSE a latent trajectory reaches through the trained decoder,
+//! searched snapshot by snapshot.
 //!
 //! The ROM's output is `decode(z_k)` for the latent `z_k` its LSTM predicts, clamped to the
 //! bottleneck range `[−1, 1]`. Whatever predicts the latent, its NMSE over a window cannot be
@@ -13,10 +13,13 @@
 //! `z*_k` is searched by projected Levenberg–Marquardt on the decoder's analytic Jacobian,
 //! started from each supplied latent (the encoder's and the ROM's) and accepting only steps that
 //! lower the objective. So for every snapshot the result is at most the objective of every start:
-//! the reported NMSE is ≤ that of the autoencoder and of the ROM by construction. It is a local
-//! search, so it is an upper estimate of the true minimum over the box.
+//! the reported NMSE is ≤ that of the autoencoder and of the ROM by construction (to rounding:
+//! the search evaluates the decoder with its own loops, summed in another order than the
+//! model's matrix products). It is a local search, so it is an upper estimate of the true
+//! minimum over the box; it concerns the f64 decoder, not the int8 one.
 
 use crate::eval::{nmse, window_variance, Nmse};
+use crate::math::tanh_slice;
 use crate::tensor::Tensor;
 use crate::Rom;
 
@@ -60,17 +63,15 @@ pub fn decoder_bound(
         for s in starts {
             assert_eq!(s.rows(), dec.latent, "latent size");
             let (f, z) = dec.minimise(x, s.col(k), &mut work);
-            if best.as_ref().is_none_or(|(bf, _)| f < *bf) {
+            // A NaN start (a poisoned free run) never beats a finite one.
+            if best.as_ref().is_none_or(|(bf, _)| f < *bf || bf.is_nan()) {
                 best = Some((f, z));
             }
         }
         let Some((_, z)) = best else {
             panic!("decoder_bound needs at least one start");
         };
-        dec.residual(&z, x, &mut work);
-        for ((out, r), xj) in best_x.col_mut(k).iter_mut().zip(&work.raw).zip(x) {
-            *out = xj + r;
-        }
+        dec.decode_into(&z, best_x.col_mut(k), &mut work);
     }
     nmse(truth, &best_x, start, end)
 }
@@ -132,29 +133,38 @@ impl<'a> Decoder<'a> {
         }
     }
 
-    /// Fills `work.d` and `work.raw` for latent `z`; returns the weighted objective.
-    fn residual(&self, z: &[f64], x: &[f64], work: &mut Work) -> f64 {
+    /// Physical displacements of latent `z` into `out`; the hidden layer is left in `work.d`.
+    fn decode_into(&self, z: &[f64], out: &mut [f64], work: &mut Work) {
         work.d.copy_from_slice(self.b1);
         for (col, &zl) in self.w1.chunks_exact(self.hidden).zip(z) {
             for (d, w) in work.d.iter_mut().zip(col) {
                 *d += w * zl;
             }
         }
-        for d in &mut work.d {
-            *d = d.tanh();
-        }
-        work.raw.copy_from_slice(self.b2);
+        // The model's own tanh (`Rom::decode` uses it too).
+        tanh_slice(&mut work.d);
+        out.copy_from_slice(self.b2);
         for (col, &dh) in self.w2.chunks_exact(self.dofs).zip(&work.d) {
-            for (r, w) in work.raw.iter_mut().zip(col) {
+            for (r, w) in out.iter_mut().zip(col) {
                 *r += w * dh;
             }
         }
+        for (r, (s, o)) in out.iter_mut().zip(self.scale.iter().zip(self.offset)) {
+            *r = *r * s + o;
+        }
+    }
+
+    /// Fills `work.d` and the residual `work.raw = decode(z) − x`; returns the weighted
+    /// objective.
+    fn residual(&self, z: &[f64], x: &[f64], work: &mut Work) -> f64 {
+        let mut raw = std::mem::take(&mut work.raw);
+        self.decode_into(z, &mut raw, work);
         let mut f = 0.0;
-        let affine = self.scale.iter().zip(self.offset);
-        for ((r, &xj), ((s, o), sw)) in work.raw.iter_mut().zip(x).zip(affine.zip(&self.sqrt_w)) {
-            *r = *r * s + o - xj;
+        for ((r, &xj), sw) in raw.iter_mut().zip(x).zip(&self.sqrt_w) {
+            *r -= xj;
             f += (sw * *r).powi(2);
         }
+        work.raw = raw;
         f
     }
 
@@ -346,15 +356,25 @@ mod tests {
 
     #[test]
     fn stays_in_the_bottleneck_range() {
-        // A target beyond the decoder's reach pulls the latent to the box edge, not past it.
+        // A snapshot the decoder produces only from a latent outside [−1, 1]⁴: the search
+        // must stop on the box's edge, although the unconstrained optimum lies beyond it.
         let rom = rom(7);
-        let z_edge = Tensor::from_fn(4, 5, |_, _| 1.0);
-        let z_beyond = Tensor::from_fn(4, 5, |_, k| 1.0 + 0.5 * (k + 1) as f64);
-        let x = rom.decode(&z_beyond);
-        let b = decoder_bound(&rom, &x, &[&z_edge], 0, 5);
-        let edge = nmse(&x, &rom.decode(&z_edge), 0, 5);
-        assert!(b.mean_percent <= edge.mean_percent);
-        assert!(b.mean_percent.is_finite());
+        let z_beyond = [1.8, -1.6, 1.5, 0.2];
+        let x = rom.decode(&Tensor::from_fn(4, 1, |l, _| z_beyond[l]));
+        let weight = vec![1.0; rom.dofs()];
+        let dec = Decoder::new(&rom, &weight);
+        let mut work = Work::new(&dec);
+        let f_beyond = dec.residual(&z_beyond, x.col(0), &mut work);
+        let (f, z) = dec.minimise(x.col(0), &[0.0; 4], &mut work);
+        assert!(z.iter().all(|v| (-1.0..=1.0).contains(v)), "{z:?}");
+        assert!(
+            z.iter().any(|v| v.abs() == 1.0),
+            "no component on the edge: {z:?}"
+        );
+        assert!(f_beyond < 1e-20 && f > f_beyond, "{f} vs {f_beyond}");
+        // A start outside the box is clamped into it first.
+        let (_, z) = dec.minimise(x.col(0), &[5.0, -5.0, 5.0, 5.0], &mut work);
+        assert!(z.iter().all(|v| (-1.0..=1.0).contains(v)), "{z:?}");
     }
 
     #[test]

@@ -20,16 +20,17 @@ use crate::Error;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct EvalConfig {
-    /// Steady state starts here (s); the study ignores the first 100 s.
+    /// Steady state starts here (s; default 100: the study ignores the first 100 s).
     pub steady_from_s: f64,
-    /// The initial transient is `[0, transient_to_s)` (s); the study plots the first 50 s.
+    /// The initial transient is `[0, transient_to_s)` (s; default 50: the study plots the
+    /// first 50 s).
     pub transient_to_s: f64,
     /// The onset: the first seconds of the transient, in which the structure, at rest with the
     /// loads applied in full at t = 0, rings in its first mode (12.5 Hz on the default model,
     /// decaying in about 2 s). The transient is also scored without it, over
     /// `[onset_s, transient_to_s)` (default 3).
     pub onset_s: f64,
-    /// Length of the steady-state excerpt shown in the time-series plots (s).
+    /// Length of the steady-state excerpt shown in the time-series plots (s; default 40).
     pub plot_window_s: f64,
 }
 

@@ -7,9 +7,10 @@
 //!
 //! Pipeline: [`data`] (cases, dataset directories, bad-input checks) → [`train`]
 //! (normalisation, [`autoencoder`], encoded latents, [`sequence`] LSTM; [`checkpoint`]s and
-//! progress) → [`Rom`] (the host model) → [`metrics`] / [`eval`] (NMSE on the held-out case)
-//! → [`export`] (rom-infer model files, embedded engine) → [`report`] (plots) →
-//! [`pipeline`] (the whole job, with the free-run ablation).
+//! progress; [`state`] is what both stages checkpoint) → [`Rom`] (the host model) →
+//! [`metrics`] / [`eval`] (NMSE on the held-out case) and [`bound`] (the decoder bound) →
+//! [`export`] (rom-infer model files, embedded engine) → [`report`] (plots) → [`pipeline`]
+//! (the whole job, with the free-run ablation, `metrics.json` and `report.md`).
 //!
 //! Building blocks: [`tensor`] (column-major f64 storage viewed by faer), [`layers`] (dense,
 //! LSTM cell; forward/backward pairs), [`math`] (fast exp/tanh/σ), [`optim`] (Adam),

@@ -59,7 +59,7 @@ enum Command {
         /// TOML configuration (defaults when omitted; see `rom-train config`).
         #[arg(long)]
         config: Option<PathBuf>,
-        /// Skip the ablation of the free-run measures (saves two LSTM trainings).
+        /// Skip the ablation of the free-run measures (saves three LSTM trainings).
         #[arg(long)]
         no_ablation: bool,
     },

@@ -12,7 +12,7 @@ use crate::eval::{nmse, window_steps, Nmse};
 use crate::tensor::Tensor;
 use crate::Rom;
 
-/// NMSE of one model on one case, steady state and transient.
+/// NMSE of one model on one case: steady state, transient, and the transient after its onset.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WindowNmse {
     /// `t ≥ steady_from_s`.
@@ -46,7 +46,8 @@ pub struct CaseEval {
     /// (see [`crate::bound`]).
     pub autoencoder: WindowNmse,
     /// Best latent per snapshot through the decoder ([`decoder_bound`], from the encoder's and
-    /// the ROM's latents): no latent trajectory, the ROM's included, scores below it.
+    /// the ROM's latents): a floor for any latent trajectory, the ROM's included, up to the
+    /// search being local.
     pub decoder_bound: WindowNmse,
     /// Host (f64) free-run prediction wall time for the whole case (s).
     pub predict_seconds: f64,
@@ -65,7 +66,7 @@ pub struct Predictions {
     pub autoencoder: Tensor,
 }
 
-/// NMSE of `pred` against `truth` in the steady-state and transient windows of `cfg`.
+/// NMSE of `pred` against `truth` in the three windows of `cfg`.
 pub fn window_nmse(cfg: &EvalConfig, truth: &Tensor, pred: &Tensor, dt: f64) -> WindowNmse {
     let [s, t, o] = windows(cfg, truth.cols(), dt);
     WindowNmse {
@@ -75,7 +76,7 @@ pub fn window_nmse(cfg: &EvalConfig, truth: &Tensor, pred: &Tensor, dt: f64) -> 
     }
 }
 
-/// The decoder bound in the steady-state and transient windows of `cfg`.
+/// The decoder bound in the three windows of `cfg`.
 fn window_bound(
     cfg: &EvalConfig,
     rom: &Rom,

@@ -160,6 +160,16 @@ fn write_text(path: &Path, text: &str) -> Result<(), Error> {
 pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Metrics, Error> {
     let t0 = Instant::now();
     ds.validate()?;
+    let test = &ds.test[0];
+    let duration = (test.steps() - 1) as f64 * test.dt;
+    let ev = &cfg.eval;
+    if duration <= ev.steady_from_s || duration < ev.transient_to_s {
+        return Err(Error::Data(format!(
+            "held-out case `{}` lasts {duration} s: the evaluation needs more than \
+             eval.steady_from_s = {} s and at least eval.transient_to_s = {} s",
+            test.name, ev.steady_from_s, ev.transient_to_s
+        )));
+    }
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     let ckpt_dir = out.join("checkpoints");
     let fitted = train::fit(
@@ -170,7 +180,6 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
     )?;
     let rom = &fitted.rom;
     rom.save(&out.join(files::HOST))?;
-    let test = &ds.test[0];
     let (held_out, preds) = evaluate(rom, test, &cfg.eval);
 
     let mut embedded = Vec::new();
@@ -403,7 +412,7 @@ pub fn markdown(m: &Metrics, plots: &[(String, Option<String>)]) -> String {
         );
     };
     row(
-        "decoder bound: best latent per snapshot (no latent predictor scores lower)",
+        "decoder bound: best latent found per snapshot (a floor for any latent predictor)",
         &h.decoder_bound,
     );
     row(
@@ -717,7 +726,9 @@ mod tests {
             "{:?}",
             h.rom.steady.mean_percent
         );
-        // The decoder bound starts from both latents and only accepts improving steps.
+        // The decoder bound starts from both latents and only accepts improving steps; its
+        // decoder loops sum in another order than the model's matrix products, hence the
+        // rounding-level allowance (1e-9 relative, far below any real difference).
         for (b, ae, rom) in [
             (
                 &h.decoder_bound.steady,
@@ -736,7 +747,7 @@ mod tests {
             ),
         ] {
             assert!(
-                b.mean_percent <= ae.mean_percent.min(rom.mean_percent),
+                b.mean_percent <= ae.mean_percent.min(rom.mean_percent) * (1.0 + 1e-9),
                 "{b:?}"
             );
         }
@@ -877,6 +888,23 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("no training cases"));
+
+        // A held-out case too short for the steady-state window is refused before training,
+        // and nothing is written.
+        let mut brief = cfg.clone();
+        let duration = (ds.test[0].steps() - 1) as f64 * ds.test[0].dt;
+        brief.eval.steady_from_s = duration;
+        let dir = tempfile::tempdir().unwrap();
+        let opts = Options {
+            ablation: false,
+            progress: Progress::Hide,
+            data_source: "test".into(),
+            fom_seconds: None,
+        };
+        let out = dir.path().join("out");
+        let e = run(&brief, &ds, &out, &opts).unwrap_err();
+        assert!(e.to_string().contains("eval.steady_from_s"), "{e}");
+        assert!(!out.exists());
     }
 
     #[test]

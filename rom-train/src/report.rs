@@ -1,6 +1,6 @@
-//! The report folder: `metrics.json`, the study's figures as PNG (true vs autoencoder and
-//! true vs ROM for X1, X15, X30, Y1, Y15, Y30, steady state and transient, with spectra),
-//! the loss curves, and `report.md`.
+//! The report's figures as PNG: the study's true vs autoencoder and true vs ROM for X1, X15,
+//! X30, Y1, Y15, Y30, steady state and transient, with spectra, and the loss curves
+//! ([`crate::pipeline`] writes `metrics.json` and `report.md` beside them).
 
 use std::path::Path;
 

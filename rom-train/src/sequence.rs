@@ -46,7 +46,8 @@ pub struct LstmConfig {
     pub feedback_noise: f64,
     /// Final probability that a step is fed the model's own prediction instead of the true
     /// latent (scheduled sampling; 1 = multi-step rollout loss). Default 0.9: on the fom-sim
-    /// dataset 0.9 gave 0.32 % steady-state NMSE where 0.5 gave 0.45 % (same seed, epochs).
+    /// presets (held-out `prod-13`) 0.9 gave 0.036 % steady-state NMSE where 0.5 gave 0.068 %
+    /// and pure teacher forcing 0.494 % (same seed and epochs; the pipeline's ablation).
     pub rollout_probability: f64,
     /// Epochs over which that probability ramps linearly from 0 (default 10).
     pub rollout_ramp_epochs: usize,
@@ -90,8 +91,8 @@ impl LstmConfig {
         if self.hidden == 0 || self.window == 0 || self.streams_per_case == 0 {
             return bad("hidden, window and streams_per_case must be ≥ 1");
         }
-        if self.validate_every == 0 {
-            return bad("validate_every must be ≥ 1");
+        if self.validate_every == 0 || self.patience == 0 {
+            return bad("validate_every and patience must be ≥ 1");
         }
         if !(0.0..=1.0).contains(&self.rollout_probability) {
             return bad("rollout_probability must be in [0, 1]");
@@ -490,7 +491,9 @@ pub struct SeqData {
 pub struct SeqEpoch {
     /// Mean window loss (normalised latent MSE, training feed mode).
     pub train: f64,
-    /// Free-run latent MSE on the validation tails (NaN when not validated this epoch).
+    /// Free-run latent MSE on the validation tails (NaN when not validated this epoch; `null`
+    /// in JSON).
+    #[serde(with = "crate::state::non_finite")]
     pub val: f64,
     /// Probability of feeding the model's own prediction this epoch.
     pub rollout_probability: f64,

@@ -20,7 +20,8 @@ pub struct TrainState<M, H> {
     pub epoch: usize,
     /// Losses per finished epoch.
     pub history: Vec<H>,
-    /// Best validation loss so far.
+    /// Best validation loss so far (∞ before the first validation).
+    #[serde(with = "non_finite")]
     pub best_val: f64,
     /// Epoch (0-based) of `best`.
     pub best_epoch: usize,
@@ -29,6 +30,48 @@ pub struct TrainState<M, H> {
     pub since_best: usize,
     /// True once early stopping (or the epoch limit) ended training.
     pub done: bool,
+}
+
+/// Serde for an `f64` that may be NaN or infinite, which JSON cannot hold: NaN is written as
+/// `null` (as serde_json does by itself, but read back too), ±∞ as the strings `"inf"` and
+/// `"-inf"`, so a checkpoint holding an unvalidated epoch or a blown-up free run resumes.
+pub mod non_finite {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    /// Writes a finite value as a number, NaN as `null`, ±∞ as `"inf"` / `"-inf"`.
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_f64(*v)
+        } else if v.is_nan() {
+            s.serialize_none()
+        } else if *v > 0.0 {
+            s.serialize_str("inf")
+        } else {
+            s.serialize_str("-inf")
+        }
+    }
+
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Repr {
+        Number(f64),
+        Text(String),
+    }
+
+    /// Reads what [`serialize`] writes.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        match Option::<Repr>::deserialize(d)? {
+            None => Ok(f64::NAN),
+            Some(Repr::Number(v)) => Ok(v),
+            Some(Repr::Text(t)) => match t.as_str() {
+                "inf" => Ok(f64::INFINITY),
+                "-inf" => Ok(f64::NEG_INFINITY),
+                other => Err(serde::de::Error::custom(format!(
+                    "expected a number, null, \"inf\" or \"-inf\", found \"{other}\""
+                ))),
+            },
+        }
+    }
 }
 
 impl<M: Clone, H> TrainState<M, H> {
@@ -101,6 +144,39 @@ mod tests {
         assert!(s.done);
         assert_eq!((s.best_epoch, s.best, s.best_val), (1, 1.0, 2.0));
         assert_eq!((s.epoch, s.since_best, s.history.len()), (5, 3, 5));
+    }
+
+    #[test]
+    fn non_finite_losses_survive_a_json_checkpoint() {
+        // Before the first validation best_val is ∞; an unvalidated epoch's loss is NaN.
+        #[derive(Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+        struct Entry {
+            #[serde(with = "non_finite")]
+            val: f64,
+        }
+        let mut s: TrainState<f64, Entry> =
+            TrainState::start(0.0, Adam::new(&[&Tensor::zeros(1, 1)]));
+        let adam = s.adam.clone();
+        s.finish_epoch(1.0, adam.clone(), Entry { val: f64::NAN }, None, 10, 2);
+        s.finish_epoch(
+            2.0,
+            adam,
+            Entry {
+                val: f64::NEG_INFINITY,
+            },
+            None,
+            10,
+            2,
+        );
+        let text = serde_json::to_string(&s).unwrap();
+        let back: TrainState<f64, Entry> = serde_json::from_str(&text).unwrap();
+        assert_eq!(back.best_val, f64::INFINITY);
+        assert!(back.history[0].val.is_nan());
+        assert_eq!(back.history[1].val, f64::NEG_INFINITY);
+        assert_eq!((back.epoch, back.model), (2, 2.0));
+        let bad = text.replace("\"inf\"", "\"big\"");
+        let err = serde_json::from_str::<TrainState<f64, Entry>>(&bad).unwrap_err();
+        assert!(err.to_string().contains("big"), "{err}");
     }
 
     #[test]
