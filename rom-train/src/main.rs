@@ -90,6 +90,29 @@ enum Command {
         #[arg(long, value_enum)]
         engine: Option<Engine>,
     },
+    /// Score a trained model on the cases of a dataset directory: NMSE of the free-running
+    /// ROM, the autoencoder alone and the decoder bound, steady state, transient and after
+    /// the onset.
+    Evaluate {
+        /// Host model (`model-host.json`).
+        #[arg(long)]
+        model: PathBuf,
+        /// Dataset directory (fom-sim layout with manifest.json).
+        #[arg(long)]
+        data: PathBuf,
+        /// Score every case, training cases included (default: the held-out cases).
+        #[arg(long, conflicts_with = "case")]
+        all: bool,
+        /// Score only this case (repeatable).
+        #[arg(long)]
+        case: Vec<String>,
+        /// TOML configuration whose `[eval]` windows are used (defaults when omitted).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Also write the full results (per-DOF NMSE included) to this JSON file.
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
     /// Write a synthetic dataset directory (manifest layout) for tests and demos.
     SynthDataset {
         /// Output directory.
@@ -211,6 +234,51 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             out,
             engine,
         } => predict(&model, &loads, &out, engine)?,
+        Command::Evaluate {
+            model,
+            data,
+            all,
+            case,
+            config: cfg_path,
+            json,
+        } => {
+            let cfg = config(cfg_path.as_deref())?;
+            let rom = Rom::load(&model)?;
+            let ds = rom_train::data::Dataset::read_dir(&data)
+                .with_context(|| format!("reading dataset {}", data.display()))?;
+            let every: Vec<&rom_train::Case> = ds.train.iter().chain(&ds.test).collect();
+            let cases: Vec<&rom_train::Case> = if all {
+                every
+            } else if case.is_empty() {
+                ds.test.iter().collect()
+            } else {
+                case.iter()
+                    .map(|name| {
+                        every
+                            .iter()
+                            .copied()
+                            .find(|c| &c.name == name)
+                            .with_context(|| {
+                                let names: Vec<&str> =
+                                    every.iter().map(|c| c.name.as_str()).collect();
+                                format!(
+                                    "{}: no case `{name}` (cases: {})",
+                                    data.display(),
+                                    names.join(", ")
+                                )
+                            })
+                    })
+                    .collect::<anyhow::Result<_>>()?
+            };
+            let evals = rom_train::metrics::evaluate_cases(&rom, &cases, &cfg.eval)
+                .with_context(|| format!("evaluating {}", model.display()))?;
+            print!("{}", rom_train::metrics::table(&evals, &cfg.eval));
+            if let Some(path) = json {
+                let text = serde_json::to_string_pretty(&evals)?;
+                rom_train::checkpoint::write_atomic(&path, text.as_bytes())?;
+                println!("results: {}", path.display());
+            }
+        }
         Command::SynthDataset {
             out,
             duration,

@@ -10,7 +10,7 @@ use crate::config::EvalConfig;
 use crate::data::Case;
 use crate::eval::{nmse, window_steps, Nmse};
 use crate::tensor::Tensor;
-use crate::Rom;
+use crate::{Error, Rom};
 
 /// NMSE of one model on one case: steady state, transient, and the transient after its onset.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -92,8 +92,45 @@ fn window_bound(
     }
 }
 
+/// Checks that `case` can be scored by `rom` under `cfg`: the model's DOFs and sample period,
+/// and a history long enough for every window (more than `steady_from_s`, at least
+/// `transient_to_s`).
+pub fn check_case(rom: &Rom, case: &Case, cfg: &EvalConfig) -> Result<(), Error> {
+    let bad = |m: String| Err(Error::Data(format!("case `{}`: {m}", case.name)));
+    if case.dof_names != rom.dof_names {
+        return bad(format!(
+            "{} DOFs ({}…), the model has {} ({}…)",
+            case.dof_names.len(),
+            case.dof_names.first().map_or("", String::as_str),
+            rom.dof_names.len(),
+            rom.dof_names.first().map_or("", String::as_str)
+        ));
+    }
+    if (case.dt - rom.dt_s).abs() > 1e-6 * rom.dt_s {
+        return bad(format!(
+            "sampled at dt = {} s, the model runs at dt = {} s",
+            case.dt, rom.dt_s
+        ));
+    }
+    check_windows(case, cfg)
+}
+
+/// Checks that `case` is long enough for every window of `cfg`: more than `steady_from_s`,
+/// at least `transient_to_s`.
+pub fn check_windows(case: &Case, cfg: &EvalConfig) -> Result<(), Error> {
+    let duration = (case.steps() - 1) as f64 * case.dt;
+    if duration <= cfg.steady_from_s || duration < cfg.transient_to_s {
+        return Err(Error::Data(format!(
+            "case `{}` lasts {duration} s: the evaluation needs more than \
+             eval.steady_from_s = {} s and at least eval.transient_to_s = {} s",
+            case.name, cfg.steady_from_s, cfg.transient_to_s
+        )));
+    }
+    Ok(())
+}
+
 /// Runs the ROM (free run from rest) and the autoencoder on `case`, and searches the decoder
-/// bound from both their latents.
+/// bound from both their latents. See [`check_case`] for what the case must satisfy.
 pub fn evaluate(rom: &Rom, case: &Case, cfg: &EvalConfig) -> (CaseEval, Predictions) {
     let t = Stopwatch::start();
     let z_rom = rom.predict_latent(&case.loads);
@@ -120,6 +157,50 @@ pub fn evaluate(rom: &Rom, case: &Case, cfg: &EvalConfig) -> (CaseEval, Predicti
     )
 }
 
+/// [`evaluate`] on each of `cases`, after checking all of them first ([`check_case`]), so a
+/// bad case fails before any work.
+pub fn evaluate_cases(
+    rom: &Rom,
+    cases: &[&Case],
+    cfg: &EvalConfig,
+) -> Result<Vec<CaseEval>, Error> {
+    for c in cases {
+        check_case(rom, c, cfg)?;
+    }
+    Ok(cases.iter().map(|c| evaluate(rom, c, cfg).0).collect())
+}
+
+/// A plain-text table of evaluations, one row per case (percent, the mean over DOFs).
+pub fn table(evals: &[CaseEval], cfg: &EvalConfig) -> String {
+    let mut s = format!(
+        "NMSE, mean over DOFs (%): steady t >= {} s, transient t < {} s, after onset {} <= t < {} s\n",
+        cfg.steady_from_s, cfg.transient_to_s, cfg.onset_s, cfg.transient_to_s
+    );
+    s += &format!(
+        "{:<16} {:>12} {:>12} {:>12} {:>14} {:>14} {:>14}\n",
+        "case",
+        "ROM steady",
+        "AE steady",
+        "bound steady",
+        "ROM transient",
+        "AE transient",
+        "ROM after onset"
+    );
+    for e in evals {
+        s += &format!(
+            "{:<16} {:>12.5} {:>12.5} {:>12.6} {:>14.4} {:>14.4} {:>14.5}\n",
+            e.case,
+            e.rom.steady.mean_percent,
+            e.autoencoder.steady.mean_percent,
+            e.decoder_bound.steady.mean_percent,
+            e.rom.transient.mean_percent,
+            e.autoencoder.transient.mean_percent,
+            e.rom.after_onset.mean_percent
+        );
+    }
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -143,5 +224,55 @@ mod tests {
         assert!(cfg.validate().is_err());
         cfg.eval.onset_s = 0.0;
         assert!(cfg.validate().is_ok());
+    }
+
+    #[test]
+    fn cases_are_checked_against_the_model_before_any_work() {
+        let ds = crate::synthetic::dataset(
+            &crate::synthetic::SyntheticSpec {
+                nodes: 4,
+                cases: 3,
+                duration_s: 30.0,
+                dt_s: 0.02,
+            },
+            2,
+        );
+        let mut rom = crate::export::tests::random_rom(4, 4, 4, 8, 8);
+        rom.dof_names.clone_from(&ds.test[0].dof_names);
+        let cfg = EvalConfig {
+            steady_from_s: 10.0,
+            transient_to_s: 5.0,
+            onset_s: 1.0,
+            plot_window_s: 5.0,
+        };
+        let good = &ds.test[0];
+        let evals = evaluate_cases(&rom, &[good, &ds.train[0]], &cfg).unwrap();
+        assert_eq!(evals.len(), 2);
+        let direct = evaluate(&rom, good, &cfg).0;
+        assert_eq!(
+            (
+                &evals[0].rom,
+                &evals[0].autoencoder,
+                &evals[0].decoder_bound
+            ),
+            (&direct.rom, &direct.autoencoder, &direct.decoder_bound)
+        );
+        let t = table(&evals, &cfg);
+        assert!(t.lines().count() == 4 && t.contains(&good.name), "{t}");
+
+        let mut slow = good.clone();
+        slow.dt = 0.01;
+        let e = evaluate_cases(&rom, &[good, &slow], &cfg).unwrap_err();
+        assert!(e.to_string().contains("dt = 0.01 s"), "{e}");
+        let mut other = good.clone();
+        other.dof_names[0] = "q1".into();
+        let e = check_case(&rom, &other, &cfg).unwrap_err();
+        assert!(e.to_string().contains("q1"), "{e}");
+        let long = EvalConfig {
+            steady_from_s: 30.0,
+            ..cfg
+        };
+        let e = check_case(&rom, good, &long).unwrap_err();
+        assert!(e.to_string().contains("eval.steady_from_s = 30 s"), "{e}");
     }
 }

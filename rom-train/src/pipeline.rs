@@ -161,15 +161,8 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
     let t0 = Instant::now();
     ds.validate()?;
     let test = &ds.test[0];
-    let duration = (test.steps() - 1) as f64 * test.dt;
-    let ev = &cfg.eval;
-    if duration <= ev.steady_from_s || duration < ev.transient_to_s {
-        return Err(Error::Data(format!(
-            "held-out case `{}` lasts {duration} s: the evaluation needs more than \
-             eval.steady_from_s = {} s and at least eval.transient_to_s = {} s",
-            test.name, ev.steady_from_s, ev.transient_to_s
-        )));
-    }
+    // Before any training, so a too-short held-out case costs nothing.
+    crate::metrics::check_windows(test, &cfg.eval)?;
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     let ckpt_dir = out.join("checkpoints");
     let fitted = train::fit(

@@ -27,6 +27,10 @@ epochs = 3
 window = 50
 streams_per_case = 2
 rollout_ramp_epochs = 2
+[eval]
+steady_from_s = 4.0
+transient_to_s = 4.0
+onset_s = 1.0
 ";
 
 fn tiny_config() -> Config {
@@ -219,6 +223,40 @@ fn train_and_predict_through_cli(exe: &Path, dir: &Path) {
         d.rel
     );
     int8_within_documented_cost(&int8.values, &f32.values, dofs);
+
+    // `rom-train evaluate` scores the held-out case; its steady-state ROM NMSE must equal the
+    // NMSE computed here from the host prediction `predict` wrote and the true response.
+    let table = cli(
+        &exe,
+        &[
+            os("evaluate"),
+            os("--model"),
+            model.join("model-host.json").as_os_str(),
+            os("--data"),
+            p("data").as_os_str(),
+            os("--config"),
+            p("tiny.toml").as_os_str(),
+            os("--json"),
+            p("eval.json").as_os_str(),
+        ],
+    );
+    assert!(table.contains(&ds.test[0].name), "{table}");
+    let evals: Vec<rom_train::metrics::CaseEval> =
+        serde_json::from_str(&std::fs::read_to_string(p("eval.json")).unwrap()).unwrap();
+    assert_eq!(evals.len(), 1);
+    let pred = rom_train::tensor::Tensor::from_fn(dofs, steps, |j, k| host.values[k * dofs + j]);
+    let start = (4.0f64 / ds.test[0].dt).round() as usize;
+    let want = rom_train::nmse(&ds.test[0].response, &pred, start, steps);
+    let got = &evals[0].rom.steady;
+    assert_eq!((got.start, got.end), (start, steps));
+    assert!(
+        (got.mean_percent - want.mean_percent).abs() <= 1e-9 * want.mean_percent,
+        "evaluate {} % vs recomputed {} %",
+        got.mean_percent,
+        want.mean_percent
+    );
+    let bound = &evals[0].decoder_bound.steady;
+    assert!(bound.mean_percent <= got.mean_percent * (1.0 + 1e-9));
 }
 
 /// int8 against f32 within rom-infer's documented cost (rom-infer/README.md): RMS over steps
