@@ -682,6 +682,16 @@ mod tests {
         (crate::synthetic::dataset(&spec, 11), cfg)
     }
 
+    /// Pipeline options for the tests: no ablation, no progress bars.
+    fn quiet_options() -> Options {
+        Options {
+            ablation: false,
+            progress: Progress::Hide,
+            data_source: "test".into(),
+            fom_seconds: None,
+        }
+    }
+
     #[test]
     fn end_to_end_on_a_synthetic_system() {
         // The study's sizes (31 nodes, 62-wide decoder, 45 cells) so that rom-infer's
@@ -696,12 +706,7 @@ mod tests {
         cfg.autoencoder.epochs = 80;
         cfg.lstm.epochs = 16;
         let dir = tempfile::tempdir().unwrap();
-        let opts = Options {
-            ablation: false,
-            progress: Progress::Hide,
-            data_source: "test".into(),
-            fom_seconds: None,
-        };
+        let opts = quiet_options();
         let m = run(&cfg, &ds, dir.path(), &opts).unwrap();
         // Compared against the null model: predicting the mean scores 100 %. With 3 short
         // training cases and a few seconds of training the autoencoder gets to ~2 % and the
@@ -888,12 +893,7 @@ mod tests {
         let duration = (ds.test[0].steps() - 1) as f64 * ds.test[0].dt;
         brief.eval.steady_from_s = duration;
         let dir = tempfile::tempdir().unwrap();
-        let opts = Options {
-            ablation: false,
-            progress: Progress::Hide,
-            data_source: "test".into(),
-            fom_seconds: None,
-        };
+        let opts = quiet_options();
         let out = dir.path().join("out");
         let e = run(&brief, &ds, &out, &opts).unwrap_err();
         assert!(e.to_string().contains("eval.steady_from_s"), "{e}");
