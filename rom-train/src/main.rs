@@ -83,7 +83,8 @@ enum Command {
         /// Loads CSV (`time,fx,fy,mx,my`, SI, uniform dt equal to the model's).
         #[arg(long)]
         loads: PathBuf,
-        /// Output CSV (`time,x1,..,y31`, m).
+        /// Output: CSV (`time,x1,..,y31`, m) or, for a path ending in `.npy`, fom-sim's NumPy
+        /// layout (float64, shape `(steps, 1 + DOFs)`, time first).
         #[arg(long)]
         out: PathBuf,
         /// Engine (default: host for a host model, embedded for a `.rom` file).
@@ -412,7 +413,7 @@ fn predict(model: &Path, loads: &Path, out: &Path, engine: Option<Engine>) -> an
     let secs = t.elapsed().as_secs_f64();
     let mut resp = to_response(&x, &names, model_dt);
     resp.time.clone_from(&history.time);
-    resp.write_csv(out)
+    resp.write(out)
         .with_context(|| format!("writing {}", out.display()))?;
     eprintln!(
         "predicted {} steps ({:.0} s) with the {:?} engine in {:.1} ms",

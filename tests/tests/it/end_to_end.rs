@@ -188,6 +188,9 @@ fn train_and_predict_through_cli(exe: &Path, dir: &Path) {
         read_prediction(&p(out))
     };
     let host = predict(model.join("model-host.json"), "host", "host.csv");
+    // The same prediction as NumPy (fom-sim's layout) holds the same numbers.
+    let host_npy = predict(model.join("model-host.json"), "host", "host.npy");
+    assert_eq!(host_npy, host, "host prediction: .npy vs CSV");
     let f32 = predict(model.join("model-f32.rom"), "embedded", "f32.csv");
     let int8 = predict(model.join("model-int8.rom"), "embedded", "int8.csv");
     // The host model exported to f32 on the fly must give the file's results bit for bit.
