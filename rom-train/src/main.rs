@@ -80,7 +80,8 @@ enum Command {
         /// Model: `model-host.json` or a rom-infer `.rom` file.
         #[arg(long)]
         model: PathBuf,
-        /// Loads CSV (`time,fx,fy,mx,my`, SI, uniform dt equal to the model's).
+        /// Loads CSV (`time,fx,fy,mx,my`, SI, uniform dt equal to the model's unless
+        /// `--resample`).
         #[arg(long)]
         loads: PathBuf,
         /// Output: CSV (`time,x1,..,y31`, m) or, for a path ending in `.npy`, fom-sim's NumPy
@@ -90,6 +91,11 @@ enum Command {
         /// Engine (default: host for a host model, embedded for a `.rom` file).
         #[arg(long, value_enum)]
         engine: Option<Engine>,
+        /// Interpolate the loads linearly onto the model's dt first (from their first sample
+        /// time; e.g. OpenFAST output at another step). Without it they must be at the model's
+        /// dt already.
+        #[arg(long)]
+        resample: bool,
     },
     /// Score a trained model on the cases of a dataset directory: NMSE of the free-running
     /// ROM, the autoencoder alone and the decoder bound, steady state, transient and after
@@ -234,7 +240,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             loads,
             out,
             engine,
-        } => predict(&model, &loads, &out, engine)?,
+            resample,
+        } => predict(&model, &loads, &out, engine, resample)?,
         Command::Evaluate {
             model,
             data,
@@ -356,7 +363,13 @@ fn bench(model: &Path, repeat: usize) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn predict(model: &Path, loads: &Path, out: &Path, engine: Option<Engine>) -> anyhow::Result<()> {
+fn predict(
+    model: &Path,
+    loads: &Path,
+    out: &Path,
+    engine: Option<Engine>,
+    resample: bool,
+) -> anyhow::Result<()> {
     let bytes = std::fs::read(model).with_context(|| format!("reading {}", model.display()))?;
     let is_host = bytes.first() == Some(&b'{');
     let engine = engine.unwrap_or(if is_host {
@@ -364,50 +377,63 @@ fn predict(model: &Path, loads: &Path, out: &Path, engine: Option<Engine>) -> an
     } else {
         Engine::Embedded
     });
-    let history = fom_sim::LoadHistory::read_csv(loads)
-        .with_context(|| format!("reading loads {}", loads.display()))?;
-    let n = history.len();
-    let dt = (history.time[n - 1] - history.time[0]) / (n - 1) as f64;
-    let ch = history.channels();
-    let u = Tensor::from_fn(4, n, |i, j| ch[i][j]);
-    let check_dt = |model_dt: f64| -> anyhow::Result<()> {
-        for (k, w) in history.time.windows(2).enumerate() {
-            if ((w[1] - w[0]) - model_dt).abs() > 1e-6 * model_dt {
-                bail!(
-                    "{}: step {} → {} is {} s, the model runs at dt = {} s; resample the loads",
-                    loads.display(),
-                    k,
-                    k + 1,
-                    w[1] - w[0],
-                    model_dt
-                );
-            }
-        }
-        Ok(())
-    };
-    let t = Instant::now();
-    let (x, names, model_dt) = match engine {
+    // The model first: its sample period decides whether the loads fit (or how to resample).
+    let (host, file) = match engine {
         Engine::Host => {
             if !is_host {
                 bail!("--engine host needs the host model (model-host.json), not a .rom file");
             }
-            let rom = Rom::load(model)?;
-            check_dt(rom.dt_s)?;
-            (rom.predict(&u), rom.dof_names.clone(), rom.dt_s)
+            (Some(Rom::load(model)?), Vec::new())
         }
-        Engine::Embedded => {
-            let file = if is_host {
-                export::encode(&Rom::load(model)?, Precision::F32)?
-            } else {
-                bytes
-            };
+        Engine::Embedded if is_host => (None, export::encode(&Rom::load(model)?, Precision::F32)?),
+        Engine::Embedded => (None, bytes),
+    };
+    let model_dt = match &host {
+        Some(rom) => rom.dt_s,
+        None => f64::from(
+            export::spec_dt(&file).map_err(|e| anyhow::anyhow!("{}: {e}", model.display()))?,
+        ),
+    };
+    let mut history = fom_sim::LoadHistory::read_csv(loads)
+        .with_context(|| format!("reading loads {}", loads.display()))?;
+    if resample {
+        // Onto t0, t0 + dt, … from the history's own first sample time.
+        let t0 = history.time[0];
+        history.time.iter_mut().for_each(|t| *t -= t0);
+        history = history
+            .resample(model_dt)
+            .with_context(|| format!("resampling {}", loads.display()))?;
+        history.time.iter_mut().for_each(|t| *t += t0);
+    }
+    let n = history.len();
+    if n < 2 {
+        bail!("{}: {n} load sample(s), need at least 2", loads.display());
+    }
+    let dt = (history.time[n - 1] - history.time[0]) / (n - 1) as f64;
+    for (k, w) in history.time.windows(2).enumerate() {
+        if ((w[1] - w[0]) - model_dt).abs() > 1e-6 * model_dt {
+            bail!(
+                "{}: step {} → {} is {} s, the model runs at dt = {} s; pass --resample to \
+                 interpolate the loads onto the model's dt",
+                loads.display(),
+                k,
+                k + 1,
+                w[1] - w[0],
+                model_dt
+            );
+        }
+    }
+    let ch = history.channels();
+    let u = Tensor::from_fn(4, n, |i, j| ch[i][j]);
+    let t = Instant::now();
+    let (x, names) = match &host {
+        Some(rom) => (rom.predict(&u), rom.dof_names.clone()),
+        None => {
+            let (x, names, _) = export::predict_embedded(&file, &u)?;
             let (_, precision) = rom_infer::decode(&file)
                 .map_err(|e| anyhow::anyhow!("{}: {e}", model.display()))?;
-            let spec_dt = f64::from(export::spec_dt(&file)?);
-            check_dt(spec_dt)?;
-            let (x, names, model_dt) = export::predict_embedded(&file, &u)?;
             eprintln!("rom-infer model, {precision:?} weights");
-            (x, names, model_dt)
+            (x, names)
         }
     };
     let secs = t.elapsed().as_secs_f64();

@@ -191,6 +191,62 @@ fn train_and_predict_through_cli(exe: &Path, dir: &Path) {
     // The same prediction as NumPy (fom-sim's layout) holds the same numbers.
     let host_npy = predict(model.join("model-host.json"), "host", "host.npy");
     assert_eq!(host_npy, host, "host prediction: .npy vs CSV");
+
+    // Loads at half the model's dt (midpoints interpolated): refused without --resample,
+    // and with it resampled back onto the model's grid, which holds the original samples.
+    let orig = fom_sim::LoadHistory::read_csv(&loads).unwrap();
+    let fine = |c: [&[f64]; 4], i: usize| -> [f64; 4] {
+        let (k, odd) = (i / 2, i % 2 == 1);
+        std::array::from_fn(|j| {
+            if odd {
+                0.5 * (c[j][k] + c[j][k + 1])
+            } else {
+                c[j][k]
+            }
+        })
+    };
+    let m = 2 * orig.len() - 1;
+    let dt = orig.time[1] - orig.time[0];
+    let rows: Vec<[f64; 4]> = (0..m).map(|i| fine(orig.channels(), i)).collect();
+    let col = |j: usize| rows.iter().map(|r| r[j]).collect::<Vec<f64>>();
+    let half = fom_sim::LoadHistory::new(
+        (0..m).map(|i| orig.time[0] + 0.5 * dt * i as f64).collect(),
+        col(0),
+        col(1),
+        col(2),
+        col(3),
+    )
+    .unwrap();
+    half.write_csv(&p("half.csv")).unwrap();
+    let args = |extra: Option<&'static str>| {
+        let mut a: Vec<std::ffi::OsString> = vec![
+            "predict".into(),
+            "--model".into(),
+            model.join("model-host.json").into(),
+            "--loads".into(),
+            p("half.csv").into(),
+            "--out".into(),
+            p("half-out.csv").into(),
+        ];
+        a.extend(extra.map(Into::into));
+        a
+    };
+    let refused = Command::new(&exe)
+        .arg("--quiet")
+        .args(args(None))
+        .output()
+        .unwrap();
+    assert!(!refused.status.success() && !p("half-out.csv").exists());
+    let msg = String::from_utf8_lossy(&refused.stderr);
+    assert!(msg.contains("--resample"), "{msg}");
+    let a = args(Some("--resample"));
+    cli(&exe, &a.iter().map(|s| s.as_os_str()).collect::<Vec<_>>());
+    let resampled = read_prediction(&p("half-out.csv"));
+    assert_eq!(resampled.time.len(), host.time.len());
+    let scale = host.values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for (a, b) in resampled.values.iter().zip(&host.values) {
+        assert!((a - b).abs() <= 1e-12 * scale, "{a} vs {b}");
+    }
     let f32 = predict(model.join("model-f32.rom"), "embedded", "f32.csv");
     let int8 = predict(model.join("model-int8.rom"), "embedded", "int8.csv");
     // The host model exported to f32 on the fly must give the file's results bit for bit.
