@@ -136,6 +136,18 @@ pub fn ranges(series: &[f64], width: usize) -> Vec<f64> {
     hi.iter().zip(&lo).map(|(h, l)| h - l).collect()
 }
 
+/// Per-channel denominators of [`deviation`] and [`rms_relative`]: each channel's range over
+/// the reference run, floored at `floor[channel]`; checks the series' shapes first.
+fn denominators(test: &[f64], reference: &[f64], width: usize, floor: &[f64]) -> Vec<f64> {
+    assert_eq!(test.len(), reference.len(), "series lengths");
+    assert_eq!(test.len() % width, 0, "whole rows");
+    ranges(reference, width)
+        .iter()
+        .zip(floor)
+        .map(|(r, f)| r.max(*f))
+        .collect()
+}
+
 /// The largest `|test − reference|` relative to the reference's range of that channel over the
 /// run, the range floored at `floor[channel]`.
 ///
@@ -146,13 +158,7 @@ pub fn ranges(series: &[f64], width: usize) -> Vec<f64> {
 /// # Panics
 /// If the series differ in length or are not whole rows of `width`.
 pub fn deviation(test: &[f64], reference: &[f64], width: usize, floor: &[f64]) -> Deviation {
-    assert_eq!(test.len(), reference.len(), "series lengths");
-    assert_eq!(test.len() % width, 0, "whole rows");
-    let den: Vec<f64> = ranges(reference, width)
-        .iter()
-        .zip(floor)
-        .map(|(r, f)| r.max(*f))
-        .collect();
+    let den = denominators(test, reference, width, floor);
     let mut worst = Deviation {
         rel: 0.0,
         step: 0,
@@ -277,13 +283,7 @@ pub const INT8_RMS_REL: f64 = 0.006;
 /// # Panics
 /// If the series differ in length or are not whole rows of `width`.
 pub fn rms_relative(test: &[f64], reference: &[f64], width: usize, floor: &[f64]) -> f64 {
-    assert_eq!(test.len(), reference.len(), "series lengths");
-    assert_eq!(test.len() % width, 0, "whole rows");
-    let den: Vec<f64> = ranges(reference, width)
-        .iter()
-        .zip(floor)
-        .map(|(r, f)| r.max(*f))
-        .collect();
+    let den = denominators(test, reference, width, floor);
     let sum: f64 = test
         .iter()
         .zip(reference)
