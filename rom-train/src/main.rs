@@ -318,7 +318,7 @@ fn bench(model: &Path, repeat: usize) -> anyhow::Result<()> {
     let f32_file = export::encode(&rom, Precision::F32)?;
     let int8_file = export::encode(&rom, Precision::Int8)?;
     type Run<'a> = Box<dyn Fn() -> anyhow::Result<()> + 'a>;
-    let runs: [(&str, Run<'_>); 3] = [
+    let runs: [(&str, Run<'_>); 4] = [
         (
             "host f64",
             Box::new(|| {
@@ -330,6 +330,21 @@ fn bench(model: &Path, repeat: usize) -> anyhow::Result<()> {
             "rom-infer f32",
             Box::new(|| {
                 std::hint::black_box(export::predict_embedded(&f32_file, &u)?);
+                Ok(())
+            }),
+        ),
+        (
+            // The same steps without building the output: what the output costs.
+            "rom-infer f32, steps only",
+            Box::new(|| {
+                let model = rom_infer::StudyModel::from_bytes(&f32_file)
+                    .map_err(|e| anyhow::anyhow!("{e}"))?;
+                let mut state = model.new_state();
+                for k in 0..u.cols() {
+                    let c = u.col(k);
+                    let f = [c[0] as f32, c[1] as f32, c[2] as f32, c[3] as f32];
+                    std::hint::black_box(model.step(&mut state, &f));
+                }
                 Ok(())
             }),
         ),
@@ -355,7 +370,7 @@ fn bench(model: &Path, repeat: usize) -> anyhow::Result<()> {
             best_cpu = best_cpu.min(c);
         }
         println!(
-            "  {name:<15} {:7.1} ms on-CPU, {:7.1} ms wall",
+            "  {name:<26} {:7.1} ms on-CPU, {:7.1} ms wall",
             best_cpu * 1e3,
             best_wall * 1e3
         );
