@@ -16,6 +16,16 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// Runs fom-sim with `args` in `dir` and asserts that it fails, that its error names every
+/// one of `wants`, and that it left no `output` behind.
+fn fails(dir: &Path, args: &[&str], wants: &[&str], output: &str) {
+    let o = fom_sim(args, dir);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(wants.iter().all(|w| err.contains(w)), "{args:?}: {err}");
+    assert!(!dir.join(output).exists());
+}
+
 #[test]
 fn loads_from_preset_flags_and_config_with_seed_determinism() {
     let d = tempfile::tempdir().unwrap();
@@ -113,44 +123,31 @@ fn bad_input_is_a_clear_error_and_writes_nothing() {
         ),
     ];
     for (args, want) in cases {
-        let o = fom_sim(args, d.path());
-        assert!(!o.status.success());
-        assert!(stderr(&o).contains(want), "{args:?}: {}", stderr(&o));
-        assert!(!d.path().join("x.csv").exists());
+        fails(d.path(), args, &[want], "x.csv");
     }
     std::fs::write(
         d.path().join("cases.toml"),
         "[[case]]\nname = \"a\"\nwave_height = -3.0\n",
     )
     .unwrap();
-    let o = fom_sim(
-        &["dataset", "--cases", "cases.toml", "--out", "ds"],
+    fails(
         d.path(),
+        &["dataset", "--cases", "cases.toml", "--out", "ds"],
+        &["case `a`", "wave_height"],
+        "ds",
     );
-    assert!(!o.status.success());
-    assert!(
-        stderr(&o).contains("case `a`") && stderr(&o).contains("wave_height"),
-        "{}",
-        stderr(&o)
-    );
-    assert!(!d.path().join("ds").exists());
     // An OpenFAST file without the moment channels.
     std::fs::write(
         d.path().join("r.out"),
         "OpenFAST\nTime\tReactFXss\tReactFYss\n(s)\t(kN)\t(kN)\n0.0\t1.0\t2.0\n0.1\t1.0\t2.0\n",
     )
     .unwrap();
-    let o = fom_sim(
-        &["simulate", "--loads", "r.out", "--out", "resp.csv"],
+    fails(
         d.path(),
+        &["simulate", "--loads", "r.out", "--out", "resp.csv"],
+        &["missing channel `ReactMXss`"],
+        "resp.csv",
     );
-    assert!(!o.status.success());
-    assert!(
-        stderr(&o).contains("missing channel `ReactMXss`"),
-        "{}",
-        stderr(&o)
-    );
-    assert!(!d.path().join("resp.csv").exists());
 }
 
 #[test]
