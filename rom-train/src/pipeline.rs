@@ -432,37 +432,56 @@ pub fn markdown(m: &Metrics, plots: &[(String, Option<String>)]) -> String {
     let _ = writeln!(s, "| stage | wall | on-CPU |");
     let _ = writeln!(s, "|---|---|---|");
     let t = &m.training;
-    let _ = writeln!(
-        s,
-        "| autoencoder training ({} epochs, best {}) | {:.1} s | {:.1} s |",
-        t.ae_history.len(),
-        t.ae_best_epoch + 1,
-        t.ae_seconds,
-        t.ae_cpu_seconds
-    );
-    let _ = writeln!(
-        s,
-        "| LSTM training ({} epochs, best {}) | {:.1} s | {:.1} s |",
-        t.lstm_history.len(),
-        t.lstm_best_epoch + 1,
-        t.lstm_seconds,
-        t.lstm_cpu_seconds
-    );
-    let _ = writeln!(
-        s,
-        "| ROM prediction, host f64, {:.0} s | {:.1} ms | {:.1} ms |",
-        h.duration_s,
-        h.predict_seconds * 1e3,
-        h.predict_cpu_seconds * 1e3
-    );
-    for e in &m.embedded {
+    // (stage, wall, on-CPU, unit scale, unit)
+    let mut rows = vec![
+        (
+            format!(
+                "autoencoder training ({} epochs, best {})",
+                t.ae_history.len(),
+                t.ae_best_epoch + 1
+            ),
+            t.ae_seconds,
+            t.ae_cpu_seconds,
+            1.0,
+            "s",
+        ),
+        (
+            format!(
+                "LSTM training ({} epochs, best {})",
+                t.lstm_history.len(),
+                t.lstm_best_epoch + 1
+            ),
+            t.lstm_seconds,
+            t.lstm_cpu_seconds,
+            1.0,
+            "s",
+        ),
+        (
+            format!("ROM prediction, host f64, {:.0} s", h.duration_s),
+            h.predict_seconds,
+            h.predict_cpu_seconds,
+            1e3,
+            "ms",
+        ),
+    ];
+    rows.extend(m.embedded.iter().map(|e| {
+        (
+            format!(
+                "ROM prediction, rom-infer {}, {:.0} s",
+                e.precision, h.duration_s
+            ),
+            e.predict_seconds,
+            e.predict_cpu_seconds,
+            1e3,
+            "ms",
+        )
+    }));
+    for (stage, wall, cpu, scale, unit) in rows {
         let _ = writeln!(
             s,
-            "| ROM prediction, rom-infer {}, {:.0} s | {:.1} ms | {:.1} ms |",
-            e.precision,
-            h.duration_s,
-            e.predict_seconds * 1e3,
-            e.predict_cpu_seconds * 1e3
+            "| {stage} | {:.1} {unit} | {:.1} {unit} |",
+            wall * scale,
+            cpu * scale
         );
     }
     if let Some(f) = m.fom_seconds {
