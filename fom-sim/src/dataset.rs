@@ -1,13 +1,22 @@
-//! The training-data pipeline: for every case of a [`CaseTable`], the synthetic mudline loads
-//! and the FOM response, written into one folder per case with a JSON manifest.
+//! The dataset folder format and the pipeline that fills it: for every case of a
+//! [`CaseTable`], the synthetic mudline loads and the FOM response, written into one folder per
+//! case with a JSON manifest.
 //!
-//! Layout of `DIR` (read by rom-train):
+//! This module is the format's one owner: the schema ([`Manifest`], [`CaseEntry`],
+//! [`FileEntry`]), reading a case with its checks ([`CaseEntry::read_verified`]), writing one
+//! ([`write_case`]) and the manifest ([`write_manifest`]), and the SHA-256 helper
+//! ([`sha256_hex`]). rom-train reads and writes dataset folders only through these.
+//!
+//! Layout of `DIR`:
 //! ```text
 //! DIR/manifest.json          {"format":"ssi-rom-dataset","version":1,"model":{…},"cases":[…]}
 //! DIR/NAME/loads.csv         time,fx,fy,mx,my
 //! DIR/NAME/response.csv      time,x1..x31,y1..y31
 //! DIR/NAME/case.json         the case's manifest entry plus the SHA-256 of the model JSON
 //! ```
+//! `model` and a case's `params` are optional: data not computed by this crate's FOM from a
+//! load case (rom-train's synthetic test system, an external solver) leave them out. The
+//! pipeline below always writes both; `case.json` exists only for its cases.
 //!
 //! - **Atomic**: every file goes through [`atomic_write`]; `case.json` is
 //!   written last and marks a case complete, so an interrupted run leaves whole files only.
@@ -39,6 +48,12 @@ use crate::model::Model;
 pub const FORMAT: &str = "ssi-rom-dataset";
 /// The manifest version this crate writes and reads.
 pub const VERSION: u32 = 1;
+/// The manifest's file name inside a dataset folder.
+pub const MANIFEST: &str = "manifest.json";
+/// How far a file's mean sample interval may lie from its manifest entry's `dt`, relative:
+/// the times are printed in shortest round-trip form, so they agree with the grid to printing
+/// precision, not bit for bit.
+pub const DT_TOLERANCE: f64 = 1e-6;
 
 /// One data file of a case.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -62,8 +77,10 @@ pub struct CaseEntry {
     pub name: String,
     /// True for the case(s) kept out of training.
     pub held_out: bool,
-    /// The parameters the loads were made with (defaults resolved).
-    pub params: CaseParams,
+    /// The parameters the loads were made with (defaults resolved); absent for loads that
+    /// did not come from a load case (see the module docs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub params: Option<CaseParams>,
     /// The mudline load history.
     pub loads: FileEntry,
     /// The FOM response.
@@ -71,11 +88,78 @@ pub struct CaseEntry {
 }
 
 impl CaseEntry {
-    /// Reads the case's loads and response from the dataset folder `dir`.
+    /// Reads the case's loads and response from the dataset folder `dir`, as they are.
     pub fn read(&self, dir: &Path) -> Result<(LoadHistory, Response)> {
         let loads = LoadHistory::read_csv(&dir.join(&self.loads.path))?;
         let response = Response::read(&dir.join(&self.response.path))?;
         Ok((loads, response))
+    }
+
+    /// [`CaseEntry::read`] after checking each file's SHA-256 against the entry, then checks
+    /// that each file has the entry's number of rows and, within [`DT_TOLERANCE`], its mean
+    /// sample interval. Every error names the file.
+    pub fn read_verified(&self, dir: &Path) -> Result<(LoadHistory, Response)> {
+        for f in [&self.loads, &self.response] {
+            f.verify(dir)?;
+        }
+        let (loads, response) = self.read(dir)?;
+        self.loads.check_grid(dir, &loads.time)?;
+        self.response.check_grid(dir, &response.time)?;
+        Ok((loads, response))
+    }
+}
+
+impl FileEntry {
+    /// Checks the file's SHA-256 under `dir` against [`FileEntry::sha256`].
+    pub fn verify(&self, dir: &Path) -> Result<()> {
+        let p = dir.join(&self.path);
+        let h = sha256_file(&p)?;
+        if !h.eq_ignore_ascii_case(&self.sha256) {
+            return Err(Error::parse(
+                p,
+                0,
+                format!("SHA-256 {h} differs from the manifest's {}", self.sha256),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Checks a file's time column against the entry: [`FileEntry::rows`] samples, mean
+    /// interval [`FileEntry::dt`] within [`DT_TOLERANCE`].
+    fn check_grid(&self, dir: &Path, time: &[f64]) -> Result<()> {
+        let p = dir.join(&self.path);
+        if time.len() != self.rows {
+            return Err(Error::parse(
+                p,
+                0,
+                format!("{} rows, the manifest says {}", time.len(), self.rows),
+            ));
+        }
+        if let (Some(first), Some(last)) = (time.first(), time.last()) {
+            if time.len() > 1 {
+                let dt = (last - first) / (time.len() - 1) as f64;
+                if (dt - self.dt).abs() > DT_TOLERANCE * self.dt.abs() {
+                    return Err(Error::parse(
+                        p,
+                        0,
+                        format!("sample interval {dt} s, the manifest says {} s", self.dt),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The entry of a file just written: its path relative to the dataset folder, SHA-256,
+    /// row count and the interval of its first two samples (0 for fewer).
+    fn of(dir: &Path, rel: String, time: &[f64]) -> Result<Self> {
+        let step = if time.len() > 1 { time[1] - time[0] } else { 0.0 };
+        Ok(FileEntry {
+            sha256: sha256_file(&dir.join(&rel))?,
+            path: rel,
+            rows: time.len(),
+            dt: step,
+        })
     }
 }
 
@@ -87,8 +171,10 @@ pub struct Manifest {
     pub format: String,
     /// Always [`VERSION`].
     pub version: u32,
-    /// The FOM model the responses were computed with, as JSON.
-    pub model: serde_json::Value,
+    /// The FOM model the responses were computed with, as JSON; absent for responses this
+    /// crate's FOM did not compute (see the module docs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<serde_json::Value>,
     /// The cases, in table order.
     pub cases: Vec<CaseEntry>,
 }
@@ -116,11 +202,7 @@ impl Manifest {
     pub fn verify(&self, dir: &Path) -> Result<()> {
         for c in &self.cases {
             for f in [&c.loads, &c.response] {
-                let p = dir.join(&f.path);
-                let h = sha256_file(&p)?;
-                if h != f.sha256 {
-                    return Err(Error::parse(p, 0, "SHA-256 differs from the manifest"));
-                }
+                f.verify(dir)?;
             }
         }
         Ok(())
@@ -262,15 +344,20 @@ pub fn sha256_file(path: &Path) -> Result<String> {
     Ok(hex(&h.finalize()))
 }
 
-fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
+/// SHA-256 of `bytes`, lowercase hex: the digest format of every manifest entry.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    hex(&Sha256::digest(bytes))
+}
+
+fn hex(digest: &[u8]) -> String {
+    digest.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// The model as JSON and the SHA-256 of that JSON (which keys resumption).
 fn model_json(model: &Model) -> Result<(serde_json::Value, String)> {
     let v = serde_json::to_value(model).map_err(|e| Error::invalid("model", e.to_string()))?;
     let bytes = serde_json::to_vec(&v).map_err(|e| Error::invalid("model", e.to_string()))?;
-    Ok((v, hex(&Sha256::digest(&bytes))))
+    Ok((v, sha256_hex(&bytes)))
 }
 
 fn case_error(name: &str, e: Error) -> Error {
@@ -294,7 +381,7 @@ fn complete_entry(
     let matches = rec.model_sha256 == model_hash
         && e.name == spec.name
         && e.held_out == spec.held_out
-        && e.params == spec.params.resolved();
+        && e.params.as_ref() == Some(&spec.params.resolved());
     if !matches {
         return None;
     }
@@ -317,37 +404,64 @@ fn run_case(
 ) -> Result<CaseEntry> {
     let loads = loads::generate(&spec.params)?;
     let response = solve(&loads)?;
-    // The folder only once there is something to put in it.
-    let folder = dir.join(&spec.name);
-    std::fs::create_dir_all(&folder).map_err(|e| Error::io(&folder, e))?;
-    let lp = folder.join("loads.csv");
-    let rp = folder.join("response.csv");
-    loads.write_csv(&lp)?;
-    response.write_csv(&rp)?;
-    let step = |t: &[f64]| if t.len() > 1 { t[1] - t[0] } else { 0.0 };
-    let entry = CaseEntry {
-        name: spec.name.clone(),
-        held_out: spec.held_out,
-        params: spec.params.resolved(),
-        loads: FileEntry {
-            path: format!("{}/loads.csv", spec.name),
-            sha256: sha256_file(&lp)?,
-            rows: loads.len(),
-            dt: spec.params.dt,
-        },
-        response: FileEntry {
-            path: format!("{}/response.csv", spec.name),
-            sha256: sha256_file(&rp)?,
-            rows: response.rows(),
-            dt: step(&response.time),
-        },
-    };
+    let entry = write_case(
+        dir,
+        &spec.name,
+        spec.held_out,
+        Some(spec.params.resolved()),
+        &loads,
+        &response,
+    )?;
     let rec = CaseRecord {
         entry: entry.clone(),
         model_sha256: model_hash.to_string(),
     };
-    write_json(&folder.join("case.json"), &rec)?;
+    write_json(&dir.join(&spec.name).join("case.json"), &rec)?;
     Ok(entry)
+}
+
+/// Writes one case into the dataset folder `dir`: `NAME/loads.csv` and `NAME/response.csv`
+/// (atomically, the folder created only now), and returns its manifest entry, with each
+/// file's SHA-256, row count and the interval of its first two samples as `dt`. Collect the
+/// entries and finish with [`write_manifest`].
+///
+/// ```
+/// use fom_sim::dataset::{write_case, write_manifest, Manifest, MANIFEST};
+/// use fom_sim::{displacement_columns, LoadHistory, Response};
+///
+/// let dir = tempfile::tempdir()?;
+/// let loads = LoadHistory::zeros(3, 0.02);
+/// let response = Response {
+///     time: loads.time.clone(),
+///     columns: displacement_columns(1),
+///     values: vec![0.0; 3 * 2],
+/// };
+/// let entry = write_case(dir.path(), "quiet", true, None, &loads, &response)?;
+/// write_manifest(dir.path(), None, vec![entry])?;
+/// let m = Manifest::read(&dir.path().join(MANIFEST))?;
+/// let (l, r) = m.cases[0].read_verified(dir.path())?;
+/// assert_eq!((l.len(), r.rows(), m.cases[0].loads.dt), (3, 3, 0.02));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub fn write_case(
+    dir: &Path,
+    name: &str,
+    held_out: bool,
+    params: Option<CaseParams>,
+    loads: &LoadHistory,
+    response: &Response,
+) -> Result<CaseEntry> {
+    let folder = dir.join(name);
+    std::fs::create_dir_all(&folder).map_err(|e| Error::io(&folder, e))?;
+    loads.write_csv(&folder.join("loads.csv"))?;
+    response.write_csv(&folder.join("response.csv"))?;
+    Ok(CaseEntry {
+        name: name.to_string(),
+        held_out,
+        params,
+        loads: FileEntry::of(dir, format!("{name}/loads.csv"), &loads.time)?,
+        response: FileEntry::of(dir, format!("{name}/response.csv"), &response.time)?,
+    })
 }
 
 fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
@@ -359,25 +473,28 @@ fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
     })
 }
 
-/// Writes `manifest.json`. Several shards may do this at the same moment on a shared
-/// filesystem, and all pods of a Kubernetes job can have the same PID (1), so the temporary
-/// file is named by host, PID and time rather than by PID alone (as `atomic_write` does);
-/// every writer renames a complete file with the same bytes over the target.
-fn write_manifest(
+/// Writes `DIR/manifest.json` for `cases` (in that order) and the FOM `model` they were
+/// computed with (`None` when they were not; see the module docs); returns the manifest.
+///
+/// Several shards may do this at the same moment on a shared filesystem, and all pods of a
+/// Kubernetes job can have the same PID (1), so the temporary file is named by host, PID and
+/// time rather than by PID alone (as `atomic_write` does); every writer renames a complete
+/// file with the same bytes over the target.
+pub fn write_manifest(
     dir: &Path,
-    model: &serde_json::Value,
+    model: Option<serde_json::Value>,
     cases: Vec<CaseEntry>,
 ) -> Result<Manifest> {
     let m = Manifest {
         format: FORMAT.into(),
         version: VERSION,
-        model: model.clone(),
+        model,
         cases,
     };
     let mut bytes =
         serde_json::to_vec_pretty(&m).map_err(|e| Error::invalid("json", e.to_string()))?;
     bytes.push(b'\n');
-    let path = dir.join("manifest.json");
+    let path = dir.join(MANIFEST);
     let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
         .or_else(|_| std::env::var("HOSTNAME"))
         .unwrap_or_default();
@@ -443,7 +560,6 @@ pub fn build_with(
     let dir = &opts.out;
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let (model, hash) = model_json(&opts.model)?;
-    let model = &model;
 
     let mine: Vec<&CaseSpec> = opts
         .cases
@@ -516,7 +632,7 @@ pub fn build_with(
         .map(|c| complete_entry(dir, c, &hash, false))
         .collect();
     if let Some(cases) = all {
-        report.manifest = Some(write_manifest(dir, model, cases)?);
+        report.manifest = Some(write_manifest(dir, Some(model), cases)?);
     }
     report.seconds = start.elapsed().as_secs_f64();
     Ok(report)
@@ -528,7 +644,6 @@ pub fn build_with(
 pub fn merge(opts: &DatasetOptions) -> Result<Manifest> {
     opts.cases.check_names()?;
     let (model, hash) = model_json(&opts.model)?;
-    let model = &model;
     let dir = &opts.out;
     let mut cases = Vec::new();
     let mut missing = Vec::new();
@@ -550,7 +665,7 @@ pub fn merge(opts: &DatasetOptions) -> Result<Manifest> {
             ),
         ));
     }
-    write_manifest(dir, model, cases)
+    write_manifest(dir, Some(model), cases)
 }
 
 #[cfg(test)]
@@ -735,7 +850,7 @@ mod tests {
         let before = tree(dir.path());
         std::thread::scope(|s| {
             for _ in 0..8 {
-                s.spawn(|| write_manifest(dir.path(), &model, m.cases.clone()).unwrap());
+                s.spawn(|| write_manifest(dir.path(), Some(model.clone()), m.cases.clone()).unwrap());
             }
         });
         assert_eq!(tree(dir.path()), before);

@@ -1,13 +1,11 @@
-//! Training data: load histories and responses as `channels × steps` tensors, the dataset
-//! manifest written by `fom_sim`'s dataset builder, and the checks that turn a bad dataset
+//! Training data: load histories and responses as `channels × steps` tensors, dataset
+//! directories read and written through `fom_sim::dataset` (the format's owner), and the checks that turn a bad dataset
 //! into a clear error before any training starts.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use fom_sim::dataset::{FileEntry, FORMAT, VERSION};
+use fom_sim::dataset::{write_case, write_manifest, Manifest, MANIFEST};
 use fom_sim::{LoadHistory, Response};
-use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 
 use crate::tensor::Tensor;
 use crate::Error;
@@ -185,47 +183,19 @@ impl Dataset {
         Ok(())
     }
 
-    /// Reads a dataset directory written by fom-sim's dataset builder (`manifest.json`, see
-    /// [`Manifest`]), verifying each file's SHA-256, row count and time step.
+    /// Reads a dataset directory in fom-sim's format ([`fom_sim::dataset`]: `manifest.json`
+    /// and one folder per case), verifying each file's SHA-256, row count and sample interval
+    /// against the manifest.
     pub fn read_dir(dir: &Path) -> Result<Self, Error> {
-        let path = dir.join("manifest.json");
-        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-        let manifest: Manifest = serde_json::from_str(&text)
-            .map_err(|e| Error::Data(format!("{}: {e}", path.display())))?;
-        if manifest.format != FORMAT || manifest.version != VERSION {
-            return Err(Error::Data(format!(
-                "{}: format `{}` version {}, expected `{FORMAT}` version {VERSION}",
-                path.display(),
-                manifest.format,
-                manifest.version
-            )));
-        }
+        let path = dir.join(MANIFEST);
+        let manifest = Manifest::read(&path)?;
         if manifest.cases.is_empty() {
             return Err(Error::Data(format!("{}: no cases", path.display())));
         }
         let (mut train, mut test) = (Vec::new(), Vec::new());
         for c in &manifest.cases {
-            let loads = check_file(&c.loads, dir, &c.name)?;
-            let response = check_file(&c.response, dir, &c.name)?;
-            let case = Case::read(&c.name, &loads, &response)?;
-            for (what, f) in [("loads", &c.loads), ("response", &c.response)] {
-                if case.steps() != f.rows {
-                    return Err(Error::Data(format!(
-                        "case `{}`: manifest says {} {what} rows, files have {}",
-                        c.name,
-                        f.rows,
-                        case.steps()
-                    )));
-                }
-                // fom-sim records the response's dt as t[1] − t[0] of the printed times, so
-                // it agrees with the grid to print precision, not bit for bit.
-                if (f.dt - case.dt).abs() > 1e-6 * case.dt {
-                    return Err(Error::Data(format!(
-                        "case `{}`: manifest says {what} dt {} s, files have {} s",
-                        c.name, f.dt, case.dt
-                    )));
-                }
-            }
+            let (loads, response) = c.read_verified(dir)?;
+            let case = Case::from_fom(&c.name, &loads, &response)?;
             if c.held_out {
                 test.push(case);
             } else {
@@ -238,66 +208,10 @@ impl Dataset {
     }
 }
 
-/// `manifest.json` of a dataset directory: fom-sim's [`fom_sim::Manifest`] schema, with the
-/// two fields a dataset not made by fom-sim's FOM cannot fill (`model`, a case's `params`)
-/// optional. Unknown fields are errors, as in fom-sim, so the two readers accept the same
-/// files (tested against `fom_sim::dataset::build`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Manifest {
-    /// Always [`fom_sim::dataset::FORMAT`].
-    pub format: String,
-    /// Always [`fom_sim::dataset::VERSION`].
-    pub version: u32,
-    /// The FOM model the responses were computed with, as JSON (absent for synthetic data).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub model: Option<serde_json::Value>,
-    /// The cases, in table order.
-    pub cases: Vec<ManifestCase>,
-}
-
-/// One case of a [`Manifest`] (fom-sim's [`fom_sim::dataset::CaseEntry`], `params` optional).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ManifestCase {
-    /// Case name (its folder).
-    pub name: String,
-    /// True for the test case(s).
-    pub held_out: bool,
-    /// The load-case parameters (absent for synthetic data).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub params: Option<fom_sim::CaseParams>,
-    /// Loads file.
-    pub loads: FileEntry,
-    /// Response file.
-    pub response: FileEntry,
-}
-
-/// Verifies a file's SHA-256 against its entry; returns its path.
-fn check_file(f: &FileEntry, dir: &Path, case: &str) -> Result<PathBuf, Error> {
-    let path = dir.join(&f.path);
-    let bytes = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
-    let hex = sha256_hex(&bytes);
-    if !hex.eq_ignore_ascii_case(&f.sha256) {
-        return Err(Error::Data(format!(
-            "case `{case}`: {} has SHA-256 {hex}, manifest says {}",
-            path.display(),
-            f.sha256
-        )));
-    }
-    Ok(path)
-}
-
-fn sha256_hex(bytes: &[u8]) -> String {
-    Sha256::digest(bytes)
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
-}
-
 impl Dataset {
-    /// Writes the dataset in the `manifest.json` layout that [`Dataset::read_dir`] reads
-    /// (one folder per case with `loads.csv` and `response.csv`).
+    /// Writes the dataset in fom-sim's format ([`fom_sim::dataset::write_case`] per case, then
+    /// the manifest, without a FOM model or load-case parameters), which
+    /// [`Dataset::read_dir`] reads back.
     pub fn write_dir(&self, dir: &Path) -> Result<(), Error> {
         let mut cases = Vec::new();
         for (c, held_out) in self
@@ -306,36 +220,16 @@ impl Dataset {
             .map(|c| (c, false))
             .chain(self.test.iter().map(|c| (c, true)))
         {
-            let sub = dir.join(&c.name);
-            std::fs::create_dir_all(&sub).map_err(|e| Error::io(&sub, e))?;
-            let lp = sub.join("loads.csv");
-            c.load_history().write_csv(&lp)?;
-            let rp = sub.join("response.csv");
-            to_response(&c.response, &c.dof_names, c.dt).write_csv(&rp)?;
-            let file = |p: &Path, rel: String| -> Result<FileEntry, Error> {
-                let bytes = std::fs::read(p).map_err(|e| Error::io(p, e))?;
-                Ok(FileEntry {
-                    path: rel,
-                    sha256: sha256_hex(&bytes),
-                    rows: c.steps(),
-                    dt: c.dt,
-                })
-            };
-            cases.push(ManifestCase {
-                name: c.name.clone(),
+            cases.push(write_case(
+                dir,
+                &c.name,
                 held_out,
-                params: None,
-                loads: file(&lp, format!("{}/loads.csv", c.name))?,
-                response: file(&rp, format!("{}/response.csv", c.name))?,
-            });
+                None,
+                &c.load_history(),
+                &to_response(&c.response, &c.dof_names, c.dt),
+            )?);
         }
-        let m = Manifest {
-            format: FORMAT.into(),
-            version: VERSION,
-            model: None,
-            cases,
-        };
-        let text = serde_json::to_string_pretty(&m).map_err(|e| Error::Data(e.to_string()))?;
-        crate::checkpoint::write_atomic(&dir.join("manifest.json"), text.as_bytes())
+        write_manifest(dir, None, cases)?;
+        Ok(())
     }
 }

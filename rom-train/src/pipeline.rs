@@ -967,7 +967,7 @@ mod tests {
         assert_eq!(ds.test.len(), 1);
         assert_eq!(ds.test[0].name, "prod-13");
 
-        // Against the second reader, fom-sim's own: the same cases with the same numbers.
+        // Against fom-sim's plain reader (no checks, no conversion): the same numbers.
         let dir = &opts.out.clone();
         let theirs = fom_sim::Manifest::read(&dir.join("manifest.json")).unwrap();
         assert_eq!(theirs.cases.len(), 12);
@@ -984,13 +984,7 @@ mod tests {
             assert_eq!(ours, &direct);
             assert_eq!((ours.steps(), ours.response.rows()), (1001, 62));
         }
-        // The schemas agree field for field: rom-train's manifest type re-serialises
-        // fom-sim's file to the same JSON value (nothing dropped, nothing renamed).
         let text = std::fs::read_to_string(dir.join("manifest.json")).unwrap();
-        let file: serde_json::Value = serde_json::from_str(&text).unwrap();
-        let ours: crate::data::Manifest = serde_json::from_str(&text).unwrap();
-        assert_eq!(serde_json::to_value(&ours).unwrap(), file);
-        assert_eq!(serde_json::to_value(&theirs).unwrap(), file);
 
         // A second build reuses every case (the files are not rewritten; the solver is
         // deterministic, so only their modification time would tell).
@@ -1004,12 +998,11 @@ mod tests {
         assert_eq!(stamp(), before);
         assert_eq!(again.test[0], ds.test[0]);
 
-        // A field neither reader knows is refused by both.
+        // A field the format does not have is refused, naming it.
         let bad = text.replacen("\"format\"", "\"extra\": 1, \"format\"", 1);
         std::fs::write(dir.join("manifest.json"), bad).unwrap();
         let e = Dataset::read_dir(dir).unwrap_err();
         assert!(e.to_string().contains("unknown field `extra`"), "{e}");
-        assert!(fom_sim::Manifest::read(&dir.join("manifest.json")).is_err());
     }
 
     #[test]
