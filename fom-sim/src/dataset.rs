@@ -153,7 +153,11 @@ impl FileEntry {
     /// The entry of a file just written: its path relative to the dataset folder, SHA-256,
     /// row count and the interval of its first two samples (0 for fewer).
     fn of(dir: &Path, rel: String, time: &[f64]) -> Result<Self> {
-        let step = if time.len() > 1 { time[1] - time[0] } else { 0.0 };
+        let step = if time.len() > 1 {
+            time[1] - time[0]
+        } else {
+            0.0
+        };
         Ok(FileEntry {
             sha256: sha256_file(&dir.join(&rel))?,
             path: rel,
@@ -850,7 +854,9 @@ mod tests {
         let before = tree(dir.path());
         std::thread::scope(|s| {
             for _ in 0..8 {
-                s.spawn(|| write_manifest(dir.path(), Some(model.clone()), m.cases.clone()).unwrap());
+                s.spawn(|| {
+                    write_manifest(dir.path(), Some(model.clone()), m.cases.clone()).unwrap()
+                });
             }
         });
         assert_eq!(tree(dir.path()), before);

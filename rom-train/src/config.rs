@@ -1,8 +1,9 @@
-//! The run configuration, read from TOML; every field has a documented default, so an empty
-//! file (or none) is the study's setup plus this crate's free-run improvements.
+//! The run configuration, read from TOML: one struct per section (`[autoencoder]`, `[lstm]`,
+//! `[eval]`) and the whole run. Every field has a documented default, so an empty file (or
+//! none) is the study's setup plus this crate's free-run improvements.
 //!
 //! ```
-//! let cfg: rom_train::Config = toml::from_str("seed = 7\n[lstm]\nepochs = 5\n").unwrap();
+//! let cfg: rom_train::config::Config = toml::from_str("seed = 7\n[lstm]\nepochs = 5\n").unwrap();
 //! assert_eq!(cfg.seed, 7);
 //! assert_eq!(cfg.lstm.epochs, 5);
 //! assert_eq!(cfg.lstm.hidden, 45); // default
@@ -12,9 +13,158 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::autoencoder::AeConfig;
-use crate::sequence::LstmConfig;
-use crate::Error;
+use crate::error::Error;
+
+/// Autoencoder hyperparameters (TOML section `[autoencoder]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AeConfig {
+    /// Width of the encoder's and decoder's hidden tanh layer (study: 62).
+    pub hidden: usize,
+    /// Latent size, the bottleneck (study: 4).
+    pub latent: usize,
+    /// Maximum number of epochs (default 60).
+    pub epochs: usize,
+    /// Mini-batch size (default 64: on the fom-sim presets, validated on `prod-11` with
+    /// `prod-13` left out entirely, 64 reached a 3–4× lower reconstruction NMSE than 256 for
+    /// 20 % more time; 240 epochs at 256 did as well for 4× the time).
+    pub batch_size: usize,
+    /// Adam step size at epoch 0 (default 3e-3).
+    pub lr: f64,
+    /// Step size follows a half cosine down to `lr · lr_final_factor` at the last epoch
+    /// (default 0.03).
+    pub lr_final_factor: f64,
+    /// Stop when the validation loss has not improved for this many epochs (default 8).
+    pub patience: usize,
+    /// Fraction of the snapshots held out for validation (default 0.1).
+    pub validation_fraction: f64,
+    /// Use every `stride`-th snapshot of each case (default 2: at 50 Hz neighbouring
+    /// snapshots are nearly identical, so halving them costs no accuracy and half the time).
+    pub stride: usize,
+}
+
+impl Default for AeConfig {
+    fn default() -> Self {
+        Self {
+            hidden: 62,
+            latent: 4,
+            epochs: 60,
+            batch_size: 64,
+            lr: 3e-3,
+            lr_final_factor: 0.03,
+            patience: 8,
+            validation_fraction: 0.1,
+            stride: 2,
+        }
+    }
+}
+
+impl AeConfig {
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<(), Error> {
+        let bad = |m: &str| Err(Error::Config(format!("autoencoder: {m}")));
+        if self.hidden == 0 || self.latent == 0 {
+            return bad("hidden and latent must be ≥ 1");
+        }
+        if self.batch_size == 0 || self.stride == 0 || self.patience == 0 {
+            return bad("batch_size, stride and patience must be ≥ 1");
+        }
+        if !(0.0..1.0).contains(&self.validation_fraction) {
+            return bad("validation_fraction must be in [0, 1)");
+        }
+        if !(self.lr > 0.0 && self.lr_final_factor > 0.0) {
+            return bad("lr and lr_final_factor must be > 0");
+        }
+        Ok(())
+    }
+}
+
+/// LSTM hyperparameters (TOML section `[lstm]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LstmConfig {
+    /// LSTM cells (study: 45).
+    pub hidden: usize,
+    /// Truncated-BPTT window, steps (study: 100).
+    pub window: usize,
+    /// Maximum number of epochs (default 30).
+    pub epochs: usize,
+    /// Parallel streams per training case; batch size = streams × cases (default 3).
+    pub streams_per_case: usize,
+    /// Adam step size at epoch 0 (default 4e-3).
+    pub lr: f64,
+    /// Cosine decay to `lr · lr_final_factor` at the last epoch (default 0.03).
+    pub lr_final_factor: f64,
+    /// Global gradient-norm clip (default 1.0; 0 disables).
+    pub clip_norm: f64,
+    /// Standard deviation of Gaussian noise added to the teacher-fed latent, in normalised
+    /// latent units (default 0.02; 0 disables).
+    pub feedback_noise: f64,
+    /// Final probability that a step is fed the model's own prediction instead of the true
+    /// latent (scheduled sampling; 1 = multi-step rollout loss). Default 0.9: on the fom-sim
+    /// presets (held-out `prod-13`) 0.9 gave 0.036 % steady-state NMSE where 0.5 gave 0.068 %
+    /// and pure teacher forcing 0.494 % (same seed and epochs; the pipeline's ablation).
+    pub rollout_probability: f64,
+    /// Epochs over which that probability ramps linearly from 0 (default 10).
+    pub rollout_ramp_epochs: usize,
+    /// Each window's first fed latent is the true one, so a rollout spans at most one window
+    /// (default true). False carries the free run across windows.
+    pub restart_from_truth: bool,
+    /// Fraction at the end of each training case used for validation only (default 0.1).
+    /// Validation is a free run from rest over the whole case, scored on that tail.
+    pub validation_fraction: f64,
+    /// Validate every this many epochs (default 1).
+    pub validate_every: usize,
+    /// Stop after this many validations without improvement (default 6).
+    pub patience: usize,
+}
+
+impl Default for LstmConfig {
+    fn default() -> Self {
+        Self {
+            hidden: 45,
+            window: 100,
+            epochs: 30,
+            streams_per_case: 3,
+            lr: 4e-3,
+            lr_final_factor: 0.03,
+            clip_norm: 1.0,
+            feedback_noise: 0.02,
+            rollout_probability: 0.9,
+            rollout_ramp_epochs: 10,
+            restart_from_truth: true,
+            validation_fraction: 0.1,
+            validate_every: 1,
+            patience: 6,
+        }
+    }
+}
+
+impl LstmConfig {
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<(), Error> {
+        let bad = |m: &str| Err(Error::Config(format!("lstm: {m}")));
+        if self.hidden == 0 || self.window == 0 || self.streams_per_case == 0 {
+            return bad("hidden, window and streams_per_case must be ≥ 1");
+        }
+        if self.validate_every == 0 || self.patience == 0 {
+            return bad("validate_every and patience must be ≥ 1");
+        }
+        if !(0.0..=1.0).contains(&self.rollout_probability) {
+            return bad("rollout_probability must be in [0, 1]");
+        }
+        if !(0.0..1.0).contains(&self.validation_fraction) {
+            return bad("validation_fraction must be in [0, 1)");
+        }
+        if !(self.lr > 0.0 && self.lr_final_factor > 0.0) || self.clip_norm < 0.0 {
+            return bad("lr and lr_final_factor must be > 0, clip_norm ≥ 0");
+        }
+        if self.feedback_noise.is_nan() || self.feedback_noise < 0.0 {
+            return bad("feedback_noise must be ≥ 0");
+        }
+        Ok(())
+    }
+}
 
 /// Evaluation windows (TOML section `[eval]`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -98,5 +248,21 @@ impl Config {
     /// The configuration as TOML (all defaults spelled out).
     pub fn to_toml(&self) -> String {
         toml::to_string(self).unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn onset_must_lie_inside_the_transient() {
+        let mut cfg = Config::default();
+        cfg.eval.onset_s = cfg.eval.transient_to_s;
+        assert!(cfg.validate().unwrap_err().to_string().contains("onset_s"));
+        cfg.eval.onset_s = -1.0;
+        assert!(cfg.validate().is_err());
+        cfg.eval.onset_s = 0.0;
+        assert!(cfg.validate().is_ok());
     }
 }

@@ -1,12 +1,19 @@
-//! Export to rom-infer's model file (f32 or int8, every scaling inside) and the embedded
-//! engine as a second predictor (`rom-train predict --engine embedded`).
+//! Export to rom-infer's model file (f32 or int8, every scaling inside; rom-infer owns the
+//! format, `rom-infer/FORMAT.md`), and rom-infer's engine on such a file as a [`Predictor`]
+//! ([`Embedded`]), which the pipeline scores beside the host model and `predict` runs.
+//!
+//! rom-infer calls the loads the model's *forcing* (`Dims::forcing`, `forcing_offset`, …);
+//! here they are the loads throughout, and [`spec`] maps one name onto the other.
 
 use std::path::Path;
 
 use rom_infer::{Dims, ModelSpec, Precision, StudyModel};
 
+use crate::error::Error;
+use crate::evaluate::predictor::Predictor;
+use crate::io::write_atomic;
+use crate::model::rom::Rom;
 use crate::tensor::Tensor;
-use crate::{Error, Rom};
 
 fn f32s(v: &[f64]) -> Vec<f32> {
     v.iter().map(|&x| x as f32).collect()
@@ -20,7 +27,7 @@ fn infer_err(e: rom_infer::Error) -> Error {
 pub fn spec(rom: &Rom) -> ModelSpec {
     let l = &rom.lstm;
     let dims = Dims {
-        forcing: l.forcing() as u32,
+        forcing: l.load_channels() as u32,
         latent: l.latent() as u32,
         hidden: l.hidden() as u32,
         dec_hidden: rom.autoencoder.dec1.n_out() as u32,
@@ -31,8 +38,8 @@ pub fn spec(rom: &Rom) -> ModelSpec {
         dims,
         dt_s: rom.dt_s as f32,
         dof_names: rom.dof_names.clone(),
-        forcing_offset: f32s(&rom.forcing.offset),
-        forcing_scale: f32s(&rom.forcing.scale),
+        forcing_offset: f32s(&rom.load_scaling.offset),
+        forcing_scale: f32s(&rom.load_scaling.scale),
         latent_offset: f32s(&l.latent_scaling.offset),
         latent_scale: f32s(&l.latent_scaling.scale),
         output_offset: f32s(&rom.output.offset),
@@ -58,93 +65,107 @@ pub fn encode(rom: &Rom, precision: Precision) -> Result<Vec<u8>, Error> {
 /// Writes the model file; returns its size in bytes.
 pub fn write(rom: &Rom, precision: Precision, path: &Path) -> Result<usize, Error> {
     let bytes = encode(rom, precision)?;
-    crate::checkpoint::write_atomic(path, &bytes)?;
+    write_atomic(path, &bytes)?;
     Ok(bytes.len())
 }
 
-/// Runs a model file with rom-infer's engine on loads `4 × steps` (SI); returns
-/// displacements `output × steps` (m) and the file's DOF names.
+/// rom-infer's engine on a model file, validated once by [`Embedded::parse`].
 ///
 /// The engine is compiled for the study's sizes (4, 4, 45, 62, 62); a file of other sizes is
 /// rejected with its dimensions.
-pub fn predict_embedded(bytes: &[u8], loads: &Tensor) -> Result<(Tensor, Vec<String>, f64), Error> {
-    let model = StudyModel::from_bytes(bytes).map_err(infer_err)?;
-    let mut state = model.new_state();
-    let out = model.dims().output as usize;
-    let mut x = Tensor::zeros(out, loads.cols());
-    for k in 0..loads.cols() {
-        let col = loads.col(k);
-        let u = [col[0] as f32, col[1] as f32, col[2] as f32, col[3] as f32];
-        let y = model.step(&mut state, &u);
-        for (d, v) in x.col_mut(k).iter_mut().zip(y) {
-            *d = f64::from(*v);
-        }
+#[derive(Clone, Copy, Debug)]
+pub struct Embedded<'a> {
+    model: StudyModel<'a>,
+}
+
+impl<'a> Embedded<'a> {
+    /// Validates the model file `bytes` (magic, version, CRC, dimensions, values) once.
+    pub fn parse(bytes: &'a [u8]) -> Result<Self, Error> {
+        Ok(Self {
+            model: StudyModel::from_bytes(bytes).map_err(infer_err)?,
+        })
     }
-    let names = model.dof_names().map(str::to_string).collect();
-    Ok((x, names, f64::from(model.dt_s())))
+
+    /// The file's weight precision.
+    pub fn precision(&self) -> Precision {
+        self.model.precision()
+    }
+
+    /// The sample period the model was trained for (s).
+    pub fn dt_s(&self) -> f64 {
+        f64::from(self.model.dt_s())
+    }
+
+    /// The output DOF names.
+    pub fn dof_names(&self) -> Vec<String> {
+        self.model.dof_names().map(str::to_string).collect()
+    }
+
+    /// Runs the engine from rest over `loads` (`load channels × steps`, SI); displacements
+    /// `output × steps` (m).
+    ///
+    /// # Errors
+    /// [`Error::Data`] when `loads` has another number of channels than the model.
+    pub fn run(&self, loads: &Tensor) -> Result<Tensor, Error> {
+        let channels = self.model.dims().forcing as usize;
+        if loads.rows() != channels {
+            return Err(Error::Data(format!(
+                "{} load channels, the model file has {channels}",
+                loads.rows()
+            )));
+        }
+        let mut state = self.model.new_state();
+        let mut x = Tensor::zeros(self.model.dims().output as usize, loads.cols());
+        for k in 0..loads.cols() {
+            let col = loads.col(k);
+            let y = self
+                .model
+                .step(&mut state, &std::array::from_fn(|i| col[i] as f32));
+            for (d, v) in x.col_mut(k).iter_mut().zip(y) {
+                *d = f64::from(*v);
+            }
+        }
+        Ok(x)
+    }
 }
 
-/// The sample period (s) a model file was trained for.
-pub fn spec_dt(bytes: &[u8]) -> Result<f32, Error> {
-    rom_infer::decode(bytes)
-        .map(|(s, _)| s.dt_s)
-        .map_err(infer_err)
+impl Predictor for Embedded<'_> {
+    fn label(&self) -> String {
+        format!("ROM, rom-infer {}", precision_name(self.precision()))
+    }
+
+    fn predict(&self, loads: &Tensor) -> Result<Tensor, Error> {
+        self.run(loads)
+    }
 }
 
-/// The precision of a model file.
-pub fn precision_of(bytes: &[u8]) -> Result<Precision, Error> {
-    rom_infer::decode(bytes).map(|(_, p)| p).map_err(infer_err)
+/// `f32` or `int8`, as the report and `metrics.json` name a precision.
+pub fn precision_name(p: Precision) -> &'static str {
+    match p {
+        Precision::F32 => "f32",
+        Precision::Int8 => "int8",
+    }
 }
 
 #[cfg(test)]
-pub(crate) mod tests {
-    use rand::SeedableRng;
-    use rand_chacha::ChaCha8Rng;
-
+mod tests {
     use super::*;
-    use crate::autoencoder::Autoencoder;
-    use crate::scaling::Scaling;
-    use crate::sequence::LatentLstm;
-
-    /// A random model of the given sizes (every scaling of the right length).
-    pub(crate) fn random_rom(
-        seed: u64,
-        forcing: usize,
-        latent: usize,
-        hidden: usize,
-        dofs: usize,
-    ) -> Rom {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let scaling = |n: usize| Scaling {
-            offset: (0..n).map(|i| 0.1 * i as f64).collect(),
-            scale: (0..n).map(|i| 1.0 + i as f64).collect(),
-        };
-        Rom {
-            format: crate::rom::HOST_FORMAT.into(),
-            dt_s: 0.02,
-            dof_names: fom_sim::displacement_columns(dofs / 2),
-            forcing: scaling(forcing),
-            output: scaling(dofs),
-            autoencoder: Autoencoder::new(dofs, 6, latent, &mut rng),
-            lstm: LatentLstm::new(forcing, scaling(latent), hidden, &mut rng),
-            z_init: vec![0.0; latent],
-        }
-    }
+    use crate::model::rom::tests::random_rom;
 
     #[test]
     fn the_file_records_the_models_own_sizes() {
-        // A forcing width other than fom-sim's 4 channels: the header must say 2, as the
-        // weights (w_ih has 4·hidden × (2 + latent) entries) and the forcing scaling do.
-        for forcing in [2, 4] {
-            let r = random_rom(5, forcing, 3, 5, 8);
+        // A load width other than fom-sim's 4 channels: the header must say 2, as the
+        // weights (w_ih has 4·hidden × (2 + latent) entries) and the loads' scaling do.
+        for channels in [2, 4] {
+            let r = random_rom(5, channels, 3, 5, 8);
             let (back, _) = rom_infer::decode(&encode(&r, Precision::F32).unwrap()).unwrap();
             let d = back.dims;
             assert_eq!(
                 (d.forcing, d.latent, d.hidden, d.dec_hidden, d.output),
-                (forcing as u32, 3, 5, 6, 8)
+                (channels as u32, 3, 5, 6, 8)
             );
-            assert_eq!(back.forcing_scale.len(), forcing);
-            assert_eq!(back.w_ih.len(), 4 * 5 * (forcing + 3));
+            assert_eq!(back.forcing_scale.len(), channels);
+            assert_eq!(back.w_ih.len(), 4 * 5 * (channels + 3));
         }
     }
 }

@@ -5,22 +5,26 @@
 //! the turbine's microcontroller. The arithmetic of the model is the contract in
 //! `docs/rom-math.md`.
 //!
-//! Pipeline: [`data`] (cases, dataset directories, bad-input checks) → [`train`]
-//! (normalisation, [`autoencoder`], encoded latents, [`sequence`] LSTM; [`checkpoint`]s and
-//! progress; [`state`] is what both stages checkpoint) → [`Rom`] (the host model) →
-//! [`metrics`] / [`eval`] (NMSE on the held-out case) and [`bound`] (the decoder bound) →
-//! [`export`] (rom-infer model files, embedded engine) → [`report`] (plots) → [`pipeline`]
-//! (the whole job, with the free-run ablation, `metrics.json` and `report.md`).
+//! The crate is laid out by pipeline stage, one folder each:
 //!
-//! Building blocks: [`tensor`] (column-major f64 storage viewed by faer), [`layers`] (dense,
-//! LSTM cell; forward/backward pairs), [`math`] (fast exp/tanh/σ), [`optim`] (Adam),
-//! [`scaling`], [`config`] (TOML), [`cpu`] (on-CPU timing) and [`synthetic`] (a modal test
-//! system). FOM datasets come from `fom_sim::dataset` ([`pipeline::build_fom`]).
+//! | stage | holds |
+//! |---|---|
+//! | [`data`] | cases as tensors, dataset directories (through [`fom_sim::dataset`]), data sources, scalings, the synthetic test system |
+//! | [`model`] | layers, [`Autoencoder`], [`LatentLstm`], the host model [`Rom`]: architecture, forward and backward only |
+//! | [`train`] | the training loops, Adam, schedules, training state, checkpoints, progress, the ablation variants |
+//! | [`evaluate`] | NMSE, the evaluation windows, the decoder bound, scoring any [`Predictor`] |
+//! | [`export`] | rom-infer's model file, and rom-infer's engine as a predictor |
+//! | [`report`] | the `metrics.json` schema, Markdown, tables and figures |
+//! | [`pipeline`] | the main job wiring the stages together |
+//!
+//! Shared by all: [`config`] (every TOML section), [`tensor`] (column-major f64 storage
+//! viewed by faer), [`error`], [`io`] (atomic writes), [`timing`] (wall and on-CPU time).
+//! Imports only run from a stage to the stages before it and to these shared modules.
 //!
 //! ```
-//! use rom_train::synthetic::{dataset, SyntheticSpec};
-//! use rom_train::train::{fit, Checkpoints, Progress};
-//! use rom_train::Config;
+//! use rom_train::data::synthetic::{dataset, SyntheticSpec};
+//! use rom_train::train::fit::{fit, Checkpoints};
+//! use rom_train::{Config, Progress};
 //!
 //! let spec = SyntheticSpec { nodes: 4, cases: 3, duration_s: 20.0, dt_s: 0.02 };
 //! let ds = dataset(&spec, 1);
@@ -35,34 +39,31 @@
 //! # Ok::<(), rom_train::Error>(())
 //! ```
 
-pub mod autoencoder;
-pub mod bound;
-pub mod checkpoint;
 pub mod config;
-pub mod cpu;
 pub mod data;
 pub mod error;
-pub mod eval;
+pub mod evaluate;
 pub mod export;
-pub mod layers;
-pub mod math;
-pub mod metrics;
-pub mod optim;
+pub mod io;
+pub mod model;
 pub mod pipeline;
 pub mod report;
-pub mod rom;
-pub mod scaling;
-pub mod sequence;
-pub mod state;
-pub mod synthetic;
 pub mod tensor;
+pub mod timing;
 pub mod train;
 
-pub use autoencoder::{AeConfig, Autoencoder};
-pub use config::{Config, EvalConfig};
-pub use data::{Case, Dataset};
+pub use config::{AeConfig, Config, EvalConfig, LstmConfig};
+pub use data::case::Case;
+pub use data::dataset::Dataset;
+pub use data::scaling::Scaling;
 pub use error::Error;
-pub use eval::{nmse, Nmse};
-pub use rom::Rom;
-pub use sequence::{LatentLstm, LstmConfig};
-pub use train::{fit, Checkpoints, Fitted, Progress};
+pub use evaluate::nmse::{nmse, Nmse};
+pub use evaluate::predictor::Predictor;
+pub use model::autoencoder::Autoencoder;
+pub use model::dense::{Activation, Dense};
+pub use model::latent_lstm::LatentLstm;
+pub use model::lstm_cell::Lstm;
+pub use model::rom::Rom;
+pub use tensor::Tensor;
+pub use train::fit::{fit, Checkpoints, Fitted};
+pub use train::progress::Progress;

@@ -5,13 +5,8 @@
 use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rom_infer::{Model, ModelSpec};
-use rom_train::autoencoder::Autoencoder;
-use rom_train::layers::{Activation, Dense, Lstm};
-use rom_train::rom::HOST_FORMAT;
-use rom_train::scaling::Scaling;
-use rom_train::sequence::LatentLstm;
-use rom_train::tensor::Tensor;
-use rom_train::Rom;
+use rom_train::model::rom::HOST_FORMAT;
+use rom_train::{Activation, Autoencoder, Dense, LatentLstm, Lstm, Rom, Scaling, Tensor};
 
 /// A row-major `[rows][cols]` f32 matrix as a host tensor (f32 → f64 is exact).
 fn tensor(w: &[f32], rows: usize, cols: usize) -> Tensor {
@@ -61,7 +56,7 @@ pub fn rom_from_spec(spec: &ModelSpec, encoder_seed: u64) -> Rom {
         format: HOST_FORMAT.to_string(),
         dt_s: f64::from(spec.dt_s),
         dof_names: spec.dof_names.clone(),
-        forcing: scaling(&spec.forcing_offset, &spec.forcing_scale),
+        load_scaling: scaling(&spec.forcing_offset, &spec.forcing_scale),
         output: scaling(&spec.output_offset, &spec.output_scale),
         autoencoder: Autoencoder {
             enc1: Dense::new(o, dh, Activation::Tanh, &mut rng),
@@ -173,7 +168,7 @@ pub fn run_engine<
 /// same f32 values the engine gets, widened exactly): [`Rom::predict`] and
 /// [`Rom::predict_latent`], rom-train's public prediction entry points.
 pub fn run_host(rom: &Rom, forcing: &[f32]) -> Run {
-    let channels = rom.forcing.len();
+    let channels = rom.load_scaling.len();
     let steps = forcing.len() / channels;
     let loads = Tensor::from_fn(channels, steps, |c, k| f64::from(forcing[k * channels + c]));
     let x = rom.predict(&loads);

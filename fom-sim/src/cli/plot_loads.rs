@@ -46,13 +46,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let refs: Vec<(&str, &fom_sim::LoadHistory)> =
         histories.iter().map(|(n, h)| (n.as_str(), h)).collect();
-    let text = fom_sim::plot::plot_loads(&args.out, &refs, args.width, args.height)?;
-    if !text {
-        eprintln!(
-            "fom-sim: no TrueType font found (install fonts-dejavu-core or set FOM_SIM_FONT); \
-             plotted without text"
-        );
-    }
+    fom_sim::plot::plot_loads(&args.out, &refs, args.width, args.height)?;
     eprintln!("fom-sim: wrote {}", args.out.display());
     Ok(())
 }

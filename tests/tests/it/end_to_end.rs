@@ -9,8 +9,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use rom_infer::Precision;
-use rom_train::train::{Checkpoints, Progress};
 use rom_train::Config;
+use rom_train::{Checkpoints, Progress};
 use ssi_rom_tests::check::{
     deviation, ranges, rms_relative, EQUIV_REL, INT8_MAX_REL, INT8_RMS_REL,
 };
@@ -129,16 +129,15 @@ fn cli_end_to_end_on_fom_sim_data() {
     let exe = rom_train_exe();
     let dir = tempfile::tempdir().unwrap();
     let model = fom_sim::Model::default();
-    let cases: Vec<rom_train::data::Case> = (0..3)
+    let cases: Vec<rom_train::Case> = (0..3)
         .map(|c| {
             let loads = fom_sim::synthetic::operational_loads(10.0, 0.02, 40 + c);
             let response = fom_sim::simulate(&model, &loads).expect("FOM run");
-            rom_train::data::Case::from_fom(&format!("fom-{c}"), &loads, &response)
-                .expect("FOM case")
+            rom_train::Case::from_fom(&format!("fom-{c}"), &loads, &response).expect("FOM case")
         })
         .collect();
     let (train, test) = cases.split_at(2);
-    rom_train::data::Dataset {
+    rom_train::Dataset {
         train: train.to_vec(),
         test: test.to_vec(),
     }
@@ -166,7 +165,7 @@ fn train_and_predict_through_cli(exe: &Path, dir: &Path) {
             p("tiny.toml").as_os_str(),
         ],
     );
-    let ds = rom_train::data::Dataset::read_dir(&p("data")).unwrap();
+    let ds = rom_train::Dataset::read_dir(&p("data")).unwrap();
     assert_eq!(ds.train.len(), 2, "two training cases");
     let loads = p("data").join(&ds.test[0].name).join("loads.csv");
     let model = p("model");
@@ -300,7 +299,7 @@ fn train_and_predict_through_cli(exe: &Path, dir: &Path) {
         ],
     );
     assert!(table.contains(&ds.test[0].name), "{table}");
-    let evals: Vec<rom_train::metrics::CaseEval> =
+    let evals: Vec<rom_train::evaluate::score::CaseEval> =
         serde_json::from_str(&std::fs::read_to_string(p("eval.json")).unwrap()).unwrap();
     assert_eq!(evals.len(), 1);
     let pred = rom_train::tensor::Tensor::from_fn(dofs, steps, |j, k| host.values[k * dofs + j]);
@@ -351,15 +350,14 @@ fn int8_costs_a_trained_model_no_more_than_documented() {
     // synthetic cases; the held-out case's loads free-run through both rom-infer files. The
     // reference for int8 is the f32 file (rom-infer/README.md, "Accuracy cost of int8"), and the
     // f32 file is itself checked against the host model.
-    let spec = rom_train::synthetic::SyntheticSpec {
+    let spec = rom_train::data::synthetic::SyntheticSpec {
         cases: 3,
         duration_s: 20.0,
         ..Default::default()
     };
-    let ds = rom_train::synthetic::dataset(&spec, 8);
-    let fitted =
-        rom_train::train::fit(&tiny_config(), &ds.train, &Checkpoints::Off, Progress::Hide)
-            .expect("training the tiny model");
+    let ds = rom_train::data::synthetic::dataset(&spec, 8);
+    let fitted = rom_train::fit(&tiny_config(), &ds.train, &Checkpoints::Off, Progress::Hide)
+        .expect("training the tiny model");
     let test = &ds.test[0];
     let forcing: Vec<f32> = (0..test.steps())
         .flat_map(|k| {

@@ -1,0 +1,151 @@
+//! `rom-train predict`: displacements for a load history, with the host model or rom-infer's
+//! engine, written in fom-sim's response format at the input's own sample times.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use clap::ValueEnum;
+use rom_infer::Precision;
+use rom_train::data::case::{loads_tensor, off_grid, to_response};
+use rom_train::export::{self, precision_name, Embedded};
+use rom_train::{Predictor, Rom};
+
+/// Which engine runs a prediction.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum Engine {
+    /// rom-train's f64 host model (needs `model-host.json`).
+    Host,
+    /// rom-infer's f32/int8 engine (a `.rom` file, or a host model exported to f32 on the fly).
+    Embedded,
+}
+
+/// Arguments of `rom-train predict`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Model: `model-host.json` or a rom-infer `.rom` file.
+    #[arg(long)]
+    model: PathBuf,
+    /// Loads CSV (`time,fx,fy,mx,my`, SI, uniform dt equal to the model's unless
+    /// `--resample`).
+    #[arg(long)]
+    loads: PathBuf,
+    /// Output: CSV (`time,x1,..,y31`, m) or, for a path ending in `.npy`, fom-sim's NumPy
+    /// layout (float64, shape `(steps, 1 + DOFs)`, time first).
+    #[arg(long)]
+    out: PathBuf,
+    /// Engine (default: host for a host model, embedded for a `.rom` file).
+    #[arg(long, value_enum)]
+    engine: Option<Engine>,
+    /// Interpolate the loads linearly onto the model's dt first (from their first sample
+    /// time; e.g. OpenFAST output at another step). Without it they must be at the model's
+    /// dt already.
+    #[arg(long)]
+    resample: bool,
+}
+
+/// The model, parsed once.
+enum Model<'a> {
+    /// The f64 host model.
+    Host(Rom),
+    /// rom-infer's engine on a model file.
+    Embedded(Embedded<'a>),
+}
+
+impl Model<'_> {
+    fn dt_s(&self) -> f64 {
+        match self {
+            Model::Host(rom) => rom.dt_s,
+            Model::Embedded(e) => e.dt_s(),
+        }
+    }
+
+    fn dof_names(&self) -> Vec<String> {
+        match self {
+            Model::Host(rom) => rom.dof_names.clone(),
+            Model::Embedded(e) => e.dof_names(),
+        }
+    }
+
+    fn predictor(&self) -> &dyn Predictor {
+        match self {
+            Model::Host(rom) => rom,
+            Model::Embedded(e) => e,
+        }
+    }
+}
+
+/// Reads the model file once, then the loads; predicts; writes the response.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let path = &args.model;
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let is_host = bytes.first() == Some(&b'{');
+    let engine = args.engine.unwrap_or(if is_host {
+        Engine::Host
+    } else {
+        Engine::Embedded
+    });
+    if engine == Engine::Host && !is_host {
+        bail!("--engine host needs the host model (model-host.json), not a .rom file");
+    }
+    let host = if is_host {
+        Some(Rom::from_json(&bytes, path)?)
+    } else {
+        None
+    };
+    // The embedded engine runs the `.rom` file as it is, or the host model exported to f32.
+    let file = match (&host, engine) {
+        (Some(rom), Engine::Embedded) => export::encode(rom, Precision::F32)?,
+        _ => bytes,
+    };
+    let model = match (host, engine) {
+        (Some(rom), Engine::Host) => Model::Host(rom),
+        _ => {
+            let e = Embedded::parse(&file).with_context(|| path.display().to_string())?;
+            eprintln!("rom-infer model, {} weights", precision_name(e.precision()));
+            Model::Embedded(e)
+        }
+    };
+    // The model first: its sample period decides whether the loads fit (or how to resample).
+    let dt = model.dt_s();
+    let history = read_loads(&args.loads, dt, args.resample)?;
+    let n = history.len();
+    let t = Instant::now();
+    let x = model.predictor().predict(&loads_tensor(&history))?;
+    let ms = t.elapsed().as_secs_f64() * 1e3;
+    to_response(&x, &model.dof_names(), &history.time)
+        .write(&args.out)
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    eprintln!(
+        "predicted {n} steps ({:.0} s) with the {engine:?} engine in {ms:.1} ms",
+        history.time[n - 1] - history.time[0]
+    );
+    Ok(())
+}
+
+/// The loads of `path` on the model's grid of step `dt`: resampled onto `t0 + k·dt` from
+/// their first sample time `t0` with `resample`, otherwise checked to lie on it already.
+fn read_loads(path: &Path, dt: f64, resample: bool) -> anyhow::Result<fom_sim::LoadHistory> {
+    let mut history = fom_sim::LoadHistory::read_csv(path)
+        .with_context(|| format!("reading loads {}", path.display()))?;
+    if resample {
+        let t0 = history.time[0];
+        history.time.iter_mut().for_each(|t| *t -= t0);
+        history = history
+            .resample(dt)
+            .with_context(|| format!("resampling {}", path.display()))?;
+        history.time.iter_mut().for_each(|t| *t += t0);
+    }
+    let n = history.len();
+    if n < 2 {
+        bail!("{}: {n} load sample(s), need at least 2", path.display());
+    }
+    if let Some((k, t)) = off_grid(&history.time, dt) {
+        bail!(
+            "{}: sample {k} at t = {t} s is not on the model's grid (first sample + k·dt, \
+             dt = {dt} s); pass --resample to interpolate the loads onto the model's dt",
+            path.display()
+        );
+    }
+    Ok(history)
+}

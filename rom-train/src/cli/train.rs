@@ -1,0 +1,41 @@
+//! `rom-train train`: train on a dataset directory and write the model files.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use rom_infer::Precision;
+use rom_train::pipeline::files;
+use rom_train::{export, fit, Checkpoints, Dataset, Progress};
+
+/// Arguments of `rom-train train`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Dataset directory (manifest.json); held-out cases are not used.
+    #[arg(long)]
+    data: PathBuf,
+    /// Output directory.
+    #[arg(long)]
+    out: PathBuf,
+    /// TOML configuration.
+    #[arg(long)]
+    config: Option<PathBuf>,
+}
+
+/// Trains and writes `model-host.json`, `model-f32.rom` and `model-int8.rom`.
+pub fn run(args: Args, progress: Progress) -> anyhow::Result<()> {
+    let cfg = super::load_config(args.config.as_deref())?;
+    let ds = Dataset::read_dir(&args.data)
+        .with_context(|| format!("reading dataset {}", args.data.display()))?;
+    let checkpoints = Checkpoints::In(args.out.join(files::CHECKPOINTS));
+    let fitted = fit(&cfg, &ds.train, &checkpoints, progress).context("training")?;
+    fitted.rom.save(&args.out.join(files::HOST))?;
+    export::write(&fitted.rom, Precision::F32, &args.out.join(files::F32))?;
+    export::write(&fitted.rom, Precision::Int8, &args.out.join(files::INT8))?;
+    println!(
+        "trained: autoencoder {:.1} s, LSTM {:.1} s; models in {}",
+        fitted.summary.ae_seconds,
+        fitted.summary.lstm_seconds,
+        args.out.display()
+    );
+    Ok(())
+}

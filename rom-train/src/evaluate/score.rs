@@ -1,0 +1,261 @@
+//! Scoring on a case: any [`Predictor`] by its free-run NMSE in the three windows, and the
+//! trained ROM in full, the way the study reports it (free-run ROM, the autoencoder alone)
+//! plus the decoder bound.
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::EvalConfig;
+use crate::data::case::Case;
+use crate::error::Error;
+use crate::evaluate::decoder_bound::decoder_bound;
+use crate::evaluate::predictor::Predictor;
+use crate::evaluate::windows::{check_windows, window_nmse, windows, WindowNmse};
+use crate::model::rom::Rom;
+use crate::tensor::Tensor;
+use crate::timing::{Elapsed, Stopwatch};
+
+/// Fidelity and cost of the ROM on one case.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CaseEval {
+    /// Case name.
+    pub case: String,
+    /// Free-run ROM vs truth.
+    pub rom: WindowNmse,
+    /// Autoencoder reconstruction vs truth: the study's reference, *not* a bound on the ROM
+    /// (see [`crate::evaluate::decoder_bound`]).
+    pub autoencoder: WindowNmse,
+    /// Best latent per snapshot through the decoder ([`decoder_bound`], from the encoder's and
+    /// the ROM's latents): a floor for any latent trajectory, the ROM's included, up to the
+    /// search being local.
+    pub decoder_bound: WindowNmse,
+    /// Host (f64) free-run prediction wall time for the whole case (s).
+    pub predict_seconds: f64,
+    /// The same, on-CPU time (s).
+    pub predict_cpu_seconds: f64,
+    /// Simulated duration of the case (s).
+    pub duration_s: f64,
+}
+
+/// Predictions kept for plotting (`dofs × steps`, m).
+#[derive(Clone, Debug)]
+pub struct Predictions {
+    /// Free-run ROM displacements.
+    pub rom: Tensor,
+    /// Autoencoder reconstruction.
+    pub autoencoder: Tensor,
+}
+
+/// The decoder bound in the three windows of `cfg`.
+fn window_bound(
+    cfg: &EvalConfig,
+    rom: &Rom,
+    truth: &Tensor,
+    starts: &[&Tensor],
+    dt: f64,
+) -> WindowNmse {
+    let [s, t, o] = windows(cfg, truth.cols(), dt);
+    WindowNmse {
+        steady: decoder_bound(rom, truth, starts, s.0, s.1),
+        transient: decoder_bound(rom, truth, starts, t.0, t.1),
+        after_onset: decoder_bound(rom, truth, starts, o.0, o.1),
+    }
+}
+
+/// Checks that `case` can be scored by `rom` under `cfg`: the model's DOFs and sample period,
+/// and a history long enough for every window (more than `steady_from_s`, at least
+/// `transient_to_s`).
+pub fn check_case(rom: &Rom, case: &Case, cfg: &EvalConfig) -> Result<(), Error> {
+    let bad = |m: String| Err(Error::Data(format!("case `{}`: {m}", case.name)));
+    if case.dof_names != rom.dof_names {
+        return bad(format!(
+            "{} DOFs ({}…), the model has {} ({}…)",
+            case.dof_names.len(),
+            case.dof_names.first().map_or("", String::as_str),
+            rom.dof_names.len(),
+            rom.dof_names.first().map_or("", String::as_str)
+        ));
+    }
+    if (case.dt - rom.dt_s).abs() > 1e-6 * rom.dt_s {
+        return bad(format!(
+            "sampled at dt = {} s, the model runs at dt = {} s",
+            case.dt, rom.dt_s
+        ));
+    }
+    check_windows(case, cfg)
+}
+
+/// The ROM's evaluation on one case: the scores and the predictions behind them.
+#[derive(Clone, Debug)]
+pub struct Evaluation {
+    /// The scores (what `metrics.json` records).
+    pub scores: CaseEval,
+    /// The ROM's and the autoencoder's displacements (what the figures show).
+    pub predictions: Predictions,
+}
+
+/// Runs the ROM (free run from rest) and the autoencoder on `case`, and searches the decoder
+/// bound from both their latents. See [`check_case`] for what the case must satisfy.
+pub fn evaluate(rom: &Rom, case: &Case, cfg: &EvalConfig) -> Evaluation {
+    let t = Stopwatch::start();
+    let z_rom = rom.predict_latent(&case.loads);
+    let pred = rom.decode(&z_rom);
+    let Elapsed {
+        wall_s: predict_seconds,
+        cpu_s: predict_cpu_seconds,
+    } = t.elapsed();
+    let x = &case.response;
+    let z_enc = rom.encode(x);
+    let ae = rom.decode(&z_enc);
+    let eval = CaseEval {
+        case: case.name.clone(),
+        rom: window_nmse(cfg, x, &pred, case.dt),
+        autoencoder: window_nmse(cfg, x, &ae, case.dt),
+        decoder_bound: window_bound(cfg, rom, x, &[&z_enc, &z_rom], case.dt),
+        predict_seconds,
+        predict_cpu_seconds,
+        duration_s: case.duration_s(),
+    };
+    Evaluation {
+        scores: eval,
+        predictions: Predictions {
+            rom: pred,
+            autoencoder: ae,
+        },
+    }
+}
+
+/// One predictor's free run on a case.
+#[derive(Clone, Debug)]
+pub struct Scored {
+    /// NMSE in the three windows.
+    pub nmse: WindowNmse,
+    /// Time the prediction took.
+    pub elapsed: Elapsed,
+    /// The predicted displacements (`dofs × steps`, m).
+    pub prediction: Tensor,
+}
+
+/// Runs `predictor` on `case`'s loads and scores it against the case's response in the three
+/// windows of `cfg`.
+///
+/// # Errors
+/// The predictor's own, or [`Error::Data`] when its output is not shaped like the response.
+pub fn score(predictor: &dyn Predictor, case: &Case, cfg: &EvalConfig) -> Result<Scored, Error> {
+    let t = Stopwatch::start();
+    let prediction = predictor.predict(&case.loads)?;
+    let elapsed = t.elapsed();
+    let (r, p) = (&case.response, &prediction);
+    if (p.rows(), p.cols()) != (r.rows(), r.cols()) {
+        return Err(Error::Data(format!(
+            "case `{}`: {} predicts {} DOFs × {} steps, the response has {} × {}",
+            case.name,
+            predictor.label(),
+            p.rows(),
+            p.cols(),
+            r.rows(),
+            r.cols()
+        )));
+    }
+    Ok(Scored {
+        nmse: window_nmse(cfg, r, p, case.dt),
+        elapsed,
+        prediction,
+    })
+}
+
+/// [`evaluate`] on each of `cases`, after checking all of them first ([`check_case`]), so a
+/// bad case fails before any work.
+pub fn evaluate_cases(
+    rom: &Rom,
+    cases: &[&Case],
+    cfg: &EvalConfig,
+) -> Result<Vec<CaseEval>, Error> {
+    for c in cases {
+        check_case(rom, c, cfg)?;
+    }
+    Ok(cases.iter().map(|c| evaluate(rom, c, cfg).scores).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cases_are_checked_against_the_model_before_any_work() {
+        let ds = crate::data::synthetic::dataset(
+            &crate::data::synthetic::SyntheticSpec {
+                nodes: 4,
+                cases: 3,
+                duration_s: 30.0,
+                dt_s: 0.02,
+            },
+            2,
+        );
+        let mut rom = crate::model::rom::tests::random_rom(4, 4, 4, 8, 8);
+        rom.dof_names.clone_from(&ds.test[0].dof_names);
+        let cfg = EvalConfig {
+            steady_from_s: 10.0,
+            transient_to_s: 5.0,
+            onset_s: 1.0,
+            plot_window_s: 5.0,
+        };
+        let good = &ds.test[0];
+        let evals = evaluate_cases(&rom, &[good, &ds.train[0]], &cfg).unwrap();
+        assert_eq!(evals.len(), 2);
+        let direct = evaluate(&rom, good, &cfg).scores;
+        assert_eq!(
+            (
+                &evals[0].rom,
+                &evals[0].autoencoder,
+                &evals[0].decoder_bound
+            ),
+            (&direct.rom, &direct.autoencoder, &direct.decoder_bound)
+        );
+        // The ROM as a plain predictor scores exactly as in its full evaluation.
+        let plain = score(&rom, good, &cfg).unwrap();
+        assert_eq!(plain.nmse, direct.rom);
+        assert_eq!(plain.prediction, rom.predict(&good.loads));
+
+        let mut slow = good.clone();
+        slow.dt = 0.01;
+        let e = evaluate_cases(&rom, &[good, &slow], &cfg).unwrap_err();
+        assert!(e.to_string().contains("dt = 0.01 s"), "{e}");
+        let mut other = good.clone();
+        other.dof_names[0] = "q1".into();
+        let e = check_case(&rom, &other, &cfg).unwrap_err();
+        assert!(e.to_string().contains("q1"), "{e}");
+        let long = EvalConfig {
+            steady_from_s: 30.0,
+            ..cfg
+        };
+        let e = check_case(&rom, good, &long).unwrap_err();
+        assert!(e.to_string().contains("eval.steady_from_s = 30 s"), "{e}");
+    }
+
+    /// A predictor that drops the last DOF: its output cannot be scored.
+    struct Short(Rom);
+
+    impl Predictor for Short {
+        fn label(&self) -> String {
+            "short".into()
+        }
+        fn predict(&self, loads: &Tensor) -> Result<Tensor, Error> {
+            let x = self.0.predict(loads);
+            Ok(Tensor::from_fn(x.rows() - 1, x.cols(), |i, j| x.get(i, j)))
+        }
+    }
+
+    #[test]
+    fn a_prediction_of_the_wrong_shape_is_refused_by_name() {
+        let rom = crate::model::rom::tests::random_rom(5, 4, 2, 4, 6);
+        let spec = crate::data::synthetic::SyntheticSpec {
+            nodes: 3,
+            cases: 2,
+            duration_s: 4.0,
+            dt_s: 0.02,
+        };
+        let case = &crate::data::synthetic::dataset(&spec, 1).test[0];
+        let e = score(&Short(rom), case, &EvalConfig::default()).unwrap_err();
+        assert!(e.to_string().contains("short predicts 5 DOFs"), "{e}");
+    }
+}

@@ -1,0 +1,234 @@
+//! The report's text: `report.md` (fidelity table, cost, free-run ablation, figures) and the
+//! one-paragraph headline the pipeline prints, both from the [`Metrics`].
+
+use std::fmt::Write as _;
+
+use crate::evaluate::windows::WindowNmse;
+use crate::report::figures::Figure;
+use crate::report::metrics::Metrics;
+
+/// A percentage with three decimals, or two significant digits below 0.01 %.
+fn pct(v: f64) -> String {
+    let decimals = if v.is_finite() && v > 0.0 && v < 0.01 {
+        (1 - v.log10().floor() as i64) as usize
+    } else {
+        3
+    };
+    format!("{v:.decimals$} %")
+}
+
+/// The report's Markdown.
+pub fn markdown(m: &Metrics, figures: &[Figure]) -> String {
+    let h = &m.held_out;
+    let mut s = String::new();
+    let _ = writeln!(s, "# ssi-rom: AE + LSTM reduced-order model report\n");
+    let _ = writeln!(
+        s,
+        "Data: {}. Trained on {} cases, tested on the held-out case `{}` ({:.0} s).\n",
+        m.data_source,
+        m.train_cases.len(),
+        h.case,
+        h.duration_s
+    );
+    let _ = writeln!(
+        s,
+        "## Fidelity on the held-out case (NMSE, mean over DOFs)\n"
+    );
+    let ev = &m.config.eval;
+    let _ = writeln!(
+        s,
+        "| model | steady state (t ≥ {} s) | transient (t < {} s) | transient after the onset ({} ≤ t < {} s) |",
+        ev.steady_from_s, ev.transient_to_s, ev.onset_s, ev.transient_to_s
+    );
+    let _ = writeln!(s, "|---|---|---|---|");
+    let mut row = |name: &str, w: &WindowNmse| {
+        let _ = writeln!(
+            s,
+            "| {name} | {} | {} | {} |",
+            pct(w.steady.mean_percent),
+            pct(w.transient.mean_percent),
+            pct(w.after_onset.mean_percent)
+        );
+    };
+    row(
+        "decoder bound: best latent found per snapshot (a floor for any latent predictor)",
+        &h.decoder_bound,
+    );
+    row(
+        "autoencoder alone (the encoder's latent; the study's reference)",
+        &h.autoencoder,
+    );
+    row("ROM, host f64 (free run)", &h.rom);
+    for e in &m.embedded {
+        row(
+            &format!("ROM, rom-infer {} ({} B)", e.precision, e.bytes),
+            &e.rom,
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nStudy (Keras, its own data): 1.87 % steady state. Target here: ≤ 0.5 %.\n"
+    );
+    let _ = writeln!(s, "## Cost\n");
+    let _ = writeln!(
+        s,
+        "Wall time on this (shared) machine, and the process's own on-CPU time, which other \
+         users' load does not inflate.\n"
+    );
+    let _ = writeln!(s, "| stage | wall | on-CPU |");
+    let _ = writeln!(s, "|---|---|---|");
+    let t = &m.training;
+    // (stage, wall, on-CPU, unit scale, unit)
+    let mut rows = vec![
+        (
+            format!(
+                "autoencoder training ({} epochs, best {})",
+                t.ae_history.len(),
+                t.ae_best_epoch + 1
+            ),
+            t.ae_seconds,
+            t.ae_cpu_seconds,
+            1.0,
+            "s",
+        ),
+        (
+            format!(
+                "LSTM training ({} epochs, best {})",
+                t.lstm_history.len(),
+                t.lstm_best_epoch + 1
+            ),
+            t.lstm_seconds,
+            t.lstm_cpu_seconds,
+            1.0,
+            "s",
+        ),
+        (
+            format!("ROM prediction, host f64, {:.0} s", h.duration_s),
+            h.predict_seconds,
+            h.predict_cpu_seconds,
+            1e3,
+            "ms",
+        ),
+    ];
+    rows.extend(m.embedded.iter().map(|e| {
+        (
+            format!(
+                "ROM prediction, rom-infer {}, {:.0} s",
+                e.precision, h.duration_s
+            ),
+            e.predict_seconds,
+            e.predict_cpu_seconds,
+            1e3,
+            "ms",
+        )
+    }));
+    for (stage, wall, cpu, scale, unit) in rows {
+        let _ = writeln!(
+            s,
+            "| {stage} | {:.1} {unit} | {:.1} {unit} |",
+            wall * scale,
+            cpu * scale
+        );
+    }
+    if let Some(f) = m.fom_seconds {
+        let _ = writeln!(s, "| FOM (fom-sim), {:.0} s | {:.1} s | |", h.duration_s, f);
+    }
+    let _ = writeln!(s, "| whole pipeline | {:.1} s | |", m.pipeline_seconds);
+    for e in &m.embedded {
+        let _ = writeln!(
+            s,
+            "\nrom-infer {}: largest |embedded − host| = {:.3e} m.",
+            e.precision, e.max_abs_diff_vs_host_m
+        );
+    }
+    if !m.ablation.is_empty() {
+        let _ = writeln!(
+            s,
+            "\n## Free-run measures (same autoencoder, same epochs)\n"
+        );
+        let _ = writeln!(
+            s,
+            "| LSTM training | steady NMSE | transient NMSE | after the onset | best epoch | wall | on-CPU |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|");
+        for v in &m.ablation {
+            let _ = writeln!(
+                s,
+                "| {}: {} | {} | {} | {} | {} | {:.1} s | {:.1} s |",
+                v.name,
+                v.description,
+                pct(v.rom.steady.mean_percent),
+                pct(v.rom.transient.mean_percent),
+                pct(v.rom.after_onset.mean_percent),
+                v.best_epoch + 1,
+                v.lstm_seconds,
+                v.lstm_cpu_seconds
+            );
+        }
+    }
+    let _ = writeln!(s, "\n## Figures\n");
+    for f in figures {
+        let file = &f.file;
+        match &f.error {
+            None => {
+                let _ = writeln!(s, "![{file}]({file})\n");
+            }
+            Some(e) => {
+                let _ = writeln!(s, "- `{file}` could not be drawn: {e}\n");
+            }
+        }
+    }
+    s
+}
+
+/// The one-paragraph headline printed at the end of the pipeline.
+pub fn headline(m: &Metrics) -> String {
+    let h = &m.held_out;
+    let mut s = format!(
+        "held-out `{}`: ROM NMSE steady {:.3} % (autoencoder alone {:.3} %, decoder bound {:.4} %), \
+         transient {:.3} %; \
+         training AE {:.1} s + LSTM {:.1} s wall ({:.1} s + {:.1} s on-CPU); \
+         ROM prediction of {:.0} s: host {:.1} ms ({:.1} ms on-CPU)",
+        h.case,
+        h.rom.steady.mean_percent,
+        h.autoencoder.steady.mean_percent,
+        h.decoder_bound.steady.mean_percent,
+        h.rom.transient.mean_percent,
+        m.training.ae_seconds,
+        m.training.lstm_seconds,
+        m.training.ae_cpu_seconds,
+        m.training.lstm_cpu_seconds,
+        h.duration_s,
+        h.predict_seconds * 1e3,
+        h.predict_cpu_seconds * 1e3
+    );
+    for e in &m.embedded {
+        let _ = write!(
+            s,
+            ", rom-infer {} {:.1} ms ({:.1} ms on-CPU, NMSE {:.3} %)",
+            e.precision,
+            e.predict_seconds * 1e3,
+            e.predict_cpu_seconds * 1e3,
+            e.rom.steady.mean_percent
+        );
+    }
+    if let Some(f) = m.fom_seconds {
+        let _ = write!(s, "; FOM {f:.1} s");
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentages_keep_two_significant_digits_when_small() {
+        assert_eq!(pct(0.129), "0.129 %");
+        assert_eq!(pct(18.4931), "18.493 %");
+        assert_eq!(pct(0.0005), "0.00050 %");
+        assert_eq!(pct(0.0042), "0.0042 %");
+        assert_eq!(pct(0.0), "0.000 %");
+        assert_eq!(pct(f64::NAN), "NaN %");
+    }
+}

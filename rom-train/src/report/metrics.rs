@@ -1,0 +1,67 @@
+//! The schema of `metrics.json`: everything a pipeline run measured, in one place. The
+//! Markdown report and the headline are written from it; a new result (a baseline model, a
+//! second held-out suite) is a field here first.
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::Config;
+use crate::evaluate::score::CaseEval;
+use crate::evaluate::windows::WindowNmse;
+use crate::train::fit::TrainSummary;
+
+/// Result of one ablation variant on the held-out case.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VariantResult {
+    /// Variant name.
+    pub name: String,
+    /// What it is.
+    pub description: String,
+    /// Free-run NMSE on the held-out case.
+    pub rom: WindowNmse,
+    /// Training wall time (s).
+    pub lstm_seconds: f64,
+    /// Training on-CPU time (s).
+    pub lstm_cpu_seconds: f64,
+    /// Best epoch (0-based).
+    pub best_epoch: usize,
+}
+
+/// The embedded engine on the held-out case.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EmbeddedResult {
+    /// `f32` or `int8`.
+    pub precision: String,
+    /// File size (bytes).
+    pub bytes: usize,
+    /// NMSE against the FOM.
+    pub rom: WindowNmse,
+    /// Largest |embedded − host| over all DOFs and steps (m).
+    pub max_abs_diff_vs_host_m: f64,
+    /// Wall time for the whole held-out history (s).
+    pub predict_seconds: f64,
+    /// The same, on-CPU time (s).
+    pub predict_cpu_seconds: f64,
+}
+
+/// Everything the pipeline measured (`metrics.json`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Metrics {
+    /// Where the data came from.
+    pub data_source: String,
+    /// Training case names.
+    pub train_cases: Vec<String>,
+    /// The main model on the held-out case (host, f64).
+    pub held_out: CaseEval,
+    /// The exported model files run by rom-infer.
+    pub embedded: Vec<EmbeddedResult>,
+    /// Training histories and times.
+    pub training: TrainSummary,
+    /// Ablation of the free-run measures.
+    pub ablation: Vec<VariantResult>,
+    /// Configuration used.
+    pub config: Config,
+    /// FOM wall time for the held-out case, when known (s).
+    pub fom_seconds: Option<f64>,
+    /// Wall time of the whole pipeline (s).
+    pub pipeline_seconds: f64,
+}

@@ -1,0 +1,8 @@
+//! The report stage: what a run measured ([`metrics`], the schema of `metrics.json`), as text
+//! ([`markdown`]: `report.md` and the headline; [`table`]: `evaluate`'s table) and as
+//! [`figures`].
+
+pub mod figures;
+pub mod markdown;
+pub mod metrics;
+pub mod table;

@@ -1,0 +1,352 @@
+//! The whole training run: normalisation → autoencoder → encoded latents → LSTM → [`Rom`],
+//! with checkpoints after every epoch and a progress bar per stage.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::config::{Config, LstmConfig};
+use crate::data::case::{Case, LOAD_CHANNELS};
+use crate::data::dataset::check_agree;
+use crate::data::scaling::Scaling;
+use crate::error::Error;
+use crate::model::autoencoder::Autoencoder;
+use crate::model::latent_lstm::LatentLstm;
+use crate::model::rom::{Rom, HOST_FORMAT};
+use crate::tensor::Tensor;
+use crate::timing::{Elapsed, Stopwatch};
+use crate::train::autoencoder::{self as ae_stage, AeState, EpochLoss};
+use crate::train::checkpoint;
+use crate::train::latent_lstm::{self as lstm_stage, LstmState, SeqData, SeqEpoch};
+use crate::train::progress::{bar, Progress};
+
+/// Where checkpoints go.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Checkpoints {
+    /// In this directory (`autoencoder.ckpt.json`, `lstm.ckpt.json`); existing ones resume.
+    In(PathBuf),
+    /// Nowhere.
+    Off,
+}
+
+/// What a run produced besides the model.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainSummary {
+    /// Autoencoder losses per epoch.
+    pub ae_history: Vec<EpochLoss>,
+    /// Epoch (0-based) whose autoencoder is used.
+    pub ae_best_epoch: usize,
+    /// LSTM losses per epoch.
+    pub lstm_history: Vec<SeqEpoch>,
+    /// Epoch (0-based) whose LSTM is used.
+    pub lstm_best_epoch: usize,
+    /// Wall time of the autoencoder stage in this process (s; excludes resumed epochs).
+    pub ae_seconds: f64,
+    /// Wall time of the LSTM stage in this process (s).
+    pub lstm_seconds: f64,
+    /// On-CPU time of the autoencoder stage (s; NaN where not measurable).
+    pub ae_cpu_seconds: f64,
+    /// On-CPU time of the LSTM stage (s).
+    pub lstm_cpu_seconds: f64,
+}
+
+fn fingerprint(parts: &[&str], cases: &[Case]) -> String {
+    let mut h = Sha256::new();
+    for p in parts {
+        h.update(p.as_bytes());
+        h.update([0]);
+    }
+    for c in cases {
+        h.update(c.name.as_bytes());
+        h.update((c.steps() as u64).to_le_bytes());
+        // Every 7th value is plenty to tell datasets apart and keeps this fast.
+        for t in [&c.loads, &c.response] {
+            for v in t.data().iter().step_by(7) {
+                h.update(v.to_le_bytes());
+            }
+        }
+    }
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Concatenates columns `0, stride, 2·stride, …` of each tensor.
+fn strided_columns(ts: &[Tensor], stride: usize) -> Tensor {
+    let rows = ts[0].rows();
+    let cols: usize = ts.iter().map(|t| t.cols().div_ceil(stride)).sum();
+    let mut out = Tensor::zeros(rows, cols);
+    let mut j = 0;
+    for t in ts {
+        for k in (0..t.cols()).step_by(stride) {
+            out.col_mut(j).copy_from_slice(t.col(k));
+            j += 1;
+        }
+    }
+    out
+}
+
+/// What the autoencoder stage hands to the LSTM stage.
+struct AeRun {
+    /// The output (displacement) scaling fitted on the training cases.
+    output: Scaling,
+    /// The stage's final state (its `best` is the autoencoder used).
+    state: AeState,
+    /// Time spent in this process.
+    elapsed: Elapsed,
+    /// Fingerprint of configuration and data, keying the checkpoints.
+    fingerprint: String,
+}
+
+/// Trains (or resumes) the autoencoder.
+fn fit_autoencoder(
+    cfg: &Config,
+    cases: &[Case],
+    ckpt: &Checkpoints,
+    progress: Progress,
+) -> Result<AeRun, Error> {
+    let t0 = Stopwatch::start();
+    let responses: Vec<&Tensor> = cases.iter().map(|c| &c.response).collect();
+    let output = Scaling::fit(&responses);
+    let normalised: Vec<Tensor> = responses.iter().map(|r| output.normalise(r)).collect();
+    let snapshots = strided_columns(&normalised, cfg.autoencoder.stride);
+    let fp = fingerprint(
+        &[
+            "ae",
+            &cfg.seed.to_string(),
+            &toml::to_string(&cfg.autoencoder).unwrap_or_default(),
+        ],
+        cases,
+    );
+    let path = match ckpt {
+        Checkpoints::In(dir) => Some(dir.join("autoencoder.ckpt.json")),
+        Checkpoints::Off => None,
+    };
+    let mut state = match &path {
+        Some(p) => checkpoint::load(p, &fp)?,
+        None => None,
+    }
+    .unwrap_or_else(|| AeState::new(&cfg.autoencoder, snapshots.rows(), cfg.seed));
+    let pb = bar(progress, cfg.autoencoder.epochs, "autoencoder");
+    pb.set_position(state.epoch as u64);
+    ae_stage::train(
+        &cfg.autoencoder,
+        cfg.seed,
+        &snapshots,
+        &mut state,
+        &mut |s| {
+            if let Some(p) = &path {
+                checkpoint::save(p, &fp, s)?;
+            }
+            if let Some(l) = s.history.last() {
+                pb.set_message(format!("train {:.3e} val {:.3e}", l.train, l.val));
+            }
+            pb.set_position(s.epoch as u64);
+            Ok(())
+        },
+    )?;
+    pb.finish();
+    Ok(AeRun {
+        output,
+        state,
+        elapsed: t0.elapsed(),
+        fingerprint: fp,
+    })
+}
+
+/// Inputs of the LSTM stage derived from a trained autoencoder.
+#[derive(Clone, Debug)]
+pub struct LatentData {
+    /// Scaling of the loads.
+    pub load_scaling: Scaling,
+    /// Latent scaling.
+    pub latent: Scaling,
+    /// Rest latent (raw).
+    pub z_init: Vec<f64>,
+    /// Scaled sequences.
+    pub seq: SeqData,
+}
+
+/// Encodes the training cases and fits the loads' and the latent scalings.
+pub fn latent_data(ae: &Autoencoder, output: &Scaling, cases: &[Case]) -> LatentData {
+    let z: Vec<Tensor> = cases
+        .iter()
+        .map(|c| ae.encode(&output.normalise(&c.response)))
+        .collect();
+    let latent = Scaling::fit(&z.iter().collect::<Vec<_>>());
+    let load_scaling = Scaling::fit(&cases.iter().map(|c| &c.loads).collect::<Vec<_>>());
+    let rest = Tensor::zeros(ae.dofs(), 1);
+    let z_init = ae.encode(&output.normalise(&rest)).data().to_vec();
+    let z0 = z_init
+        .iter()
+        .enumerate()
+        .map(|(l, v)| (v - latent.offset[l]) / latent.scale[l])
+        .collect();
+    let seq = SeqData {
+        loads: cases
+            .iter()
+            .map(|c| load_scaling.normalise(&c.loads))
+            .collect(),
+        latent: z.iter().map(|t| latent.normalise(t)).collect(),
+        z0,
+    };
+    LatentData {
+        load_scaling,
+        latent,
+        z_init,
+        seq,
+    }
+}
+
+/// An LSTM stage's outcome.
+#[derive(Clone, Debug)]
+pub struct LstmRun {
+    /// The final state (its `best` is the LSTM used).
+    pub state: LstmState,
+    /// Time spent in this process.
+    pub elapsed: Elapsed,
+}
+
+/// Trains (or resumes) an LSTM on `data`.
+///
+/// `ckpt_path` is its checkpoint (none: no checkpoints); `fp` the autoencoder stage's
+/// fingerprint, to which the LSTM configuration is added; `name` labels the progress bar.
+pub fn fit_lstm(
+    lcfg: &LstmConfig,
+    seed: u64,
+    data: &LatentData,
+    ckpt_path: Option<&Path>,
+    fp: &str,
+    progress: Progress,
+    name: &str,
+) -> Result<LstmRun, Error> {
+    let t0 = Stopwatch::start();
+    let fp = format!("{fp}/{}", toml::to_string(lcfg).unwrap_or_default());
+    let mut state = match ckpt_path {
+        Some(p) => checkpoint::load(p, &fp)?,
+        None => None,
+    }
+    .unwrap_or_else(|| {
+        LstmState::new(
+            lcfg,
+            LOAD_CHANNELS,
+            data.latent.clone(),
+            seed.wrapping_add(17),
+        )
+    });
+    let pb = bar(progress, lcfg.epochs, name);
+    pb.set_position(state.epoch as u64);
+    lstm_stage::train(lcfg, seed, &data.seq, &mut state, &mut |s| {
+        if let Some(p) = ckpt_path {
+            checkpoint::save(p, &fp, s)?;
+        }
+        if let Some(l) = s.history.last() {
+            pb.set_message(format!(
+                "train {:.3e} free-run val {:.3e} p_own {:.2}",
+                l.train, l.val, l.rollout_probability
+            ));
+        }
+        pb.set_position(s.epoch as u64);
+        Ok(())
+    })?;
+    pb.finish();
+    Ok(LstmRun {
+        state,
+        elapsed: t0.elapsed(),
+    })
+}
+
+/// The model assembled from a trained autoencoder and LSTM.
+pub fn assemble(
+    cases: &[Case],
+    output: Scaling,
+    ae: Autoencoder,
+    data: &LatentData,
+    lstm: LatentLstm,
+) -> Rom {
+    Rom {
+        format: HOST_FORMAT.to_string(),
+        dt_s: cases[0].dt,
+        dof_names: cases[0].dof_names.clone(),
+        load_scaling: data.load_scaling.clone(),
+        output,
+        autoencoder: ae,
+        lstm,
+        z_init: data.z_init.clone(),
+    }
+}
+
+/// Everything [`fit`] hands back for reports and ablations.
+#[derive(Clone, Debug)]
+pub struct Fitted {
+    /// The model.
+    pub rom: Rom,
+    /// Histories and timings.
+    pub summary: TrainSummary,
+    /// The LSTM stage's inputs (to train variants on the same autoencoder).
+    pub latent: LatentData,
+    /// Fingerprint of the autoencoder stage.
+    pub fingerprint: String,
+}
+
+/// Trains the whole model on `cases`.
+///
+/// # Errors
+/// Bad data or configuration, an unusable checkpoint, or a diverging stage
+/// ([`Error::Diverged`]; the checkpoint of the last good epoch stays on disk).
+pub fn fit(
+    cfg: &Config,
+    cases: &[Case],
+    ckpt: &Checkpoints,
+    progress: Progress,
+) -> Result<Fitted, Error> {
+    cfg.validate()?;
+    if cases.is_empty() {
+        return Err(Error::Data("no training cases".into()));
+    }
+    check_agree(cases)?;
+    let AeRun {
+        output,
+        state: ae_state,
+        elapsed: ae_time,
+        fingerprint: fp,
+    } = fit_autoencoder(cfg, cases, ckpt, progress)?;
+    let latent = latent_data(&ae_state.best, &output, cases);
+    let lpath = match ckpt {
+        Checkpoints::In(dir) => Some(dir.join("lstm.ckpt.json")),
+        Checkpoints::Off => None,
+    };
+    let LstmRun {
+        state: lstm_state,
+        elapsed: lstm_time,
+    } = fit_lstm(
+        &cfg.lstm,
+        cfg.seed,
+        &latent,
+        lpath.as_deref(),
+        &fp,
+        progress,
+        "lstm",
+    )?;
+    let rom = assemble(
+        cases,
+        output,
+        ae_state.best.clone(),
+        &latent,
+        lstm_state.best.clone(),
+    );
+    Ok(Fitted {
+        rom,
+        summary: TrainSummary {
+            ae_history: ae_state.history,
+            ae_best_epoch: ae_state.best_epoch,
+            lstm_history: lstm_state.history,
+            lstm_best_epoch: lstm_state.best_epoch,
+            ae_seconds: ae_time.wall_s,
+            lstm_seconds: lstm_time.wall_s,
+            ae_cpu_seconds: ae_time.cpu_s,
+            lstm_cpu_seconds: lstm_time.cpu_s,
+        },
+        latent,
+        fingerprint: fp,
+    })
+}
