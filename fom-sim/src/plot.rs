@@ -119,17 +119,15 @@ pub fn plot_loads(
 mod tests {
     use super::*;
 
-    /// Dark pixels (every channel below 100) in the band of rows `rows` of a decoded RGB
-    /// image `width` pixels wide.
-    fn dark_pixels(rgb: &[u8], width: usize, rows: std::ops::Range<usize>) -> usize {
+    /// Dark pixels (every channel below 100) of an RGB buffer.
+    fn dark_pixels(rgb: &[u8]) -> usize {
         rgb.chunks_exact(3)
-            .enumerate()
-            .filter(|(i, p)| rows.contains(&(i / width)) && p.iter().all(|&c| c < 100))
+            .filter(|p| p.iter().all(|&c| c < 100))
             .count()
     }
 
     #[test]
-    fn writes_a_png_with_its_text() {
+    fn writes_a_png() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("loads.png");
         let h = crate::loads::generate(&crate::loads::CaseParams {
@@ -142,7 +140,6 @@ mod tests {
         assert_eq!(&bytes[1..4], b"PNG");
         assert!(!dir.path().join("loads.tmp.png").exists());
         assert!(plot_loads(&p, &[], 10, 10).is_err());
-        register_font().unwrap();
     }
 
     #[test]
@@ -166,7 +163,7 @@ mod tests {
             }
             buf
         };
-        assert!(dark_pixels(&draw("fx (MN)"), w as usize, 0..h as usize) > 50);
-        assert_eq!(dark_pixels(&draw(""), w as usize, 0..h as usize), 0);
+        assert!(dark_pixels(&draw("fx (MN)")) > 50);
+        assert_eq!(dark_pixels(&draw("")), 0);
     }
 }

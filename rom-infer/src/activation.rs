@@ -7,6 +7,9 @@
 //! contracts `a * b + c` into a fused multiply-add), so like libm it computes the same bits on
 //! every IEEE target, host and microcontroller; it is accurate to a few ulp, far below the
 //! model's own error.
+//!
+//! The host model's f64 counterparts, used in training and evaluation, are in
+//! `rom-train/src/model/activation.rs`.
 
 /// log₂ e.
 const LOG2_E: f32 = core::f32::consts::LOG2_E;
