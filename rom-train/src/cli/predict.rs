@@ -44,35 +44,11 @@ pub struct Args {
     resample: bool,
 }
 
-/// The model, parsed once.
-enum Model<'a> {
-    /// The f64 host model.
-    Host(Rom),
-    /// rom-infer's engine on a model file.
-    Embedded(Embedded<'a>),
-}
-
-impl Model<'_> {
-    fn dt_s(&self) -> f64 {
-        match self {
-            Model::Host(rom) => rom.dt_s,
-            Model::Embedded(e) => e.dt_s(),
-        }
-    }
-
-    fn dof_names(&self) -> Vec<String> {
-        match self {
-            Model::Host(rom) => rom.dof_names.clone(),
-            Model::Embedded(e) => e.dof_names(),
-        }
-    }
-
-    fn predictor(&self) -> &dyn Predictor {
-        match self {
-            Model::Host(rom) => rom,
-            Model::Embedded(e) => e,
-        }
-    }
+/// The model, parsed once: the engine that predicts, its time step and its DOF names.
+struct Model<'a> {
+    predictor: Box<dyn Predictor + 'a>,
+    dt_s: f64,
+    dof_names: Vec<String>,
 }
 
 /// Reads the model file once, then the loads; predicts; writes the response.
@@ -99,21 +75,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         _ => bytes,
     };
     let model = match (host, engine) {
-        (Some(rom), Engine::Host) => Model::Host(rom),
+        (Some(rom), Engine::Host) => Model {
+            dt_s: rom.dt_s,
+            dof_names: rom.dof_names.clone(),
+            predictor: Box::new(rom),
+        },
         _ => {
             let e = Embedded::parse(&file).with_context(|| path.display().to_string())?;
             eprintln!("rom-infer model, {} weights", precision_name(e.precision()));
-            Model::Embedded(e)
+            Model {
+                dt_s: e.dt_s(),
+                dof_names: e.dof_names(),
+                predictor: Box::new(e),
+            }
         }
     };
     // The model first: its sample period decides whether the loads fit (or how to resample).
-    let dt = model.dt_s();
+    let dt = model.dt_s;
     let history = read_loads(&args.loads, dt, args.resample)?;
     let n = history.len();
     let t = Instant::now();
-    let x = model.predictor().predict(&loads_tensor(&history))?;
+    let x = model.predictor.predict(&loads_tensor(&history))?;
     let ms = t.elapsed().as_secs_f64() * 1e3;
-    to_response(&x, &model.dof_names(), &history.time)
+    to_response(&x, &model.dof_names, &history.time)
         .write(&args.out)
         .with_context(|| format!("writing {}", args.out.display()))?;
     eprintln!(
