@@ -7,7 +7,7 @@ use std::time::Instant;
 use anyhow::{bail, Context};
 use clap::ValueEnum;
 use rom_infer::Precision;
-use rom_train::data::case::{loads_tensor, off_grid, to_response};
+use rom_train::data::case::{loads_tensor, off_grid, to_response, GRID_TOLERANCE};
 use rom_train::export::{self, precision_name, Embedded};
 use rom_train::{Predictor, Rom};
 
@@ -107,8 +107,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The loads of `path` on the model's grid of step `dt`: resampled onto `t0 + k·dt` from
-/// their first sample time `t0` with `resample`, otherwise checked to lie on it already.
+/// The loads of `path` at the model's step `dt`: resampled onto `t0 + k·dt` from their first
+/// sample time `t0` with `resample`; otherwise they must be uniformly sampled (every sample
+/// on the grid of their own mean interval) at an interval equal to `dt`, both within
+/// [`GRID_TOLERANCE`] of the step. (A `.rom` file stores `dt` in f32, so the check compares
+/// intervals rather than accumulating `dt` over the history.)
 fn read_loads(path: &Path, dt: f64, resample: bool) -> anyhow::Result<fom_sim::LoadHistory> {
     let mut history = fom_sim::LoadHistory::read_csv(path)
         .with_context(|| format!("reading loads {}", path.display()))?;
@@ -124,10 +127,18 @@ fn read_loads(path: &Path, dt: f64, resample: bool) -> anyhow::Result<fom_sim::L
     if n < 2 {
         bail!("{}: {n} load sample(s), need at least 2", path.display());
     }
-    if let Some((k, t)) = off_grid(&history.time, dt) {
+    let own = (history.time[n - 1] - history.time[0]) / (n - 1) as f64;
+    if let Some((k, t)) = off_grid(&history.time, own) {
         bail!(
-            "{}: sample {k} at t = {t} s is not on the model's grid (first sample + k·dt, \
-             dt = {dt} s); pass --resample to interpolate the loads onto the model's dt",
+            "{}: sample {k} at t = {t} s breaks the uniform step of {own} s; pass --resample \
+             to interpolate the loads onto the model's dt = {dt} s",
+            path.display()
+        );
+    }
+    if (own - dt).abs() > GRID_TOLERANCE * dt {
+        bail!(
+            "{}: the loads are sampled every {own} s, the model runs at dt = {dt} s; pass \
+             --resample to interpolate the loads onto the model's dt",
             path.display()
         );
     }
