@@ -1,5 +1,5 @@
-//! The fom-sim benchmark (issue 2): the default model for 500 s at dt = 0.01 s under the
-//! synthetic operational load history ([`fom_sim::synthetic::operational_loads`], seed 1),
+//! The fom-sim benchmark: the default model for 500 s at dt = 0.01 s under the
+//! synthetic operational load history ([`fom_sim::loads::operational_loads`], seed 1),
 //! single-threaded, plus the scaling of the cost with element count and duration.
 //!
 //! `cargo bench -p fom-sim --bench simulate` measures; `cargo bench -p fom-sim --bench
@@ -10,7 +10,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use fom_sim::synthetic::operational_loads;
+use fom_sim::loads::operational_loads;
 use fom_sim::{simulate, Model};
 
 fn default_500s(c: &mut Criterion) {

@@ -33,13 +33,19 @@ pub enum Error {
         /// The parser's message, which names line, column and key.
         message: String,
     },
-    /// A parameter is out of range or inconsistent with another.
-    #[error("invalid `{field}`: {message}")]
+    /// A parameter is out of range or inconsistent with another. Displayed as
+    /// ``[file: ]invalid `field`: [value ]requirement``, e.g.
+    /// ``m.toml: invalid `pile.wall_thickness`: -0.08 must be positive``.
+    #[error("{}", invalid_text(.file.as_deref(), field, .value.as_deref(), requirement))]
     Invalid {
+        /// The file the parameter was read from, when there is one.
+        file: Option<PathBuf>,
         /// The parameter, as a dotted TOML path (e.g. `pile.wall_thickness`).
         field: String,
-        /// What is wrong.
-        message: String,
+        /// The offending value as written, when one value is at fault.
+        value: Option<String>,
+        /// What the parameter must satisfy (or, without a value, what is wrong).
+        requirement: String,
     },
     /// The nonlinear solver did not converge even after cutting the step back.
     #[error("{0}")]
@@ -55,12 +61,59 @@ pub enum Error {
     },
 }
 
+fn invalid_text(
+    file: Option<&std::path::Path>,
+    field: &str,
+    value: Option<&str>,
+    requirement: &str,
+) -> String {
+    let file = file
+        .map(|f| format!("{}: ", f.display()))
+        .unwrap_or_default();
+    let value = value.map(|v| format!("{v} ")).unwrap_or_default();
+    format!("{file}invalid `{field}`: {value}{requirement}")
+}
+
 impl Error {
-    /// Shorthand for [`Error::Invalid`].
+    /// [`Error::Invalid`] without a single offending value: `message` says what is wrong.
     pub fn invalid(field: impl Into<String>, message: impl Into<String>) -> Self {
         Error::Invalid {
+            file: None,
             field: field.into(),
-            message: message.into(),
+            value: None,
+            requirement: message.into(),
+        }
+    }
+
+    /// [`Error::Invalid`] for one value that breaks `requirement` (e.g. "must be positive").
+    pub fn invalid_value(
+        field: impl Into<String>,
+        value: impl std::fmt::Display,
+        requirement: impl Into<String>,
+    ) -> Self {
+        Error::Invalid {
+            file: None,
+            field: field.into(),
+            value: Some(value.to_string()),
+            requirement: requirement.into(),
+        }
+    }
+
+    /// Names `path` as the file of an [`Error::Invalid`]; other errors pass unchanged.
+    pub fn in_file(self, path: &std::path::Path) -> Self {
+        match self {
+            Error::Invalid {
+                file: None,
+                field,
+                value,
+                requirement,
+            } => Error::Invalid {
+                file: Some(path.to_path_buf()),
+                field,
+                value,
+                requirement,
+            },
+            other => other,
         }
     }
 
@@ -84,3 +137,54 @@ impl Error {
 
 /// fom-sim's result type.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Checks that `value` is finite and greater than zero; the error names `field`.
+pub fn positive(field: &str, value: f64) -> Result<()> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid_value(field, value, "must be positive"))
+    }
+}
+
+/// Checks that `value` is finite and not negative; the error names `field`.
+pub fn non_negative(field: &str, value: f64) -> Result<()> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid_value(
+            field,
+            value,
+            "must be zero or positive",
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn invalid_names_file_field_value_and_requirement() {
+        let e = positive("pile.length", -1.0).unwrap_err();
+        assert_eq!(e.to_string(), "invalid `pile.length`: -1 must be positive");
+        let e = e.in_file(std::path::Path::new("m.toml"));
+        assert_eq!(
+            e.to_string(),
+            "m.toml: invalid `pile.length`: -1 must be positive"
+        );
+        let Error::Invalid { field, value, .. } = e else {
+            panic!("{e:?}")
+        };
+        assert_eq!(
+            (field.as_str(), value.as_deref()),
+            ("pile.length", Some("-1"))
+        );
+        assert!(non_negative("x", 0.0).is_ok() && non_negative("x", f64::NAN).is_err());
+        assert!(positive("x", f64::INFINITY).is_err());
+        assert_eq!(
+            Error::invalid("soil.layers", "at least one layer is needed").to_string(),
+            "invalid `soil.layers`: at least one layer is needed"
+        );
+    }
+}

@@ -242,7 +242,11 @@ impl LoadHistory {
             my,
         };
         h.validate().map_err(|e| match e {
-            Error::Invalid { field, message } => {
+            Error::Invalid {
+                field,
+                requirement: message,
+                ..
+            } => {
                 // Name the line: sample i sits on data line i.
                 let line = sample_index_in(&message)
                     .and_then(|i| table.lines.get(i).copied())

@@ -10,12 +10,12 @@
 //! - [`integrator`]: Newmark / HHT-α / generalised-α stepping with cut-back;
 //! - [`simulate`](mod@simulate): the dynamic run ([`simulate()`], [`simulate_with`]);
 //! - [`pushover`]: the static, load-controlled solver;
-//! - [`synthetic`]: the seeded operational load history of the benchmark;
 //! - [`io`]: load-history and response files; [`error`]: the error type.
 //!
-//! Around the solver (issue 3):
+//! Around the solver:
 //! - [`loads`]: synthetic mudline load cases (wind, waves, turbine), the twelve presets,
-//!   OpenFAST import and [`read_any`];
+//!   OpenFAST import, [`read_any`] and the benchmark's seeded history
+//!   [`operational_loads`];
 //! - [`dataset`]: the training-data pipeline (case folders, manifest, resume, shards);
 //! - [`plot`]: PNG plots of load histories.
 
@@ -33,11 +33,10 @@ pub mod plot;
 pub mod pushover;
 pub mod simulate;
 pub mod soil;
-pub mod synthetic;
 
 pub use dataset::{DatasetOptions, Manifest};
 pub use error::{Error, Result};
 pub use io::{atomic_write, displacement_columns, LoadHistory, Response};
-pub use loads::{read_any, CaseParams, CaseSpec, CaseTable};
+pub use loads::{operational_loads, read_any, CaseParams, CaseSpec, CaseTable};
 pub use model::Model;
 pub use simulate::{simulate, simulate_with, Options, Outputs, Stats};

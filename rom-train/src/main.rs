@@ -312,7 +312,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
 
 fn bench(model: &Path, repeat: usize) -> anyhow::Result<()> {
     let rom = Rom::load(model)?;
-    let loads = fom_sim::synthetic::operational_loads(500.0, rom.dt_s, 7);
+    let loads = fom_sim::loads::operational_loads(500.0, rom.dt_s, 7);
     let ch = loads.channels();
     let u = Tensor::from_fn(4, loads.len(), |i, j| ch[i][j]);
     let f32_file = export::encode(&rom, Precision::F32)?;

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use fom_sim::synthetic::operational_loads;
+use fom_sim::loads::operational_loads;
 use fom_sim::{simulate_with, Options};
 
 /// Arguments of `fom-sim bench`.

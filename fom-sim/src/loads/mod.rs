@@ -6,7 +6,7 @@
 //! [`wind`] (Kaimal, rotor averaging), [`waves`] (JONSWAP, dispersion, Morison),
 //! [`turbine`] (thrust curve, rotor speed, drag, tower mode), [`synth`] (random-phase
 //! synthesis). [`cases`] holds the twelve presets and the `cases.toml` format, [`openfast`]
-//! the `.out` reader.
+//! the `.out` reader, [`operational`] the simpler seeded history of the benchmark.
 //!
 //! Axes and signs (fom-sim's convention): z up, node 1 at the mudline; a force along the unit
 //! horizontal direction `e` at height `z` above the mudline contributes `F e` to `(fx, fy)`
@@ -15,6 +15,7 @@
 
 pub mod cases;
 pub mod openfast;
+pub mod operational;
 pub mod quad;
 pub mod synth;
 pub mod turbine;
@@ -33,6 +34,7 @@ use crate::io::LoadHistory;
 
 pub use cases::{find_preset, presets, CaseSpec, CaseTable};
 pub use openfast::{read_openfast, OpenFastImport};
+pub use operational::operational_loads;
 pub use turbine::{Mode, Turbine};
 
 /// Site, pile and environment constants. Every field has the documented default and can be
@@ -100,12 +102,7 @@ impl Site {
             ("wave_max_frequency", self.wave_max_frequency),
         ];
         for (name, v) in positive {
-            if !(v > 0.0 && v.is_finite()) {
-                return Err(Error::invalid(
-                    format!("site.{name}"),
-                    format!("{v} must be positive"),
-                ));
-            }
+            crate::error::positive(&format!("site.{name}"), v)?;
         }
         let non_negative = [
             ("inertia_coefficient", self.inertia_coefficient),
@@ -114,12 +111,7 @@ impl Site {
             ("coherence_decay", self.coherence_decay),
         ];
         for (name, v) in non_negative {
-            if !(v >= 0.0 && v.is_finite()) {
-                return Err(Error::invalid(
-                    format!("site.{name}"),
-                    format!("{v} must be ≥ 0"),
-                ));
-            }
+            crate::error::non_negative(&format!("site.{name}"), v)?;
         }
         Ok(())
     }
@@ -648,7 +640,7 @@ mod tests {
 
     #[test]
     fn near_rated_mean_mudline_moment_is_150_to_250_mn_m() {
-        // Issue 3: of order 150–250 MN·m near rated.
+        // A ~15 MW turbine near rated wind puts 150–250 MN·m on the mudline.
         let p = CaseParams::default();
         let parts = generate_parts(&p).unwrap();
         let h = generate(&p).unwrap();

@@ -188,12 +188,7 @@ impl Turbine {
             ("tower_modal_mass", self.tower_modal_mass),
         ];
         for (name, v) in positive {
-            if !(v > 0.0 && v.is_finite()) {
-                return Err(Error::invalid(
-                    format!("turbine.{name}"),
-                    format!("{v} must be positive"),
-                ));
-            }
+            crate::error::positive(&format!("turbine.{name}"), v)?;
         }
         let non_negative = [
             ("thrust_1p", self.thrust_1p),
@@ -206,12 +201,7 @@ impl Turbine {
             ("damping_aero_side_side", self.damping_aero_side_side),
         ];
         for (name, v) in non_negative {
-            if !(v >= 0.0 && v.is_finite()) {
-                return Err(Error::invalid(
-                    format!("turbine.{name}"),
-                    format!("{v} must be ≥ 0"),
-                ));
-            }
+            crate::error::non_negative(&format!("turbine.{name}"), v)?;
         }
         if self.min_rotor_speed_rpm > self.rated_rotor_speed_rpm {
             return Err(Error::invalid(

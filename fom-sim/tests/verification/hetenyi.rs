@@ -27,8 +27,8 @@ const H: f64 = 10e6;
 const M: f64 = 300e6;
 
 #[test]
-fn closed_form_reproduces_the_issue_figures() {
-    // The issue quotes y0 = 36.30 mm, θ0 = 2.681e-3 rad for the study's tube (E = 210 GPa).
+fn closed_form_reproduces_the_reference_figures() {
+    // The reference values for the study's tube (E = 210 GPa): y0 = 36.30 mm, θ0 = 2.681e-3 rad.
     let m = linear_soil_model(K_S, BeamTheory::EulerBernoulli, 30);
     let (y0, t0) = hetenyi(K_S, m.pile.bending_stiffness(), 30.0, H, M);
     assert!((y0 * 1e3 - 36.30).abs() < 0.005, "{y0}");

@@ -125,13 +125,13 @@ fn cli_trains_exports_and_both_engines_predict_alike() {
 fn cli_end_to_end_on_fom_sim_data() {
     // The same, on data from the FOM itself: fom-sim's default monopile under its operational
     // load histories (library entry points `fom_sim::simulate` and
-    // `synthetic::operational_loads`), three cases of 10 s, written in the dataset layout.
+    // `loads::operational_loads`), three cases of 10 s, written in the dataset layout.
     let exe = rom_train_exe();
     let dir = tempfile::tempdir().unwrap();
     let model = fom_sim::Model::default();
     let cases: Vec<rom_train::data::Case> = (0..3)
         .map(|c| {
-            let loads = fom_sim::synthetic::operational_loads(10.0, 0.02, 40 + c);
+            let loads = fom_sim::loads::operational_loads(10.0, 0.02, 40 + c);
             let response = fom_sim::simulate(&model, &loads).expect("FOM run");
             rom_train::data::Case::from_fom(&format!("fom-{c}"), &loads, &response)
                 .expect("FOM case")
