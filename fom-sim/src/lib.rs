@@ -10,6 +10,7 @@
 //! - [`integrator`]: Newmark / HHT-α / generalised-α stepping with cut-back;
 //! - [`simulate`](mod@simulate): the dynamic run ([`simulate()`], [`simulate_with`]);
 //! - [`pushover`]: the static, load-controlled solver;
+//! - [`modes`]: natural frequencies and mode shapes on the initial soil tangent;
 //! - [`io`]: load-history and response files; [`error`]: the error type.
 //!
 //! Around the solver:
@@ -28,6 +29,7 @@ pub mod integrator;
 pub mod io;
 pub mod loads;
 pub mod model;
+pub mod modes;
 pub mod newton;
 pub mod plot;
 pub mod pushover;

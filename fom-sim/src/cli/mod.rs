@@ -6,6 +6,7 @@ mod cases;
 mod dataset;
 mod loads;
 mod model;
+mod modes;
 mod plot_loads;
 mod pushover;
 mod simulate;
@@ -28,6 +29,8 @@ enum Command {
     Simulate(simulate::Args),
     /// Static, load-controlled pushover: pile-head load–displacement curve as CSV.
     Pushover(pushover::Args),
+    /// Natural frequencies (and mode shapes) of the pile on its initial soil tangent.
+    Modes(modes::Args),
     /// Time the benchmark case: the model under the synthetic operational loads.
     Bench(bench::Args),
     /// Synthetic mudline loads for one case, or convert OpenFAST/CSV output to a loads CSV.
@@ -46,6 +49,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Model(a) => model::run(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Pushover(a) => pushover::run(a),
+        Command::Modes(a) => modes::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Loads(a) => loads::run(*a),
         Command::Cases(a) => cases::run(a),

@@ -87,3 +87,30 @@ fn pushover_writes_the_head_curve() {
     assert_eq!(lines.len(), 7);
     assert!(lines[6].starts_with("1,4000000,0,0,120000000,"));
 }
+
+#[test]
+fn modes_prints_and_writes_the_library_frequencies() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("modes.csv");
+    let o = fom_sim()
+        .args(["modes", "--count", "2", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let system = fom_sim::assembly::System::new(&Model::default()).unwrap();
+    let lib = fom_sim::modes::natural_modes(&system, 2).unwrap();
+    let text = std::fs::read_to_string(&out).unwrap();
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    assert_eq!(rows.len(), 4);
+    for (row, m) in rows.iter().zip(&lib) {
+        let f: f64 = row.split(',').nth(2).unwrap().parse().unwrap();
+        assert_eq!(f, m.frequency_hz);
+    }
+    // The stdout table carries the same first frequency to four decimals.
+    let stdout = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        stdout.contains(&format!("{:.4}", lib[0].frequency_hz)),
+        "{stdout}"
+    );
+}
