@@ -12,7 +12,7 @@
 //! reversal point it started from closes its loop and the earlier branch continues, and a
 //! branch that reaches the backbone continues on the backbone.
 
-use crate::model::{Loading, PyLaw};
+use crate::model::{ClayCurve, Loading, PyLaw};
 
 /// A p-y backbone at one node, already scaled by the node's tributary length, so that
 /// [`Backbone::eval`] returns the nodal force (N) and stiffness (N/m).
@@ -27,7 +27,8 @@ pub enum Backbone {
         /// k0 / pmax (1/m), zero when pmax is zero (the mudline node).
         rate: f64,
     },
-    /// Matlock (1970) soft clay with an initial linear segment (see [`matlock_initial_fraction`]).
+    /// Matlock's (1970) cube-root soft clay with an initial linear segment (see
+    /// [`matlock_initial_fraction`]); the standards' points form is a [`Backbone::Table`].
     Matlock {
         /// Ultimate nodal force pu·length (N).
         pu: f64,
@@ -54,6 +55,22 @@ pub enum Backbone {
 /// infinite initial slope, is replaced by its secant: a Newton solver needs a finite tangent.
 pub const fn matlock_initial_fraction() -> f64 {
     1e-3
+}
+
+/// The points (y/y50, p/pu) that API RP 2GEO and DNV-RP-C212 give for soft clay, static
+/// and cyclic alike, up to 3 y50; static loading adds (8, 1.0), cyclic loading above the
+/// transition depth (15, 0.72 z/XR).
+pub const API_CLAY_POINTS: [[f64; 2]; 4] = [[0.1, 0.23], [0.3, 0.33], [1.0, 0.5], [3.0, 0.72]];
+
+/// The transition depth XR (m) of the cyclic clay curve, 6D/(γ'D/c + J), and not less than
+/// 2.5 D (DNV-RP-C212); infinite when γ' and J are both zero.
+pub fn api_clay_transition_depth(c: f64, gamma: f64, j: f64, d: f64) -> f64 {
+    let denominator = gamma * d / c + j;
+    if denominator > 0.0 {
+        (6.0 * d / denominator).max(2.5 * d)
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// API sand coefficients C1, C2, C3 from the closed forms (API RP 2GEO, after Reese et al.
@@ -104,6 +121,34 @@ impl Backbone {
                 epsilon50,
                 j,
                 loading,
+                curve: ClayCurve::Points,
+            } => {
+                let pu = ((3.0 + g * z / c + j * z / d) * c * d).min(9.0 * c * d) * length;
+                let y50 = 2.5 * epsilon50 * d;
+                let xr = api_clay_transition_depth(*c, *g, *j, d);
+                let mut points = API_CLAY_POINTS.to_vec();
+                match loading {
+                    Loading::Static => points.push([8.0, 1.0]),
+                    // Below XR the curve holds 0.72 pu beyond 3 y50 (the table's last point).
+                    Loading::Cyclic if z >= xr => {}
+                    Loading::Cyclic => points.push([15.0, 0.72 * z / xr]),
+                }
+                Backbone::Table {
+                    y: std::iter::once(0.0)
+                        .chain(points.iter().map(|[f, _]| f * y50))
+                        .collect(),
+                    p: std::iter::once(0.0)
+                        .chain(points.iter().map(|[_, q]| q * pu))
+                        .collect(),
+                }
+            }
+            PyLaw::MatlockClay {
+                undrained_shear_strength: c,
+                effective_unit_weight: g,
+                epsilon50,
+                j,
+                loading,
+                curve: ClayCurve::CubeRoot,
             } => {
                 let pu = ((3.0 + g * z / c + j * z / d) * c * d).min(9.0 * c * d);
                 // Depth at which the two expressions for pu meet.
@@ -362,14 +407,72 @@ mod tests {
         }
     }
 
-    fn clay(loading: Loading) -> PyLaw {
+    fn clay_with(loading: Loading, curve: ClayCurve) -> PyLaw {
         PyLaw::MatlockClay {
             undrained_shear_strength: 40e3,
             effective_unit_weight: 8e3,
             epsilon50: 0.01,
             j: 0.5,
             loading,
+            curve,
         }
+    }
+
+    /// Matlock's cube-root form.
+    fn clay(loading: Loading) -> PyLaw {
+        clay_with(loading, ClayCurve::CubeRoot)
+    }
+
+    /// The standards' points form.
+    fn api_clay(loading: Loading) -> PyLaw {
+        clay_with(loading, ClayCurve::Points)
+    }
+
+    #[test]
+    fn api_clay_passes_through_the_standard_points() {
+        // Deep (z ≥ XR, pu = 9 c D), D = 2 m, tributary length 1.5 m: p/pu at y/y50 as
+        // tabulated by API RP 2GEO / DNV-RP-C212, linear in between, 1.0 beyond 8 y50.
+        let (c, d, len) = (40e3, 2.0, 1.5);
+        let b = Backbone::at_node(&api_clay(Loading::Static), 40.0, d, len);
+        let (pu, y50) = (9.0 * c * d * len, 2.5 * 0.01 * d);
+        for [f, q] in [
+            [0.1, 0.23],
+            [0.3, 0.33],
+            [1.0, 0.5],
+            [3.0, 0.72],
+            [8.0, 1.0],
+            [20.0, 1.0],
+        ] {
+            assert!((b.eval(f * y50).0 - q * pu).abs() < 1e-9 * pu, "{f}");
+            assert!((b.eval(-f * y50).0 + q * pu).abs() < 1e-9 * pu, "{f}");
+        }
+        // Midway between 1 and 3 y50: (0.5 + 0.72)/2; initial stiffness 2.3 pu / y50.
+        assert!((b.eval(2.0 * y50).0 - 0.61 * pu).abs() < 1e-9 * pu);
+        assert!((b.initial_stiffness() - 2.3 * pu / y50).abs() < 1e-9 * pu / y50);
+        // Cyclic below XR: 0.72 held beyond 3 y50.
+        let b = Backbone::at_node(&api_clay(Loading::Cyclic), 40.0, d, len);
+        assert_eq!(b.eval(10.0 * y50).0, b.eval(3.0 * y50).0);
+        assert!((b.eval(30.0 * y50).0 - 0.72 * pu).abs() < 1e-9 * pu);
+    }
+
+    #[test]
+    fn api_clay_cyclic_above_the_transition_depth_softens_to_its_residual() {
+        // D = 9.5 m, c = 40 kPa, γ' = 8 kN/m³, J = 0.5: XR = 6D/(γ'D/c + J) = 23.75 m, equal
+        // to the 2.5 D floor; z = XR/2: pu = (3 + γ'z/c + Jz/D) c D, 0.72 pu at 3 y50
+        // falling linearly to 0.72 pu z/XR = 0.36 pu at 15 y50, held beyond.
+        let (c, g, j, d) = (40e3, 8e3, 0.5, 9.5);
+        let xr = api_clay_transition_depth(c, g, j, d);
+        assert!((xr - 23.75).abs() < 1e-12, "{xr}");
+        let z = 0.5 * xr;
+        let pu = (3.0 + g * z / c + j * z / d) * c * d;
+        let y50 = 2.5 * 0.01 * d;
+        let b = Backbone::at_node(&api_clay(Loading::Cyclic), z, d, 1.0);
+        assert!((b.eval(3.0 * y50).0 - 0.72 * pu).abs() < 1e-9 * pu);
+        assert!((b.eval(9.0 * y50).0 - 0.54 * pu).abs() < 1e-9 * pu);
+        assert!((b.eval(15.0 * y50).0 - 0.36 * pu).abs() < 1e-9 * pu);
+        assert!((b.eval(40.0 * y50).0 - 0.36 * pu).abs() < 1e-9 * pu);
+        // The floor: a stiff clay whose formula gives XR < 2.5 D takes XR = 2.5 D.
+        assert_eq!(api_clay_transition_depth(40e3, 20e3, 0.5, 9.5), 2.5 * 9.5);
     }
 
     fn table() -> PyLaw {
@@ -467,6 +570,7 @@ mod tests {
                 sand(Loading::Cyclic),
                 sand(Loading::Static),
                 clay(Loading::Static),
+                api_clay(Loading::Static),
                 table(),
             ] {
                 v.push(Backbone::at_node(&law, z, 9.5, 1.0));
@@ -474,6 +578,7 @@ mod tests {
             // Cyclic Matlock below zr = 6cD/(γ'D + Jc) = 23.75 m here has no softening branch.
             if z > 23.75 {
                 v.push(Backbone::at_node(&clay(Loading::Cyclic), z, 9.5, 1.0));
+                v.push(Backbone::at_node(&api_clay(Loading::Cyclic), z, 9.5, 1.0));
             }
         }
         v.push(Backbone::Linear { k: 3e7 });
@@ -495,7 +600,23 @@ mod tests {
 
     proptest! {
         #[test]
-        fn backbones_are_odd(idx in 0usize..17, y in -2.0f64..2.0) {
+        fn softening_api_clay_is_odd_with_exact_tangents(z in 0.5f64..23.0, y in -3.0f64..3.0) {
+            // Cyclic API clay above XR = 23.75 m: rising to 3 y50, falling to 15 y50, flat.
+            let b = Backbone::at_node(&api_clay(Loading::Cyclic), z, 9.5, 1.0);
+            let (p, k) = b.eval(y);
+            prop_assert_eq!((p, k), (-b.eval(-y).0, b.eval(-y).1));
+            let y50 = 2.5 * 0.01 * 9.5;
+            let a = y.abs();
+            let rising = a < 3.0 * y50;
+            prop_assert!((rising && k > 0.0) || (!rising && k <= 0.0), "y={} k={}", y, k);
+            let h = 1e-7;
+            prop_assume!(!near_kink(&b, y, h) && a > 2.0 * h);
+            let fd = (b.eval(y + h).0 - b.eval(y - h).0) / (2.0 * h);
+            prop_assert!((fd - k).abs() <= 1e-5 * b.initial_stiffness(), "fd={} k={}", fd, k);
+        }
+
+        #[test]
+        fn backbones_are_odd(idx in 0usize..64, y in -2.0f64..2.0) {
             let all = laws();
             let b = &all[idx % all.len()];
             let (p, k) = b.eval(y);
@@ -505,7 +626,7 @@ mod tests {
         }
 
         #[test]
-        fn backbones_are_monotone(idx in 0usize..17, y in -2.0f64..2.0, dy in 1e-6f64..0.5) {
+        fn backbones_are_monotone(idx in 0usize..64, y in -2.0f64..2.0, dy in 1e-6f64..0.5) {
             let all = laws();
             let b = &all[idx % all.len()];
             prop_assert!(b.eval(y + dy).0 >= b.eval(y).0);
@@ -513,7 +634,7 @@ mod tests {
         }
 
         #[test]
-        fn tangent_matches_central_difference(idx in 0usize..17, y in -0.5f64..0.5) {
+        fn tangent_matches_central_difference(idx in 0usize..64, y in -0.5f64..0.5) {
             let all = laws();
             let b = &all[idx % all.len()];
             // Step relative to the displacement scale; central differences have O(h²)

@@ -165,6 +165,24 @@ pub enum Loading {
     Static,
 }
 
+/// The shape of the Matlock clay curve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ClayCurve {
+    /// Piecewise linear through the points of API RP 2GEO and DNV-RP-C212 (p/pu at y/y50):
+    /// static (0.1, 0.23), (0.3, 0.33), (1, 0.5), (3, 0.72), (8, 1.0), then 1.0; cyclic the
+    /// same points to (3, 0.72), then 0.72 below the transition depth XR and, above it, a
+    /// straight line to (15, 0.72 z/XR) and that residual beyond; XR = 6D/(γ'D/c + J), not
+    /// less than 2.5 D (DNV-RP-C212). The initial stiffness is the first segment's,
+    /// 2.3 pu/y50 (N/m per m of pile).
+    #[default]
+    Points,
+    /// Matlock's (1970) closed form p = 0.5 pu (y/y50)^(1/3) to the same corners (8 y50
+    /// static, 3 and 15 y50 cyclic, XR without the 2.5 D floor), with its infinite initial
+    /// slope replaced by the secant below 0.001 y50.
+    CubeRoot,
+}
+
 fn cyclic() -> Loading {
     Loading::Cyclic
 }
@@ -189,7 +207,8 @@ pub enum PyLaw {
         #[serde(default = "cyclic")]
         loading: Loading,
     },
-    /// Matlock (1970) soft clay.
+    /// Matlock soft clay as API RP 2GEO and DNV-RP-C212 define it (see [`ClayCurve`]):
+    /// pu = min((3 + γ'z/c + J z/D) c D, 9 c D), y50 = 2.5 ε50 D.
     MatlockClay {
         /// Undrained shear strength c_u (Pa).
         undrained_shear_strength: f64,
@@ -203,6 +222,9 @@ pub enum PyLaw {
         /// Static or cyclic curves.
         #[serde(default = "cyclic")]
         loading: Loading,
+        /// The shape between the characteristic points.
+        #[serde(default)]
+        curve: ClayCurve,
     },
     /// A site-specific curve: p (N/m) at the given depths (m) and displacements y (m),
     /// interpolated linearly, odd in y, constant beyond the last y.

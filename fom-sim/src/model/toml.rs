@@ -98,6 +98,7 @@ const FORMS: &[(&str, &[Form])] = &[
                     ("epsilon50", "-"),
                     ("j", "-"),
                     ("loading", "\"cyclic\" | \"static\""),
+                    ("curve", "\"points\" | \"cube-root\""),
                 ],
             },
             Form {
@@ -349,6 +350,7 @@ mod tests {
                     epsilon50: 0.01,
                     j: 0.25,
                     loading: Loading::Static,
+                    curve: ClayCurve::CubeRoot,
                 },
             },
             Layer {
