@@ -24,7 +24,7 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let repeat = args.repeat.max(1);
     let rom = Rom::load(&args.model)?;
-    let loads = loads_tensor(&fom_sim::synthetic::operational_loads(500.0, rom.dt_s, 7));
+    let loads = loads_tensor(&fom_sim::loads::operational_loads(500.0, rom.dt_s, 7));
     let f32_file = export::encode(&rom, Precision::F32)?;
     let int8_file = export::encode(&rom, Precision::Int8)?;
     let (f32_model, int8_model) = (Embedded::parse(&f32_file)?, Embedded::parse(&int8_file)?);
