@@ -15,9 +15,9 @@ fn bench_step(c: &mut Criterion) {
         let mut inputs = forcing.chunks_exact(4).cycle();
         c.bench_function(name, |b| {
             b.iter(|| {
-                let u = inputs.next().expect("cycle never ends");
-                let u: &[f32; 4] = u.try_into().expect("chunks of 4");
-                black_box(model.step(&mut state, black_box(u))[0])
+                let fk = inputs.next().expect("cycle never ends");
+                let fk: &[f32; 4] = fk.try_into().expect("chunks of 4");
+                black_box(model.step(&mut state, black_box(fk))[0])
             })
         });
     }

@@ -23,15 +23,15 @@ fn main() -> Result<(), rom_infer::Error> {
         let f = StudyModel::from_bytes(&f_file)?;
         let q = StudyModel::from_bytes(&q_file)?;
         let (mut fs, mut qs) = (f.new_state(), q.new_state());
-        let u = random_forcing(1000 + seed, &spec, steps);
+        let forcing = random_forcing(1000 + seed, &spec, steps);
         let mut lo = [f64::MAX; 62];
         let mut hi = [f64::MIN; 62];
         let mut diffs = Vec::with_capacity(steps);
         let mut dz = 0.0f64;
-        for uk in u.chunks_exact(4) {
-            let uk: &[f32; 4] = uk.try_into().expect("chunks of 4");
-            let xf = *f.step(&mut fs, uk);
-            let xq = *q.step(&mut qs, uk);
+        for fk in forcing.chunks_exact(4) {
+            let fk: &[f32; 4] = fk.try_into().expect("chunks of 4");
+            let xf = *f.step(&mut fs, fk);
+            let xq = *q.step(&mut qs, fk);
             let mut d = [0.0f64; 62];
             for (i, (a, b)) in xf.iter().zip(&xq).enumerate() {
                 lo[i] = lo[i].min(f64::from(*a));

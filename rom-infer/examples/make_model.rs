@@ -48,9 +48,9 @@ fn run() -> Result<(), String> {
         let model = StudyModel::from_bytes(&file).map_err(|e| e.to_string())?;
         let mut state = model.new_state();
         let mut text = String::new();
-        for (k, u) in forcing.chunks_exact(4).enumerate() {
-            let u: [f32; 4] = [u[0], u[1], u[2], u[3]];
-            let x = model.step(&mut state, &u);
+        for (k, fk) in forcing.chunks_exact(4).enumerate() {
+            let fk: [f32; 4] = [fk[0], fk[1], fk[2], fk[3]];
+            let x = model.step(&mut state, &fk);
             let _ = write!(text, "S{k:04}");
             for v in x {
                 let _ = write!(text, " {:08x}", v.to_bits());

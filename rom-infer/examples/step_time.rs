@@ -21,9 +21,9 @@ fn main() -> Result<(), rom_infer::Error> {
         let mut per_step: Vec<f64> = (0..300)
             .map(|_| {
                 let t = Instant::now();
-                for u in forcing.chunks_exact(4) {
-                    let u: &[f32; 4] = u.try_into().expect("chunks of 4");
-                    black_box(model.step(&mut state, black_box(u)));
+                for fk in forcing.chunks_exact(4) {
+                    let fk: &[f32; 4] = fk.try_into().expect("chunks of 4");
+                    black_box(model.step(&mut state, black_box(fk)));
                 }
                 t.elapsed().as_secs_f64() / 100.0
             })

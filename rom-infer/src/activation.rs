@@ -7,6 +7,10 @@
 //! contracts `a * b + c` into a fused multiply-add), so like libm it computes the same bits on
 //! every IEEE target, host and microcontroller; it is accurate to a few ulp, far below the
 //! model's own error.
+//!
+//! The trainer's f64 counterparts, built the same way (Cody–Waite reduction, polynomial, 2^k from
+//! the exponent bits), are in `rom-train/src/math.rs`; both compute the σ and tanh of
+//! `docs/rom-math.md`.
 
 /// log₂ e.
 const LOG2_E: f32 = core::f32::consts::LOG2_E;

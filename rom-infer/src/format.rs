@@ -1,5 +1,5 @@
-//! Model file format v1: the serde types that *are* the file, the CRC, and the validating
-//! parser shared by [`crate::Model::from_bytes`] and (with `std`) `decode`.
+//! Model file format v1: the serde types that *are* the file, the CRC, and the checks of single
+//! wire arrays (length, alignment, finiteness, positivity) that the parser (`load`) applies.
 //!
 //! Byte-level description for other writers: `rom-infer/FORMAT.md`. In short, a file is
 //! `postcard(ModelFile) ‖ crc32_le`, where every vector and matrix is a `WireBlob`: a postcard
@@ -10,8 +10,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{postcard_kind, Error};
-use crate::tensor::{check_positive, f32s, Matrix};
+use crate::error::Error;
 
 /// The first four bytes of every model file.
 pub const MAGIC: [u8; 4] = *b"SSIR";
@@ -185,607 +184,57 @@ pub(crate) struct ModelFile<'a> {
     pub dec2: WireDense<'a>,
 }
 
-/// A fully validated model file with run-time sizes: what both loaders build on.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Parsed<'a> {
-    pub precision: Precision,
-    pub dims: Dims,
-    pub dt_s: f32,
-    pub dof_names: &'a str,
-    pub forcing_offset: &'a [f32],
-    pub forcing_scale: &'a [f32],
-    pub latent_offset: &'a [f32],
-    pub latent_scale: &'a [f32],
-    pub output_offset: &'a [f32],
-    pub output_scale: &'a [f32],
-    pub z_init: &'a [f32],
-    pub w_ih: Matrix<'a>,
-    pub w_hh: Matrix<'a>,
-    pub b: &'a [f32],
-    pub w_head: Matrix<'a>,
-    pub b_head: &'a [f32],
-    pub w_dec1: Matrix<'a>,
-    pub b_dec1: &'a [f32],
-    pub w_dec2: Matrix<'a>,
-    pub b_dec2: &'a [f32],
+/// A validated f32 array borrowed from a model file.
+pub(crate) fn f32s<'a>(
+    field: &'static str,
+    bytes: &'a [u8],
+    len: usize,
+) -> Result<&'a [f32], Error> {
+    let expected = len
+        .checked_mul(4)
+        .ok_or(Error::InvalidDimension { field, value: len })?;
+    if bytes.len() != expected {
+        return Err(Error::BadLength {
+            field,
+            expected,
+            found: bytes.len(),
+        });
+    }
+    let v: &[f32] = bytemuck::try_cast_slice(bytes).map_err(|_| Error::Misaligned { field })?;
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(index) => Err(Error::NonFinite { field, index }),
+        None => Ok(v),
+    }
 }
 
-/// Smallest byte string worth looking at: magic, a one-byte version and the CRC.
-const MIN_LEN: usize = MAGIC.len() + 1 + CRC_LEN;
-
-/// Checks, in this order: length, magic, version, CRC, 4-byte alignment of `bytes`, postcard
-/// body (no trailing bytes), dimensions (against `expected` if given, then non-zero and overflow-free), activations, DOF
-/// names, every array length, finiteness of every f32, scales > 0, `z_init` ∈ [−1, 1].
-pub(crate) fn parse(bytes: &[u8], expected: Option<Dims>) -> Result<Parsed<'_>, Error> {
-    if bytes.len() < MIN_LEN {
-        return Err(Error::Truncated {
-            len: bytes.len(),
-            min: MIN_LEN,
-        });
+/// Fails with [`Error::NonPositiveScale`] unless every entry is > 0.
+pub(crate) fn check_positive(field: &'static str, v: &[f32]) -> Result<(), Error> {
+    match v.iter().position(|&x| x <= 0.0) {
+        Some(index) => Err(Error::NonPositiveScale { field, index }),
+        None => Ok(()),
     }
-    let (magic, after_magic) = bytes.split_at_checked(MAGIC.len()).ok_or(Error::BadMagic)?;
-    if magic != MAGIC {
-        return Err(Error::BadMagic);
-    }
-    // The version is read before the CRC so a file from a newer writer says so, rather than
-    // "corrupted".
-    let (version, _) = postcard::take_from_bytes::<u16>(after_magic)
-        .map_err(|e| Error::Decode(postcard_kind(e)))?;
-    if version != FORMAT_VERSION {
-        return Err(Error::UnsupportedVersion {
-            found: version,
-            supported: FORMAT_VERSION,
-        });
-    }
-    let body_len = bytes.len() - CRC_LEN; // cannot underflow: len >= MIN_LEN > CRC_LEN
-    let (body, crc_bytes) = bytes.split_at_checked(body_len).ok_or(Error::Truncated {
-        len: bytes.len(),
-        min: MIN_LEN,
-    })?;
-    let stored = <[u8; 4]>::try_from(crc_bytes)
-        .map(u32::from_le_bytes)
-        .map_err(|_| Error::Truncated {
-            len: bytes.len(),
-            min: MIN_LEN,
-        })?;
-    let computed = crc32(body);
-    if stored != computed {
-        return Err(Error::CrcMismatch { stored, computed });
-    }
-    if (bytes.as_ptr() as usize) % 4 != 0 {
-        return Err(Error::Misaligned { field: "file" });
-    }
-    let (file, rest) = postcard::take_from_bytes::<ModelFile<'_>>(body)
-        .map_err(|e| Error::Decode(postcard_kind(e)))?;
-    if !rest.is_empty() {
-        return Err(Error::TrailingBytes(rest.len()));
-    }
-    validate(&file, expected)
-}
-
-fn validate<'a>(file: &ModelFile<'a>, expected: Option<Dims>) -> Result<Parsed<'a>, Error> {
-    let dims = file.dims;
-    if let Some(exp) = expected {
-        for ((field, want), (_, found)) in exp.usizes().into_iter().zip(dims.usizes()) {
-            if want != found {
-                return Err(Error::DimensionMismatch {
-                    field,
-                    expected: want,
-                    found,
-                });
-            }
-        }
-    }
-    for (field, value) in dims.usizes() {
-        // 2^16 per dimension keeps every byte count below 2^32 (4 · 4·2^16 · 2^16 would not,
-        // but the product checks below catch that) and is far above any model that fits a MCU.
-        if value == 0 || value > u16::MAX as usize {
-            return Err(Error::InvalidDimension { field, value });
-        }
-    }
-    let [dec1_act, dec2_act] = file.dec_activations;
-    if dec1_act != Activation::Tanh {
-        return Err(Error::UnsupportedActivation { layer: "dec1" });
-    }
-    if dec2_act != Activation::Identity {
-        return Err(Error::UnsupportedActivation { layer: "dec2" });
-    }
-    if !(file.dt_s.is_finite()) {
-        return Err(Error::NonFinite {
-            field: "dt_s",
-            index: 0,
-        });
-    }
-    if file.dt_s <= 0.0 {
-        return Err(Error::NonPositiveScale {
-            field: "dt_s",
-            index: 0,
-        });
-    }
-    let [(_, forcing), (_, latent), (_, hidden), (_, dec_hidden), (_, output)] = dims.usizes();
-    check_dof_names(file.dof_names, output)?;
-
-    let vec = |field: &'static str, blob: WireBlob<'a>, n: usize| f32s(field, blob.data, n);
-    let scale = |field: &'static str, blob: WireBlob<'a>, n: usize| -> Result<&'a [f32], Error> {
-        let v = vec(field, blob, n)?;
-        check_positive(field, v)?;
-        Ok(v)
-    };
-    let p = file.precision;
-    let gates = hidden.checked_mul(4).ok_or(Error::InvalidDimension {
-        field: "hidden",
-        value: hidden,
-    })?;
-    let lstm_in = forcing + latent; // both <= u16::MAX
-    let parsed = Parsed {
-        precision: p,
-        dims,
-        dt_s: file.dt_s,
-        dof_names: file.dof_names,
-        forcing_offset: vec("forcing_offset", file.forcing_offset, forcing)?,
-        forcing_scale: scale("forcing_scale", file.forcing_scale, forcing)?,
-        latent_offset: vec("latent_offset", file.latent_offset, latent)?,
-        latent_scale: scale("latent_scale", file.latent_scale, latent)?,
-        output_offset: vec("output_offset", file.output_offset, output)?,
-        output_scale: scale("output_scale", file.output_scale, output)?,
-        z_init: vec("z_init", file.z_init, latent)?,
-        w_ih: Matrix::new("w_ih", p, file.lstm.w_ih, gates, lstm_in)?,
-        w_hh: Matrix::new("w_hh", p, file.lstm.w_hh, gates, hidden)?,
-        b: vec("b", file.lstm.b, gates)?,
-        w_head: Matrix::new("w_head", p, file.head.w, latent, hidden)?,
-        b_head: vec("b_head", file.head.b, latent)?,
-        w_dec1: Matrix::new("w_dec1", p, file.dec1.w, dec_hidden, latent)?,
-        b_dec1: vec("b_dec1", file.dec1.b, dec_hidden)?,
-        w_dec2: Matrix::new("w_dec2", p, file.dec2.w, output, dec_hidden)?,
-        b_dec2: vec("b_dec2", file.dec2.b, output)?,
-    };
-    for (index, z) in parsed.z_init.iter().enumerate() {
-        if !(-1.0..=1.0).contains(z) {
-            return Err(Error::OutOfRange {
-                field: "z_init",
-                index,
-            });
-        }
-    }
-    Ok(parsed)
-}
-
-/// `output` names separated by single `\n`, each non-empty printable ASCII without spaces.
-fn check_dof_names(names: &str, output: usize) -> Result<(), Error> {
-    let mut count = 0usize;
-    for name in names.split('\n') {
-        if name.is_empty() {
-            return Err(Error::BadDofNames {
-                reason: "empty name",
-            });
-        }
-        if !name.bytes().all(|c| c.is_ascii_graphic()) {
-            return Err(Error::BadDofNames {
-                reason: "name with a character outside printable ASCII",
-            });
-        }
-        count += 1;
-    }
-    if count != output {
-        return Err(Error::BadDofNames {
-            reason: "number of names differs from the output dimension",
-        });
-    }
-    Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{decode, encode, Model, ModelSpec};
-    use proptest::prelude::*;
-
-    const SMALL: Dims = Dims {
-        forcing: 2,
-        latent: 2,
-        hidden: 3,
-        dec_hidden: 3,
-        output: 2,
-    };
-    type Small<'a> = Model<'a, 2, 2, 3, 3, 2>;
-
-    fn small_file(precision: Precision) -> Vec<u8> {
-        encode(&ModelSpec::random(9, SMALL), precision).unwrap()
-    }
-
-    /// `bytes` with its last four bytes replaced by the CRC of the rest: lets a test reach the
-    /// checks behind the CRC.
-    fn reseal(mut bytes: Vec<u8>) -> Vec<u8> {
-        let n = bytes.len() - CRC_LEN;
-        let crc = crc32(&bytes[..n]);
-        bytes[n..].copy_from_slice(&crc.to_le_bytes());
-        bytes
-    }
-
-    /// Serialises a hand-built body (with alignment padding) and a correct CRC.
-    fn write(file: &ModelFile<'_>) -> Vec<u8> {
-        crate::spec::write_file(file).unwrap()
-    }
-
-    /// Decodes `bytes`, lets `edit` change the body, and writes it back with a fresh CRC.
-    fn edited<'a>(bytes: &'a [u8], edit: impl FnOnce(&mut ModelFile<'a>)) -> Vec<u8> {
-        let body = &bytes[..bytes.len() - CRC_LEN];
-        let mut file: ModelFile<'a> = postcard::from_bytes(body).unwrap();
-        edit(&mut file);
-        write(&file)
-    }
 
     #[test]
-    fn the_file_starts_with_magic_and_version_and_ends_with_its_crc() {
-        let f = small_file(Precision::F32);
-        assert_eq!(&f[..4], b"SSIR");
-        assert_eq!(f[4], 1, "version 1 as a one-byte varint");
-        assert_eq!(f[5], 0, "precision F32 = variant 0");
-        let n = f.len() - 4;
+    fn misaligned_or_short_arrays_are_rejected() {
+        let buf = [0u32; 3];
+        let bytes: &[u8] = bytemuck::cast_slice(&buf);
+        assert!(f32s("v", &bytes[..8], 2).is_ok());
         assert_eq!(
-            u32::from_le_bytes(f[n..].try_into().unwrap()),
-            crc32(&f[..n])
+            f32s("v", &bytes[1..9], 2),
+            Err(Error::Misaligned { field: "v" })
         );
         assert_eq!(
-            small_file(Precision::Int8)[5],
-            1,
-            "precision Int8 = variant 1"
+            f32s("v", &bytes[..7], 2),
+            Err(Error::BadLength {
+                field: "v",
+                expected: 8,
+                found: 7
+            })
         );
-    }
-
-    #[test]
-    fn every_truncation_is_rejected() {
-        for precision in [Precision::F32, Precision::Int8] {
-            let f = small_file(precision);
-            assert!(Small::from_bytes(&f).is_ok());
-            for len in 0..f.len() {
-                assert!(
-                    Small::from_bytes(&f[..len]).is_err(),
-                    "prefix of {len} bytes accepted"
-                );
-            }
-            let mut longer = f.clone();
-            longer.push(0);
-            assert!(Small::from_bytes(&longer).is_err());
-        }
-    }
-
-    #[test]
-    fn every_single_bit_flip_is_rejected() {
-        for precision in [Precision::F32, Precision::Int8] {
-            let f = small_file(precision);
-            for byte in 0..f.len() {
-                for bit in 0..8 {
-                    let mut g = f.clone();
-                    g[byte] ^= 1 << bit;
-                    let err = Small::from_bytes(&g).unwrap_err();
-                    // Bytes 0..4 are the magic, byte 4 the version (bit 7 makes it the
-                    // non-canonical two-byte varint 0x81 0x00 = 1, which the CRC then catches);
-                    // everything else, the CRC included, must be caught by the CRC.
-                    let expected_kind = match byte {
-                        0..=3 => matches!(err, Error::BadMagic),
-                        4 => matches!(
-                            err,
-                            Error::UnsupportedVersion { .. } | Error::CrcMismatch { .. }
-                        ),
-                        _ => matches!(err, Error::CrcMismatch { .. }),
-                    };
-                    assert!(expected_kind, "byte {byte} bit {bit}: {err:?}");
-                }
-            }
-        }
-    }
-
-    #[test]
-    fn short_and_foreign_inputs_name_the_problem() {
-        assert_eq!(
-            Small::from_bytes(&[]).unwrap_err(),
-            Error::Truncated { len: 0, min: 9 }
-        );
-        assert_eq!(
-            Small::from_bytes(b"PK\x03\x04 not a model").unwrap_err(),
-            Error::BadMagic
-        );
-        let mut v2 = small_file(Precision::F32);
-        v2[4] = 2;
-        assert_eq!(
-            Small::from_bytes(&v2).unwrap_err(),
-            Error::UnsupportedVersion {
-                found: 2,
-                supported: 1
-            }
-        );
-    }
-
-    #[test]
-    fn arrays_are_aligned_and_a_misaligned_file_or_array_is_rejected() {
-        let f = small_file(Precision::F32);
-        // Every f32 array starts at a file offset divisible by 4.
-        let body = &f[..f.len() - CRC_LEN];
-        let file: ModelFile<'_> = postcard::from_bytes(body).unwrap();
-        for blob in [
-            file.forcing_scale,
-            file.z_init,
-            file.lstm.w_hh.values,
-            file.dec2.b,
-        ] {
-            assert_eq!((blob.data.as_ptr() as usize - f.as_ptr() as usize) % 4, 0);
-            assert!(blob.pad.len() < 4 && blob.pad.iter().all(|&b| b == 0));
-        }
-        // The same bytes one address further on.
-        let mut words = vec![0u32; f.len() / 4 + 2];
-        let shifted = &mut bytemuck::cast_slice_mut::<u32, u8>(&mut words)[1..f.len() + 1];
-        shifted.copy_from_slice(&f);
-        assert_eq!(
-            Small::from_bytes(shifted).unwrap_err(),
-            Error::Misaligned { field: "file" }
-        );
-        assert!(decode(shifted).is_ok(), "the host decoder realigns");
-        // A writer that forgets the padding: one byte removed from the first pad that has any.
-        let first_padded = [
-            file.forcing_offset,
-            file.forcing_scale,
-            file.latent_offset,
-            file.latent_scale,
-        ]
-        .into_iter()
-        .position(|b| !b.pad.is_empty())
-        .unwrap();
-        let names = [
-            "forcing_offset",
-            "forcing_scale",
-            "latent_offset",
-            "latent_scale",
-        ];
-        let mut edited_file = file;
-        let blobs = [
-            &mut edited_file.forcing_offset,
-            &mut edited_file.forcing_scale,
-            &mut edited_file.latent_offset,
-            &mut edited_file.latent_scale,
-        ];
-        for (i, b) in blobs.into_iter().enumerate() {
-            if i == first_padded {
-                b.pad = &b.pad[1..];
-            }
-        }
-        let mut buf = vec![0u8; 4096];
-        let n = postcard::to_slice(&edited_file, &mut buf).unwrap().len();
-        buf.truncate(n);
-        buf.extend_from_slice(&[0; 4]);
-        let bad = reseal(buf);
-        assert_eq!(
-            Small::from_bytes(&bad).unwrap_err(),
-            Error::Misaligned {
-                field: names[first_padded]
-            }
-        );
-    }
-
-    #[test]
-    fn a_hostile_length_behind_a_valid_crc_is_rejected() {
-        let f = small_file(Precision::F32);
-        // Offset 17 = magic 4 + version 1 + precision 1 + 5 one-byte dims + 2 activations + dt 4:
-        // the varint length of `dof_names` ("x1\ny1", 5 bytes). Replace it by 2³² − 1.
-        assert_eq!(f[17], 5);
-        let mut g = f[..17].to_vec();
-        g.extend_from_slice(&[0xff, 0xff, 0xff, 0xff, 0x0f]);
-        g.extend_from_slice(&f[18..]);
-        let g = reseal(g);
-        assert_eq!(
-            Small::from_bytes(&g).unwrap_err(),
-            Error::Decode("unexpected end of data")
-        );
-        // A usize-overflowing varint (ten continuation bytes).
-        let mut h = f[..17].to_vec();
-        h.extend_from_slice(&[0xff; 10]);
-        h.extend_from_slice(&f[18..]);
-        assert!(matches!(
-            Small::from_bytes(&reseal(h)).unwrap_err(),
-            Error::Decode(_)
-        ));
-    }
-
-    #[test]
-    fn each_content_check_fires_behind_a_valid_crc() {
-        let f = small_file(Precision::F32);
-        let nan = f32::NAN.to_le_bytes().repeat(2);
-        let zero = 0.0f32.to_le_bytes().repeat(2);
-        let neg = (-1.0f32).to_le_bytes().repeat(2);
-        let big = 1.5f32.to_le_bytes().repeat(2);
-        let three = [0u8; 12];
-        let cases: Vec<(Vec<u8>, Error)> = vec![
-            (
-                edited(&f, |m| m.forcing_scale.data = &nan),
-                Error::NonFinite {
-                    field: "forcing_scale",
-                    index: 0,
-                },
-            ),
-            (
-                edited(&f, |m| m.latent_scale.data = &zero),
-                Error::NonPositiveScale {
-                    field: "latent_scale",
-                    index: 0,
-                },
-            ),
-            (
-                edited(&f, |m| m.output_scale.data = &neg),
-                Error::NonPositiveScale {
-                    field: "output_scale",
-                    index: 0,
-                },
-            ),
-            (
-                edited(&f, |m| m.z_init.data = &big),
-                Error::OutOfRange {
-                    field: "z_init",
-                    index: 0,
-                },
-            ),
-            (
-                edited(&f, |m| m.output_offset.data = &three),
-                Error::BadLength {
-                    field: "output_offset",
-                    expected: 8,
-                    found: 12,
-                },
-            ),
-            (
-                edited(&f, |m| m.lstm.b.data = &nan),
-                Error::BadLength {
-                    field: "b",
-                    expected: 48,
-                    found: 8,
-                },
-            ),
-            (
-                edited(&f, |m| m.dt_s = 0.0),
-                Error::NonPositiveScale {
-                    field: "dt_s",
-                    index: 0,
-                },
-            ),
-            (
-                edited(&f, |m| m.dt_s = f32::INFINITY),
-                Error::NonFinite {
-                    field: "dt_s",
-                    index: 0,
-                },
-            ),
-            (
-                edited(&f, |m| {
-                    m.dec_activations = [Activation::Tanh, Activation::Tanh]
-                }),
-                Error::UnsupportedActivation { layer: "dec2" },
-            ),
-            (
-                edited(&f, |m| m.dec_activations = [Activation::Identity; 2]),
-                Error::UnsupportedActivation { layer: "dec1" },
-            ),
-            (
-                edited(&f, |m| m.dof_names = "x1"),
-                Error::BadDofNames {
-                    reason: "number of names differs from the output dimension",
-                },
-            ),
-            (
-                edited(&f, |m| m.dof_names = "x1\n"),
-                Error::BadDofNames {
-                    reason: "empty name",
-                },
-            ),
-            (
-                edited(&f, |m| m.dof_names = "x 1\ny1"),
-                Error::BadDofNames {
-                    reason: "name with a character outside printable ASCII",
-                },
-            ),
-            (
-                edited(&f, |m| m.head.w.row_scales.data = &zero),
-                Error::BadLength {
-                    field: "w_head",
-                    expected: 0,
-                    found: 8,
-                },
-            ),
-            (
-                edited(&f, |m| m.dims.hidden = 0),
-                Error::DimensionMismatch {
-                    field: "hidden",
-                    expected: 3,
-                    found: 0,
-                },
-            ),
-        ];
-        for (i, (bytes, want)) in cases.into_iter().enumerate() {
-            assert_eq!(Small::from_bytes(&bytes).unwrap_err(), want, "case {i}");
-        }
-        // Dimension checks without compiled sizes (the host decoder): zero and absurd sizes.
-        let zero_dim = edited(&f, |m| m.dims.output = 0);
-        assert_eq!(
-            decode(&zero_dim).unwrap_err(),
-            Error::InvalidDimension {
-                field: "output",
-                value: 0
-            }
-        );
-        let huge = edited(&f, |m| m.dims.hidden = u32::MAX);
-        assert_eq!(
-            decode(&huge).unwrap_err(),
-            Error::InvalidDimension {
-                field: "hidden",
-                value: u32::MAX as usize
-            }
-        );
-    }
-
-    #[test]
-    fn int8_checks_row_scales_and_value_count() {
-        let f = small_file(Precision::Int8);
-        let zero = 0.0f32.to_le_bytes().repeat(2);
-        let bad = edited(&f, |m| m.head.w.row_scales.data = &zero);
-        assert_eq!(
-            Small::from_bytes(&bad).unwrap_err(),
-            Error::NonPositiveScale {
-                field: "w_head",
-                index: 0
-            }
-        );
-        let short = [0u8; 5];
-        let bad = edited(&f, |m| m.head.w.values.data = &short);
-        assert_eq!(
-            Small::from_bytes(&bad).unwrap_err(),
-            Error::BadLength {
-                field: "w_head",
-                expected: 6,
-                found: 5
-            }
-        );
-    }
-
-    proptest! {
-        #[test]
-        fn random_bytes_are_rejected_without_panicking(bytes in proptest::collection::vec(any::<u8>(), 0..4096)) {
-            prop_assert!(Small::from_bytes(&bytes).is_err());
-            prop_assert!(crate::StudyModel::from_bytes(&bytes).is_err());
-            prop_assert!(decode(&bytes).is_err());
-        }
-
-        #[test]
-        fn random_bodies_behind_magic_version_and_crc_never_panic(body in proptest::collection::vec(any::<u8>(), 0..512)) {
-            let mut bytes = b"SSIR\x01".to_vec();
-            bytes.extend_from_slice(&body);
-            bytes.extend_from_slice(&[0; 4]);
-            let bytes = reseal(bytes);
-            // Whatever the body, the compiled-size loader and the dynamic decoder agree.
-            if let Ok(m) = Small::from_bytes(&bytes) {
-                let (spec, _) = decode(&bytes).unwrap();
-                prop_assert_eq!(spec.dims, m.dims());
-            }
-        }
-
-        #[test]
-        fn mutated_valid_files_never_panic_and_keep_the_latent_clamped(
-            int8 in any::<bool>(),
-            edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..4),
-        ) {
-            let precision = if int8 { Precision::Int8 } else { Precision::F32 };
-            let mut bytes = small_file(precision);
-            let body_len = bytes.len() - CRC_LEN;
-            for (at, value) in edits {
-                bytes[5 + at % (body_len - 5)] = value;
-            }
-            let bytes = reseal(bytes);
-            if let Ok(model) = Small::from_bytes(&bytes) {
-                let mut state = model.new_state();
-                for k in 0..5 {
-                    model.step(&mut state, &[k as f32 * 1.0e6, -2.0e7]);
-                    for z in state.latent() {
-                        prop_assert!(z.is_nan() || (-1.0..=1.0).contains(z));
-                    }
-                }
-            }
-        }
     }
 }

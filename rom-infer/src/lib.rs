@@ -10,14 +10,18 @@
 //! firmware embeds the file, loads it with [`Model::from_bytes`] and calls [`Model::step`] once
 //! per sample period.
 //!
-//! - [`format`](mod@format): the file's wire types, [`Precision`], [`Dims`], [`crc32`], the validator.
+//! - [`format`](mod@format): the file's wire types, [`Precision`], [`Dims`], [`crc32`], the checks
+//!   of a single wire array.
 //! - `tensor`: borrowed f32 / int8 views into the file and the matrix–vector kernels.
+//! - `load`: the validating parser, bytes → checked views ([`Model::from_bytes`] and `decode`).
 //! - `activation`: σ and tanh from one branch-free, bit-reproducible f32 exponential.
 //! - [`model`]: [`Model`] (immutable, borrows the file), [`State`] (mutable, 640 B for the study),
 //!   `step`, and the study aliases [`StudyModel`] / [`StudyState`].
 //! - [`error`]: the one [`Error`] type.
-//! - `spec` (feature `std`): `ModelSpec`, `encode`, `decode`, `ModelSpec::random`,
-//!   `random_forcing`.
+//! - `spec` (feature `std`): `ModelSpec`; its `writer` (`encode`), `reader` (`decode`) and
+//!   `random` generator (`ModelSpec::random`, `random_forcing`).
+//!
+//! Imports run one way: `format` → `tensor` → `load` → `model`, and `spec` → `load`.
 //!
 //! ```
 //! # #[cfg(feature = "std")] {
@@ -58,6 +62,7 @@ compile_error!("rom-infer reads little-endian model files in place: little-endia
 mod activation;
 pub mod error;
 pub mod format;
+mod load;
 pub mod model;
 #[cfg(any(test, feature = "std"))]
 mod spec;

@@ -3,7 +3,8 @@
 
 use crate::activation::{sigmoid, tanh};
 use crate::error::Error;
-use crate::format::{parse, Dims, Parsed, Precision};
+use crate::format::{Dims, Precision};
+use crate::load::{parse, Parsed};
 
 /// A loaded, validated ROM whose weights stay in the byte string it was loaded from.
 ///
@@ -236,8 +237,8 @@ impl<
         // 1. Scaled forcing s; the fed-back latent is state.z_fed.
         let mut s = [0.0f32; FORCING];
         let fscale = p.forcing_offset.iter().zip(p.forcing_scale);
-        for ((sv, &u), (&off, &scale)) in s.iter_mut().zip(forcing).zip(fscale) {
-            *sv = (u - off) / scale;
+        for ((sv, &fv), (&off, &scale)) in s.iter_mut().zip(forcing).zip(fscale) {
+            *sv = (fv - off) / scale;
         }
 
         // 2. Gate pre-activations a = b + w_ih[:, ..FORCING]·s + w_ih[:, FORCING..]·ẑ_prev + w_hh·h,
@@ -355,7 +356,7 @@ mod tests {
             }
         }
 
-        fn step(&mut self, u: &[f32]) -> Vec<f64> {
+        fn step(&mut self, forcing: &[f32]) -> Vec<f64> {
             let m = &self.m;
             let g = |v: &[f32], i: usize| f64::from(v[i]);
             let (nf, nl, nh, nd, no) = (
@@ -367,7 +368,7 @@ mod tests {
             );
             let mut v = vec![0.0; nf + nl];
             for i in 0..nf {
-                v[i] = (f64::from(u[i]) - g(&m.forcing_offset, i)) / g(&m.forcing_scale, i);
+                v[i] = (f64::from(forcing[i]) - g(&m.forcing_offset, i)) / g(&m.forcing_scale, i);
             }
             for j in 0..nl {
                 v[nf + j] = self.z_prev[j];
@@ -432,12 +433,12 @@ mod tests {
         };
         let mut reference = Reference::new(&reference_spec);
         let mut state = model.new_state();
-        let u = random_forcing(seed, spec, steps);
+        let forcing = random_forcing(seed, spec, steps);
         let (mut worst_x, mut worst_z) = (0.0f64, 0.0f64);
-        for uk in u.chunks_exact(4) {
-            let forcing: [f32; 4] = uk.try_into().unwrap();
-            let x = *model.step(&mut state, &forcing);
-            let xr = reference.step(uk);
+        for fk in forcing.chunks_exact(4) {
+            let fa: [f32; 4] = fk.try_into().unwrap();
+            let x = *model.step(&mut state, &fa);
+            let xr = reference.step(fk);
             for ((a, b), s) in x.iter().zip(&xr).zip(&spec.output_scale) {
                 worst_x = worst_x.max((f64::from(*a) - b).abs() / f64::from(*s));
             }
@@ -491,9 +492,9 @@ mod tests {
             );
             let (mut fs, mut qs) = (f.new_state(), q.new_state());
             let (mut lo, mut hi, mut worst) = ([f32::MAX; 62], [f32::MIN; 62], [0.0f32; 62]);
-            for uk in random_forcing(1000 + seed, &spec, 2000).chunks_exact(4) {
-                let uk: &[f32; 4] = uk.try_into().unwrap();
-                let (xf, xq) = (*f.step(&mut fs, uk), *q.step(&mut qs, uk));
+            for fk in random_forcing(1000 + seed, &spec, 2000).chunks_exact(4) {
+                let fk: &[f32; 4] = fk.try_into().unwrap();
+                let (xf, xq) = (*f.step(&mut fs, fk), *q.step(&mut qs, fk));
                 for i in 0..62 {
                     lo[i] = lo[i].min(xf[i]);
                     hi[i] = hi[i].max(xf[i]);
@@ -517,8 +518,8 @@ mod tests {
         let file = encode(&spec, Precision::F32).unwrap();
         let model = StudyModel::from_bytes(&file).unwrap();
         let mut state = model.new_state();
-        for uk in random_forcing(3, &spec, 50).chunks_exact(4) {
-            model.step(&mut state, uk.try_into().unwrap());
+        for fk in random_forcing(3, &spec, 50).chunks_exact(4) {
+            model.step(&mut state, fk.try_into().unwrap());
             assert_eq!(state.latent(), &[1.0, -1.0, 1.0, -1.0]);
             for j in 0..4 {
                 let expected = (state.latent()[j] - spec.latent_offset[j]) / spec.latent_scale[j];
@@ -536,10 +537,11 @@ mod tests {
         let model = StudyModel::from_bytes(&file).unwrap();
         let fresh = model.new_state();
         assert_eq!(fresh.latent().as_slice(), spec.z_init.as_slice());
-        let u = random_forcing(8, &spec, 300);
+        let forcing = random_forcing(8, &spec, 300);
         let run = |state: &mut StudyState| -> Vec<[f32; 62]> {
-            u.chunks_exact(4)
-                .map(|uk| *model.step(state, uk.try_into().unwrap()))
+            forcing
+                .chunks_exact(4)
+                .map(|fk| *model.step(state, fk.try_into().unwrap()))
                 .collect()
         };
         let mut state = model.new_state();

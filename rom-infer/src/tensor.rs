@@ -13,7 +13,7 @@
 //! multiply-add, so host and target round identically.
 
 use crate::error::Error;
-use crate::format::{Precision, WireMatrix};
+use crate::format::{check_positive, f32s, Precision, WireMatrix};
 
 /// Partial sums per row: independent chains for the host's SIMD lanes and the Cortex-M4F's FPU
 /// pipeline, few enough that short rows (4 or 8 columns) are not all tail.
@@ -31,37 +31,6 @@ const BLOCK_F32: usize = 4;
 const BLOCK_INT8: usize = 4;
 #[cfg(not(target_arch = "arm"))]
 const BLOCK_INT8: usize = 8;
-
-/// A validated f32 array borrowed from a model file.
-pub(crate) fn f32s<'a>(
-    field: &'static str,
-    bytes: &'a [u8],
-    len: usize,
-) -> Result<&'a [f32], Error> {
-    let expected = len
-        .checked_mul(4)
-        .ok_or(Error::InvalidDimension { field, value: len })?;
-    if bytes.len() != expected {
-        return Err(Error::BadLength {
-            field,
-            expected,
-            found: bytes.len(),
-        });
-    }
-    let v: &[f32] = bytemuck::try_cast_slice(bytes).map_err(|_| Error::Misaligned { field })?;
-    match v.iter().position(|x| !x.is_finite()) {
-        Some(index) => Err(Error::NonFinite { field, index }),
-        None => Ok(v),
-    }
-}
-
-/// Fails with [`Error::NonPositiveScale`] unless every entry is > 0.
-pub(crate) fn check_positive(field: &'static str, v: &[f32]) -> Result<(), Error> {
-    match v.iter().position(|&x| x <= 0.0) {
-        Some(index) => Err(Error::NonPositiveScale { field, index }),
-        None => Ok(()),
-    }
-}
 
 /// A row-major `[out][in]` weight matrix borrowed from a model file, f32 or int8 with one f32
 /// scale per row (`w[r][k] = scale[r] · q[r][k]`). The column count is not stored: the runtime
@@ -375,24 +344,5 @@ mod tests {
         let mut out = [0.0f32; 2];
         m.mul_acc(&mut out, 3, 1, &[10.0, 100.0]);
         assert_eq!(out, [0.5 * 320.0, 2.0 * 550.0]);
-    }
-
-    #[test]
-    fn misaligned_or_short_arrays_are_rejected() {
-        let buf = [0u32; 3];
-        let bytes: &[u8] = bytemuck::cast_slice(&buf);
-        assert!(f32s("v", &bytes[..8], 2).is_ok());
-        assert_eq!(
-            f32s("v", &bytes[1..9], 2),
-            Err(Error::Misaligned { field: "v" })
-        );
-        assert_eq!(
-            f32s("v", &bytes[..7], 2),
-            Err(Error::BadLength {
-                field: "v",
-                expected: 8,
-                found: 7
-            })
-        );
     }
 }

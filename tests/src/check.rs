@@ -20,7 +20,7 @@ pub const U32: f64 = f32::EPSILON as f64 / 2.0;
 /// Unit roundoff of f64: 2⁻⁵³ ≈ 1.11e-16.
 pub const U64: f64 = f64::EPSILON / 2.0;
 
-/// Required agreement of the embedded engine with the host model (issue 6): max |Δ| over the
+/// Required agreement of the embedded engine with the host model: max |Δ| over the
 /// whole sequence relative to each channel's range, 1e-4. See `README.md` for the bound it
 /// rests on.
 pub const EQUIV_REL: f64 = 1e-4;

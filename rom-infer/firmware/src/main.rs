@@ -42,11 +42,11 @@ impl Write for Line {
 }
 
 fn forcing_at(chunk: &[u8]) -> [f32; 4] {
-    let mut u = [0.0f32; 4];
-    for (v, b) in u.iter_mut().zip(chunk.chunks_exact(4)) {
+    let mut forcing = [0.0f32; 4];
+    for (v, b) in forcing.iter_mut().zip(chunk.chunks_exact(4)) {
         *v = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
     }
-    u
+    forcing
 }
 
 fn fail(out: &mut hio::HostStream, what: fmt::Arguments<'_>) -> ! {

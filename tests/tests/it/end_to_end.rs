@@ -1,4 +1,4 @@
-//! Items 2 (int8 vs f32 on a trained model) and 4 (end to end through the CLI) of issue 6.
+//! int8 against f32 on a trained model, and the whole chain end to end through the CLI.
 //!
 //! The CLI test runs the real `rom-train` executable: a test of another package cannot get it
 //! from `CARGO_BIN_EXE_*` (only a package's own binaries), so it asks cargo to build it into

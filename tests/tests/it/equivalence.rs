@@ -1,4 +1,4 @@
-//! Items 1 and 2 of issue 6: the embedded engine (rom-infer, f32 and int8 files) computes what
+//! The embedded engine (rom-infer, f32 and int8 files) computes what
 //! the host model (rom-train, f64) computes, on random models and forcing.
 //!
 //! Reference in every comparison: rom-train's `Rom::predict` / `Rom::predict_latent` on a host

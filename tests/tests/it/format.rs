@@ -1,4 +1,4 @@
-//! Item 3 of issue 6: the model file as rom-train exports it and rom-infer loads it.
+//! The model file as rom-train exports it and rom-infer loads it.
 //!
 //! References: the host model's own weights (export must write them bit for bit), the file's
 //! own bytes (re-encoding a decoded file must reproduce it), and for corrupted files the

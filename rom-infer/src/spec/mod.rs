@@ -1,0 +1,145 @@
+//! Host side of the model file (feature `std`): an owned [`ModelSpec`] with run-time sizes,
+//! and the three things done with it, one file each:
+//!
+//! - `writer`: [`encode`] (quantising for int8) and the byte-level writer;
+//! - `reader`: [`decode`], any valid file back into a spec;
+//! - `random`: [`ModelSpec::random`] and [`random_forcing`], seeded, realistic models and
+//!   forcing for tests, benchmarks and the firmware check.
+//!
+//! rom-train exports through this module: fill a [`ModelSpec`] (weights row-major `[out][in]`
+//! like PyTorch's `Linear.weight`, LSTM gate blocks i, f, g, o) and call [`encode`].
+
+use std::string::String;
+use std::vec::Vec;
+
+use crate::error::Error;
+use crate::format::Dims;
+
+mod random;
+mod reader;
+pub(crate) mod writer;
+
+pub use random::random_forcing;
+pub use reader::decode;
+pub use writer::encode;
+
+/// Everything a model file holds, owned and with run-time sizes; the quantities and names of
+/// docs/rom-math.md. Matrices are row-major `[out][in]` `Vec<f32>`s.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelSpec {
+    /// Layer sizes.
+    pub dims: Dims,
+    /// Sample period, seconds (> 0).
+    pub dt_s: f32,
+    /// `output` DOF names in output order (study: [`study_dof_names`]); each non-empty printable
+    /// ASCII without spaces.
+    pub dof_names: Vec<String>,
+    /// `forcing` offsets, N or N·m: `s = (u − forcing_offset) / forcing_scale`.
+    pub forcing_offset: Vec<f32>,
+    /// `forcing` scales (> 0), N or N·m.
+    pub forcing_scale: Vec<f32>,
+    /// `latent` offsets: `ẑ = (z − latent_offset) / latent_scale`.
+    pub latent_offset: Vec<f32>,
+    /// `latent` scales (> 0).
+    pub latent_scale: Vec<f32>,
+    /// `output` offsets, m: `x = x̂ · output_scale + output_offset`.
+    pub output_offset: Vec<f32>,
+    /// `output` scales (> 0), m.
+    pub output_scale: Vec<f32>,
+    /// `latent` values of the structure at rest, in the bottleneck's units, each in [−1, 1].
+    pub z_init: Vec<f32>,
+    /// LSTM input weights `[4·hidden][forcing + latent]` (scaled forcing columns first).
+    pub w_ih: Vec<f32>,
+    /// LSTM recurrent weights `[4·hidden][hidden]`.
+    pub w_hh: Vec<f32>,
+    /// LSTM bias `[4·hidden]` (PyTorch's `b_ih + b_hh`).
+    pub b: Vec<f32>,
+    /// Linear head `[latent][hidden]`.
+    pub w_head: Vec<f32>,
+    /// Head bias `[latent]`.
+    pub b_head: Vec<f32>,
+    /// Decoder hidden layer (tanh) `[dec_hidden][latent]`.
+    pub w_dec1: Vec<f32>,
+    /// Decoder hidden bias `[dec_hidden]`.
+    pub b_dec1: Vec<f32>,
+    /// Decoder output layer (linear) `[output][dec_hidden]`.
+    pub w_dec2: Vec<f32>,
+    /// Decoder output bias `[output]`.
+    pub b_dec2: Vec<f32>,
+}
+
+/// Names of the study's outputs: `x1`..`x31` then `y1`..`y31` (node 1 at the mudline).
+pub fn study_dof_names() -> Vec<String> {
+    dof_names_for(62)
+}
+
+/// `x1`..`x⌈n/2⌉` then `y1`..`y⌊n/2⌋`; for 62 the study's names.
+fn dof_names_for(n: usize) -> Vec<String> {
+    let nx = n.div_ceil(2);
+    (1..=nx)
+        .map(|i| format!("x{i}"))
+        .chain((1..=n - nx).map(|i| format!("y{i}")))
+        .collect()
+}
+
+impl ModelSpec {
+    /// `(name, values, expected length)` of every array, in file order.
+    fn arrays(&self) -> [(&'static str, &[f32], usize); 16] {
+        let [f, l, h, d, o] = self.dims.usizes().map(|(_, v)| v);
+        [
+            ("forcing_offset", &self.forcing_offset, f),
+            ("forcing_scale", &self.forcing_scale, f),
+            ("latent_offset", &self.latent_offset, l),
+            ("latent_scale", &self.latent_scale, l),
+            ("output_offset", &self.output_offset, o),
+            ("output_scale", &self.output_scale, o),
+            ("z_init", &self.z_init, l),
+            ("w_ih", &self.w_ih, 4 * h * (f + l)),
+            ("w_hh", &self.w_hh, 4 * h * h),
+            ("b", &self.b, 4 * h),
+            ("w_head", &self.w_head, l * h),
+            ("b_head", &self.b_head, l),
+            ("w_dec1", &self.w_dec1, d * l),
+            ("b_dec1", &self.b_dec1, d),
+            ("w_dec2", &self.w_dec2, o * d),
+            ("b_dec2", &self.b_dec2, o),
+        ]
+    }
+
+    /// Checks that every array has the length its dimensions imply (in elements).
+    fn check_lengths(&self) -> Result<(), Error> {
+        for (field, value) in self.dims.usizes() {
+            if value == 0 || value > u16::MAX as usize {
+                return Err(Error::InvalidDimension { field, value });
+            }
+        }
+        for (field, v, n) in self.arrays() {
+            if v.len() != n {
+                return Err(Error::BadLength {
+                    field,
+                    expected: n,
+                    found: v.len(),
+                });
+            }
+        }
+        if self.dof_names.len() != self.dims.output as usize {
+            return Err(Error::BadDofNames {
+                reason: "number of names differs from the output dimension",
+            });
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn study_names_are_x1_to_x31_then_y1_to_y31() {
+        let n = study_dof_names();
+        assert_eq!(n.len(), 62);
+        assert_eq!((n[0].as_str(), n[30].as_str()), ("x1", "x31"));
+        assert_eq!((n[31].as_str(), n[61].as_str()), ("y1", "y31"));
+    }
+}

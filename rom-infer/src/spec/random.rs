@@ -1,0 +1,172 @@
+//! Seeded random but realistic models and forcing, the same on every platform and release: the
+//! inputs of tests, benchmarks and the firmware check.
+
+use std::vec::Vec;
+
+use super::{dof_names_for, ModelSpec};
+use crate::format::Dims;
+
+impl ModelSpec {
+    /// A valid random model in realistic ranges, the same for the same `seed` and `dims` on every
+    /// platform and release (own SplitMix64 generator, independent of `rand`'s versions).
+    ///
+    /// Ranges: LSTM weights and biases U(±1.5/√hidden) with the forget-gate bias block shifted by
+    /// +1 (PyTorch init, widened as training does), head U(±2/√hidden), `dec1` U(±1.5) with bias
+    /// U(±0.5), `dec2` U(±1.5/√dec_hidden) with bias U(±0.1); forcing scales 2–8 MN for the
+    /// first half of the channels (forces) and 50–200 MN·m for the rest (moments), offsets within
+    /// ±10 % of the scale; latent offsets U(±0.2), scales U(0.15, 0.5), `z_init` U(±0.3); output
+    /// scales decaying with depth from 5 cm at the mudline to 0.2 mm at the pile tip; dt 0.05 s.
+    ///
+    /// # Panics
+    /// If a dimension is 0.
+    ///
+    /// ```
+    /// use rom_infer::{Dims, ModelSpec};
+    /// let a = ModelSpec::random(3, Dims::STUDY);
+    /// assert_eq!(a, ModelSpec::random(3, Dims::STUDY));
+    /// assert_eq!(a.w_hh.len(), 4 * 45 * 45);
+    /// assert_ne!(a, ModelSpec::random(4, Dims::STUDY));
+    /// ```
+    pub fn random(seed: u64, dims: Dims) -> ModelSpec {
+        let [f, l, h, d, o] = dims.usizes().map(|(_, v)| v);
+        assert!(
+            f > 0 && l > 0 && h > 0 && d > 0 && o > 0,
+            "ModelSpec::random: every dimension must be at least 1, got {dims:?}"
+        );
+        let mut rng = SplitMix64(seed);
+        let mut uni = |n: usize, k: f64| -> Vec<f32> {
+            (0..n).map(|_| (k * rng.symmetric()) as f32).collect()
+        };
+        let kh = 1.5 / (h as f64).sqrt();
+        let w_ih = uni(4 * h * (f + l), kh);
+        let w_hh = uni(4 * h * h, kh);
+        let mut b = uni(4 * h, kh);
+        for v in b.iter_mut().skip(h).take(h) {
+            *v += 1.0;
+        }
+        let w_head = uni(l * h, 2.0 / (h as f64).sqrt());
+        let b_head = uni(l, 0.1);
+        let w_dec1 = uni(d * l, 1.5);
+        let b_dec1 = uni(d, 0.5);
+        let w_dec2 = uni(o * d, 1.5 / (d as f64).sqrt());
+        let b_dec2 = uni(o, 0.1);
+        let latent_offset = uni(l, 0.2);
+        let z_init = uni(l, 0.3);
+
+        let mut r = SplitMix64(seed ^ 0x5eed_5ca1_e500_0000);
+        let forcing_scale: Vec<f32> = (0..f)
+            .map(|c| {
+                let (lo, hi) = if 2 * c < f {
+                    (2.0e6, 8.0e6)
+                } else {
+                    (5.0e7, 2.0e8)
+                };
+                (lo + (hi - lo) * r.unit()) as f32
+            })
+            .collect();
+        let forcing_offset = forcing_scale
+            .iter()
+            .map(|&s| (0.1 * f64::from(s) * r.symmetric()) as f32)
+            .collect();
+        let latent_scale = (0..l).map(|_| (0.15 + 0.35 * r.unit()) as f32).collect();
+        let half = o.div_ceil(2);
+        let output_scale: Vec<f32> = (0..o)
+            .map(|i| {
+                let depth = (i % half) as f64 / half as f64;
+                (0.05 * (1.0 - depth).powi(2) + 2.0e-4) as f32
+            })
+            .collect();
+        let output_offset = output_scale
+            .iter()
+            .map(|&s| (0.1 * f64::from(s) * r.symmetric()) as f32)
+            .collect();
+        ModelSpec {
+            dims,
+            dt_s: 0.05,
+            dof_names: dof_names_for(o),
+            forcing_offset,
+            forcing_scale,
+            latent_offset,
+            latent_scale,
+            output_offset,
+            output_scale,
+            z_init,
+            w_ih,
+            w_hh,
+            b,
+            w_head,
+            b_head,
+            w_dec1,
+            b_dec1,
+            w_dec2,
+            b_dec2,
+        }
+    }
+}
+
+/// Random physical forcing for `steps` samples, row-major `[step][channel]`, in the units of
+/// `spec`'s forcing (N, N·m): per channel `offset + scale · (a₁ sin(2π f₁ t + φ₁) +
+/// a₂ sin(2π f₂ t + φ₂) + 0.3 n)`, `t = k · dt_s`, with f₁ ∈ [0.05, 0.3] Hz (waves),
+/// f₂ ∈ [0.3, 1.5] Hz, amplitudes a ∈ [0.3, 1.2] and n uniform in ±1, so the scaled forcing
+/// spans roughly ±2.5, like a storm record normalised by its training statistics.
+///
+/// ```
+/// use rom_infer::{random_forcing, Dims, ModelSpec};
+/// let spec = ModelSpec::random(1, Dims::STUDY);
+/// let forcing = random_forcing(9, &spec, 100);
+/// assert_eq!(forcing.len(), 100 * 4);
+/// ```
+pub fn random_forcing(seed: u64, spec: &ModelSpec, steps: usize) -> Vec<f32> {
+    let mut r = SplitMix64(seed);
+    let channels: Vec<[f64; 6]> = (0..spec.forcing_scale.len())
+        .map(|_| {
+            [
+                0.05 + 0.25 * r.unit(),
+                0.3 + 1.2 * r.unit(),
+                0.3 + 0.9 * r.unit(),
+                0.3 + 0.9 * r.unit(),
+                std::f64::consts::TAU * r.unit(),
+                std::f64::consts::TAU * r.unit(),
+            ]
+        })
+        .collect();
+    let mut out = Vec::with_capacity(steps * channels.len());
+    for k in 0..steps {
+        let t = k as f64 * f64::from(spec.dt_s);
+        for ((c, off), scale) in channels
+            .iter()
+            .zip(&spec.forcing_offset)
+            .zip(&spec.forcing_scale)
+        {
+            let [f1, f2, a1, a2, p1, p2] = *c;
+            let tau = std::f64::consts::TAU;
+            let s = a1 * (tau * f1 * t + p1).sin()
+                + a2 * (tau * f2 * t + p2).sin()
+                + 0.3 * r.symmetric();
+            out.push((f64::from(*off) + f64::from(*scale) * s) as f32);
+        }
+    }
+    out
+}
+
+/// SplitMix64 (Steele, Lea, Flood 2014): tiny, seedable, and fixed forever, so seeded models in
+/// tests and the firmware check never change under a dependency update.
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [0, 1).
+    fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+    /// Uniform in [−1, 1).
+    fn symmetric(&mut self) -> f64 {
+        2.0 * self.unit() - 1.0
+    }
+}

@@ -1,0 +1,365 @@
+//! The model-file writer: [`encode`] turns a [`ModelSpec`] into format-v1 bytes (quantising
+//! weights for int8), through a byte-level writer that pads every array to a 4-byte boundary.
+
+use std::vec::Vec;
+
+use super::ModelSpec;
+use crate::error::{postcard_kind, Error};
+use crate::format::{
+    crc32, Activation, ModelFile, Precision, WireBlob, WireDense, WireLstm, WireMatrix,
+    FORMAT_VERSION, MAGIC,
+};
+use crate::load::parse;
+
+/// Per-row symmetric int8 quantisation: `scale[r] = max_k |w[r][k]| / 127` (1 for an all-zero
+/// row), `q[r][k] = round(w[r][k] / scale[r])` clamped to ±127.
+fn quantise(w: &[f32], cols: usize) -> (Vec<u8>, Vec<f32>) {
+    let mut q = Vec::with_capacity(w.len());
+    let mut scales = Vec::new();
+    for row in w.chunks(cols.max(1)) {
+        let max = row
+            .iter()
+            .fold(0.0f32, |m, v| libm::fmaxf(m, libm::fabsf(*v)));
+        let scale = if max > 0.0 { max / 127.0 } else { 1.0 };
+        scales.push(scale);
+        q.extend(row.iter().map(|v| {
+            let r = libm::fminf(libm::fmaxf(libm::roundf(v / scale), -127.0), 127.0);
+            (r as i8) as u8
+        }));
+    }
+    (q, scales)
+}
+
+fn le_bytes(v: &[f32]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+/// A weight matrix as it goes on the wire: (values, row scales).
+fn wire_matrix(w: &[f32], cols: usize, precision: Precision) -> (Vec<u8>, Vec<u8>) {
+    match precision {
+        Precision::F32 => (le_bytes(w), Vec::new()),
+        Precision::Int8 => {
+            let (q, s) = quantise(w, cols);
+            (q, le_bytes(&s))
+        }
+    }
+}
+
+impl ModelSpec {
+    /// This spec with every weight matrix replaced by its int8 round trip `scale[r] · q[r][k]`:
+    /// the weights an int8 file of this spec computes with (biases and scalings unchanged).
+    pub fn quantised(&self) -> ModelSpec {
+        let [f, l, h, d, _] = self.dims.usizes().map(|(_, v)| v);
+        let dq = |w: &[f32], cols: usize| -> Vec<f32> {
+            let (q, s) = quantise(w, cols);
+            q.chunks(cols.max(1))
+                .zip(s)
+                .flat_map(|(row, s)| row.iter().map(move |&b| s * f32::from(b as i8)))
+                .collect()
+        };
+        ModelSpec {
+            w_ih: dq(&self.w_ih, f + l),
+            w_hh: dq(&self.w_hh, h),
+            w_head: dq(&self.w_head, h),
+            w_dec1: dq(&self.w_dec1, l),
+            w_dec2: dq(&self.w_dec2, d),
+            ..self.clone()
+        }
+    }
+}
+
+/// Writes `spec` as a format-v1 model file with the given weight precision.
+///
+/// Int8 quantises each weight matrix per output row (see FORMAT.md); biases, scalings and
+/// `z_init` stay f32. The result is checked with the same validator [`crate::Model::from_bytes`]
+/// uses, so a file `encode` returns always loads into a model of matching dimensions.
+///
+/// ```
+/// use rom_infer::{decode, encode, Dims, ModelSpec, Precision};
+/// let spec = ModelSpec::random(5, Dims::STUDY);
+/// let f32_file = encode(&spec, Precision::F32)?;
+/// assert_eq!(decode(&f32_file)?, (spec.clone(), Precision::F32)); // lossless
+/// let int8_file = encode(&spec, Precision::Int8)?;
+/// assert!(int8_file.len() < 20 * 1024);
+/// assert_eq!(decode(&int8_file)?, (spec.quantised(), Precision::Int8));
+/// # Ok::<(), rom_infer::Error>(())
+/// ```
+pub fn encode(spec: &ModelSpec, precision: Precision) -> Result<Vec<u8>, Error> {
+    spec.check_lengths()?;
+    for name in &spec.dof_names {
+        if name.is_empty() || !name.bytes().all(|c| c.is_ascii_graphic()) {
+            return Err(Error::BadDofNames {
+                reason: "names must be non-empty printable ASCII without spaces",
+            });
+        }
+    }
+    let [f, l, h, d, _] = spec.dims.usizes().map(|(_, v)| v);
+    let names = spec.dof_names.join("\n");
+    let v = |x: &[f32]| le_bytes(x);
+    let vecs = [
+        v(&spec.forcing_offset),
+        v(&spec.forcing_scale),
+        v(&spec.latent_offset),
+        v(&spec.latent_scale),
+        v(&spec.output_offset),
+        v(&spec.output_scale),
+        v(&spec.z_init),
+        v(&spec.b),
+        v(&spec.b_head),
+        v(&spec.b_dec1),
+        v(&spec.b_dec2),
+    ];
+    let mats = [
+        wire_matrix(&spec.w_ih, f + l, precision),
+        wire_matrix(&spec.w_hh, h, precision),
+        wire_matrix(&spec.w_head, h, precision),
+        wire_matrix(&spec.w_dec1, l, precision),
+        wire_matrix(&spec.w_dec2, d, precision),
+    ];
+    let [fo, fs, lo, ls, oo, os, zi, b, bh, bd1, bd2] = &vecs;
+    let [m_ih, m_hh, m_head, m_d1, m_d2] = &mats;
+    fn wm((values, row_scales): &(Vec<u8>, Vec<u8>)) -> WireMatrix<'_> {
+        WireMatrix {
+            values: blob(values),
+            row_scales: blob(row_scales),
+        }
+    }
+    let file = ModelFile {
+        magic: MAGIC,
+        version: FORMAT_VERSION,
+        precision,
+        dims: spec.dims,
+        dec_activations: [Activation::Tanh, Activation::Identity],
+        dt_s: spec.dt_s,
+        dof_names: &names,
+        forcing_offset: blob(fo),
+        forcing_scale: blob(fs),
+        latent_offset: blob(lo),
+        latent_scale: blob(ls),
+        output_offset: blob(oo),
+        output_scale: blob(os),
+        z_init: blob(zi),
+        lstm: WireLstm {
+            w_ih: wm(m_ih),
+            w_hh: wm(m_hh),
+            b: blob(b),
+        },
+        head: WireDense {
+            w: wm(m_head),
+            b: blob(bh),
+        },
+        dec1: WireDense {
+            w: wm(m_d1),
+            b: blob(bd1),
+        },
+        dec2: WireDense {
+            w: wm(m_d2),
+            b: blob(bd2),
+        },
+    };
+    let bytes = write_file(&file)?;
+    parse(&bytes, None)?;
+    Ok(bytes)
+}
+
+/// A blob whose padding `write_file` fills in.
+fn blob(data: &[u8]) -> WireBlob<'_> {
+    WireBlob { pad: &[], data }
+}
+
+/// Serialises `file` field by field exactly as postcard serialises `ModelFile` (a struct is the
+/// concatenation of its fields), except that each blob's `pad` is recomputed from the current
+/// offset so that its `data` starts at a multiple of 4; then appends the CRC-32.
+pub(crate) fn write_file(file: &ModelFile<'_>) -> Result<Vec<u8>, Error> {
+    let mut w = Vec::new();
+    let put = |w: &mut Vec<u8>, v: &dyn erased::Put| v.put(w);
+    put(&mut w, &file.magic)?;
+    put(&mut w, &file.version)?;
+    put(&mut w, &file.precision)?;
+    put(&mut w, &file.dims)?;
+    put(&mut w, &file.dec_activations)?;
+    put(&mut w, &file.dt_s)?;
+    put(&mut w, &file.dof_names)?;
+    let vectors = [
+        file.forcing_offset,
+        file.forcing_scale,
+        file.latent_offset,
+        file.latent_scale,
+        file.output_offset,
+        file.output_scale,
+        file.z_init,
+    ];
+    for v in vectors {
+        put_blob(&mut w, v.data);
+    }
+    let matrix = |w: &mut Vec<u8>, m: &WireMatrix<'_>| {
+        put_blob(w, m.values.data);
+        put_blob(w, m.row_scales.data);
+    };
+    matrix(&mut w, &file.lstm.w_ih);
+    matrix(&mut w, &file.lstm.w_hh);
+    put_blob(&mut w, file.lstm.b.data);
+    for layer in [&file.head, &file.dec1, &file.dec2] {
+        matrix(&mut w, &layer.w);
+        put_blob(&mut w, layer.b.data);
+    }
+    let crc = crc32(&w);
+    w.extend_from_slice(&crc.to_le_bytes());
+    Ok(w)
+}
+
+/// Postcard's unsigned varint (LEB128: 7 bits per byte, low first, high bit = more).
+fn put_varint(w: &mut Vec<u8>, mut n: usize) {
+    while n >= 0x80 {
+        w.push((n as u8 & 0x7f) | 0x80);
+        n >>= 7;
+    }
+    w.push(n as u8);
+}
+
+/// `pad` (varint length p ∈ 0..=3, then p zero bytes) and `data` (varint length, bytes), with p
+/// chosen so `data` starts at an offset divisible by 4.
+fn put_blob(w: &mut Vec<u8>, data: &[u8]) {
+    let mut len = Vec::new();
+    put_varint(&mut len, data.len());
+    let p = (4 - (w.len() + 1 + len.len()) % 4) % 4;
+    w.push(p as u8);
+    w.extend(std::iter::repeat_n(0u8, p));
+    w.extend_from_slice(&len);
+    w.extend_from_slice(data);
+}
+
+/// Postcard serialisation of one header field behind a trait object, so `write_file` lists the
+/// fields in wire order without a generic closure.
+mod erased {
+    use super::{postcard_kind, Error, Vec};
+    pub(super) trait Put {
+        fn put(&self, w: &mut Vec<u8>) -> Result<(), Error>;
+    }
+    impl<T: serde::Serialize> Put for T {
+        fn put(&self, w: &mut Vec<u8>) -> Result<(), Error> {
+            *w = postcard::to_extend(self, core::mem::take(w))
+                .map_err(|e| Error::Encode(postcard_kind(e)))?;
+            Ok(())
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::format::Dims;
+    use crate::spec::decode;
+
+    #[test]
+    fn quantisation_error_is_at_most_half_a_step_per_entry() {
+        // Symmetric rounding to the nearest multiple of scale = max|w|/127: every entry within
+        // scale/2 of its original (plus f32 rounding of the product, ≤ 1 ulp of max|w|), and the
+        // largest entry of each row reproduced to that ulp.
+        let spec = ModelSpec::random(21, Dims::STUDY);
+        let q = spec.quantised();
+        let h = 45;
+        for (row, qrow) in spec.w_hh.chunks(h).zip(q.w_hh.chunks(h)) {
+            let max = row.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+            let step = max / 127.0;
+            for (w, wq) in row.iter().zip(qrow) {
+                assert!(
+                    (w - wq).abs() <= 0.5 * step + max * f32::EPSILON,
+                    "{w} {wq}"
+                );
+            }
+        }
+        assert_eq!(q.b, spec.b, "biases stay f32");
+    }
+
+    #[test]
+    fn encode_decode_round_trips() {
+        // f32 is lossless; int8 comes back as the dequantised weights; both for a non-study shape
+        // (odd sizes exercise every tail path of the writer's padding).
+        let dims = Dims {
+            forcing: 3,
+            latent: 5,
+            hidden: 7,
+            dec_hidden: 9,
+            output: 11,
+        };
+        let spec = ModelSpec::random(17, dims);
+        let f = encode(&spec, Precision::F32).unwrap();
+        assert_eq!(decode(&f).unwrap(), (spec.clone(), Precision::F32));
+        let q = encode(&spec, Precision::Int8).unwrap();
+        assert_eq!(decode(&q).unwrap(), (spec.quantised(), Precision::Int8));
+        assert_eq!(spec.dof_names.first().map(String::as_str), Some("x1"));
+        assert_eq!(spec.dof_names.last().map(String::as_str), Some("y5"));
+    }
+
+    #[test]
+    fn an_all_zero_row_quantises_to_zeros_with_scale_one() {
+        let (q, s) = quantise(&[0.0, 0.0, 1.0, -0.5], 2);
+        assert_eq!(q, vec![0, 0, 127, (-64i8) as u8]);
+        assert_eq!(s, vec![1.0, 1.0 / 127.0]);
+    }
+
+    #[test]
+    fn encode_rejects_inconsistent_specs() {
+        let mut spec = ModelSpec::random(1, Dims::STUDY);
+        spec.w_hh.pop();
+        assert_eq!(
+            encode(&spec, Precision::F32).unwrap_err(),
+            Error::BadLength {
+                field: "w_hh",
+                expected: 8100,
+                found: 8099
+            }
+        );
+        let mut spec = ModelSpec::random(1, Dims::STUDY);
+        spec.output_scale[3] = -1.0;
+        assert_eq!(
+            encode(&spec, Precision::Int8).unwrap_err(),
+            Error::NonPositiveScale {
+                field: "output_scale",
+                index: 3
+            }
+        );
+        let mut spec = ModelSpec::random(1, Dims::STUDY);
+        spec.dof_names[0] = "x 1".into();
+        assert!(matches!(
+            encode(&spec, Precision::F32).unwrap_err(),
+            Error::BadDofNames { .. }
+        ));
+        let mut spec = ModelSpec::random(1, Dims::STUDY);
+        spec.w_dec2[7] = f32::NAN;
+        assert_eq!(
+            encode(&spec, Precision::F32).unwrap_err(),
+            Error::NonFinite {
+                field: "w_dec2",
+                index: 7
+            }
+        );
+    }
+
+    #[test]
+    fn file_sizes_of_the_study_architecture() {
+        // Closed form: 13 812 weights (w_ih 1440, w_hh 8100, head 180, dec1 248, dec2 3844);
+        // 452 f32 vector entries (forcing 2·4, latent 2·4, output 2·62, z_init 4, biases
+        // 180 + 4 + 62 + 62); 229 name bytes (x1..x9, y1..y9: 2 each, x10..x31, y10..y31: 3 each,
+        // 61 separators); for int8 also 488 row scales (180 + 180 + 4 + 62 + 62 rows).
+        // Overhead: 17 header bytes (magic 4, version 1, precision 1, dims 5, activations 2,
+        // dt 4), 4 CRC bytes, the varint lengths of the names and the 21 data strings (34 bytes
+        // for f32, 37 for int8, whose row-scale strings are non-empty), one pad-length byte per
+        // blob (21) and 0–3 pad bytes per blob.
+        let spec = ModelSpec::random(0, Dims::STUDY);
+        let f = encode(&spec, Precision::F32).unwrap().len();
+        let q = encode(&spec, Precision::Int8).unwrap().len();
+        let f_min = 4 * (13_812 + 452) + 229 + 17 + 4 + 34 + 24;
+        let q_min = 13_812 + 4 * (452 + 488) + 229 + 17 + 4 + 37 + 24;
+        assert!(
+            (f_min..=f_min + 3 * 24).contains(&f),
+            "f32 study file: {f} bytes"
+        );
+        assert!(
+            (q_min..=q_min + 3 * 24).contains(&q),
+            "int8 study file: {q} bytes"
+        );
+        assert!(q <= 20 * 1024, "int8 study file: {q} bytes");
+    }
+}
