@@ -20,12 +20,29 @@ pub enum Error {
     },
     /// The byte string does not start with the magic bytes `SSIR`.
     BadMagic,
-    /// The format version is not the one this build reads.
+    /// The format version is not one this build reads (it reads
+    /// [`crate::format::OLDEST_VERSION`]`..=supported`).
     UnsupportedVersion {
         /// Version found in the file.
         found: u16,
-        /// Version this build reads.
+        /// Newest version this build reads.
         supported: u16,
+    },
+    /// The precision tag needs a newer format version than the file's (the fixed-point
+    /// precisions exist from version 2 on).
+    PrecisionNeedsVersion {
+        /// Version found in the file.
+        version: u16,
+        /// First version with this precision.
+        needs: u16,
+    },
+    /// A fixed-point row could overflow its i32 accumulator: `Σ_k |q[r][k]| · 2¹⁵ + |b[r]|`
+    /// exceeds 2³¹ − 1 (or, in the writer, no exponent in the allowed range avoids it).
+    AccumulatorOverflow {
+        /// Layer (`gates`, `w_head`, `w_dec1`, `w_dec2`).
+        field: &'static str,
+        /// Row.
+        row: usize,
     },
     /// The CRC-32 in the last four bytes does not match the bytes before it.
     CrcMismatch {
@@ -76,7 +93,8 @@ pub enum Error {
         /// Element index (row-major for matrices).
         index: usize,
     },
-    /// A scale (normalisation scale, int8 row scale or the sample period) is not > 0.
+    /// A scale (normalisation scale, int8 row scale, fixed-point gain or the sample period) is
+    /// not > 0.
     NonPositiveScale {
         /// Array name (`dt_s` for the sample period).
         field: &'static str,
@@ -114,7 +132,16 @@ impl fmt::Display for Error {
             Error::BadMagic => f.write_str("not a rom-infer model file (magic bytes `SSIR` missing)"),
             Error::UnsupportedVersion { found, supported } => write!(
                 f,
-                "model file format version {found} is not supported (this build reads {supported})"
+                "model file format version {found} is not supported (this build reads versions {} to {supported})",
+                crate::format::OLDEST_VERSION
+            ),
+            Error::PrecisionNeedsVersion { version, needs } => write!(
+                f,
+                "model file of format version {version} names a precision that needs version {needs}"
+            ),
+            Error::AccumulatorOverflow { field, row } => write!(
+                f,
+                "`{field}` row {row} could overflow the 32-bit accumulator (sum of |weights| · 2^15 + |bias| > 2^31 - 1)"
             ),
             Error::CrcMismatch { stored, computed } => write!(
                 f,

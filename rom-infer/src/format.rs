@@ -1,4 +1,4 @@
-//! Model file format v1: the serde types that *are* the file, the CRC, and the checks of single
+//! Model file format v2 (v1 still read): the serde types that *are* the file, the CRC, and the checks of single
 //! wire arrays (length, alignment, finiteness, positivity) that the parser (`load`) applies.
 //!
 //! Byte-level description for other writers: `rom-infer/FORMAT.md`. In short, a file is
@@ -14,8 +14,13 @@ use crate::error::Error;
 
 /// The first four bytes of every model file.
 pub const MAGIC: [u8; 4] = *b"SSIR";
-/// The format version this build reads and writes.
-pub const FORMAT_VERSION: u16 = 1;
+/// The format version this build writes; it reads every version from [`OLDEST_VERSION`] to this.
+/// Version 2 added the fixed-point precisions and the [`Precision::Fixed16`]/[`Precision::Fixed8`]
+/// gains after the last layer (empty for f32 and int8).
+pub const FORMAT_VERSION: u16 = 2;
+/// The oldest format version this build reads (version 1: f32 and int8 files without the
+/// version-2 gains; they load and run exactly as before).
+pub const OLDEST_VERSION: u16 = 1;
 /// Bytes of the trailing CRC-32.
 pub(crate) const CRC_LEN: usize = 4;
 
@@ -51,14 +56,29 @@ pub fn crc32(bytes: &[u8]) -> u32 {
 #[repr(C, align(4))]
 pub struct Aligned<B: ?Sized>(pub B);
 
-/// Numeric precision of the weight matrices (biases, scalings and arithmetic are always f32).
+/// Numeric precision of the weights and, for the fixed-point precisions, of the arithmetic.
+#[non_exhaustive]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Precision {
-    /// Weights as little-endian IEEE-754 f32 (wire tag 0).
+    /// Weights as little-endian IEEE-754 f32, f32 arithmetic (wire tag 0).
     F32,
-    /// Weights as i8 with one f32 scale per output row: `w[r][k] = scale[r] · q[r][k]`
-    /// (wire tag 1).
+    /// Weights as i8 with one f32 scale per output row, `w[r][k] = scale[r] · q[r][k]`; biases,
+    /// activations and arithmetic f32 (wire tag 1).
     Int8,
+    /// Fixed point: weights i16 with one power-of-two exponent per row, activations i16 (Q15),
+    /// i32 accumulators that provably cannot overflow, integer σ and tanh (wire tag 2; format
+    /// version 2).
+    Fixed16,
+    /// Fixed point as [`Precision::Fixed16`] with i8 weights: half the weight bytes, coarser
+    /// weights (wire tag 3; format version 2).
+    Fixed8,
+}
+
+impl Precision {
+    /// Whether the file runs on the integer engine.
+    pub fn is_fixed(self) -> bool {
+        matches!(self, Precision::Fixed16 | Precision::Fixed8)
+    }
 }
 
 /// Activation of a decoder layer. v1 accepts only the architecture of docs/rom-math.md:
@@ -184,6 +204,18 @@ pub(crate) struct ModelFile<'a> {
     pub dec2: WireDense<'a>,
 }
 
+/// The version-2 fields after `dec2`: the two ends of the fixed-point engine, empty blobs for
+/// f32 and int8 files.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+pub(crate) struct Extension<'a> {
+    /// `F` f32: `2¹⁵ / (forcing_scale · R)`.
+    #[serde(borrow)]
+    pub forcing_gain: WireBlob<'a>,
+    /// `O` f32: `2^(e_dec2 − 15) · output_scale`.
+    #[serde(borrow)]
+    pub output_gain: WireBlob<'a>,
+}
+
 /// A validated f32 array borrowed from a model file.
 pub(crate) fn f32s<'a>(
     field: &'static str,
@@ -205,6 +237,56 @@ pub(crate) fn f32s<'a>(
         Some(index) => Err(Error::NonFinite { field, index }),
         None => Ok(v),
     }
+}
+
+/// A length-checked, aligned array of 4-byte little-endian integers (i32) borrowed from a file.
+pub(crate) fn i32s<'a>(
+    field: &'static str,
+    bytes: &'a [u8],
+    len: usize,
+) -> Result<&'a [i32], Error> {
+    let expected = len
+        .checked_mul(4)
+        .ok_or(Error::InvalidDimension { field, value: len })?;
+    if bytes.len() != expected {
+        return Err(Error::BadLength {
+            field,
+            expected,
+            found: bytes.len(),
+        });
+    }
+    bytemuck::try_cast_slice(bytes).map_err(|_| Error::Misaligned { field })
+}
+
+/// A length-checked, aligned array of 2-byte little-endian i16 borrowed from a file.
+pub(crate) fn i16s<'a>(
+    field: &'static str,
+    bytes: &'a [u8],
+    len: usize,
+) -> Result<&'a [i16], Error> {
+    let expected = len
+        .checked_mul(2)
+        .ok_or(Error::InvalidDimension { field, value: len })?;
+    if bytes.len() != expected {
+        return Err(Error::BadLength {
+            field,
+            expected,
+            found: bytes.len(),
+        });
+    }
+    bytemuck::try_cast_slice(bytes).map_err(|_| Error::Misaligned { field })
+}
+
+/// A length-checked array of i8 borrowed from a file.
+pub(crate) fn i8s<'a>(field: &'static str, bytes: &'a [u8], len: usize) -> Result<&'a [i8], Error> {
+    if bytes.len() != len {
+        return Err(Error::BadLength {
+            field,
+            expected: len,
+            found: bytes.len(),
+        });
+    }
+    Ok(bytemuck::cast_slice(bytes))
 }
 
 /// Fails with [`Error::NonPositiveScale`] unless every entry is > 0.

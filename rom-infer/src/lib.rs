@@ -61,6 +61,7 @@ compile_error!("rom-infer reads little-endian model files in place: little-endia
 
 mod activation;
 pub mod error;
+mod fixed;
 pub mod format;
 mod load;
 pub mod model;
@@ -70,7 +71,10 @@ mod tensor;
 
 pub use error::Error;
 pub use format::Aligned;
-pub use format::{crc32, Activation, Dims, Precision, FORMAT_VERSION, MAGIC};
+pub use format::{crc32, Activation, Dims, Precision, FORMAT_VERSION, MAGIC, OLDEST_VERSION};
 pub use model::{Model, State, StudyModel, StudyState};
 #[cfg(any(test, feature = "std"))]
-pub use spec::{decode, encode, random_forcing, study_dof_names, ModelSpec};
+pub use spec::{
+    decode, decode_fixed, encode, encode_with_forcing_range, random_forcing, study_dof_names,
+    FixedSpec, ModelSpec, DEFAULT_FORCING_RANGE,
+};

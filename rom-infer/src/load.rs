@@ -3,9 +3,11 @@
 //! (with `std`) `decode` build on.
 
 use crate::error::{postcard_kind, Error};
+use crate::fixed::kernel::QMatrix;
+use crate::fixed::FixedWeights;
 use crate::format::{
-    check_positive, crc32, f32s, Activation, Dims, ModelFile, Precision, WireBlob, CRC_LEN,
-    FORMAT_VERSION, MAGIC,
+    check_positive, crc32, f32s, i16s, i32s, i8s, Activation, Dims, Extension, ModelFile,
+    Precision, WireBlob, WireMatrix, CRC_LEN, FORMAT_VERSION, MAGIC, OLDEST_VERSION,
 };
 use crate::tensor::Matrix;
 
@@ -23,6 +25,19 @@ pub(crate) struct Parsed<'a> {
     pub output_offset: &'a [f32],
     pub output_scale: &'a [f32],
     pub z_init: &'a [f32],
+    pub weights: Weights<'a>,
+}
+
+/// The layers, for the f32 engine (f32 and int8 files) or the integer engine (fixed point).
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Weights<'a> {
+    Float(FloatWeights<'a>),
+    Fixed(FixedWeights<'a>),
+}
+
+/// The layers of an f32 or int8 file (docs/rom-math.md names).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct FloatWeights<'a> {
     pub w_ih: Matrix<'a>,
     pub w_hh: Matrix<'a>,
     pub b: &'a [f32],
@@ -55,7 +70,7 @@ pub(crate) fn parse(bytes: &[u8], expected: Option<Dims>) -> Result<Parsed<'_>, 
     // "corrupted".
     let (version, _) = postcard::take_from_bytes::<u16>(after_magic)
         .map_err(|e| Error::Decode(postcard_kind(e)))?;
-    if version != FORMAT_VERSION {
+    if !(OLDEST_VERSION..=FORMAT_VERSION).contains(&version) {
         return Err(Error::UnsupportedVersion {
             found: version,
             supported: FORMAT_VERSION,
@@ -81,13 +96,27 @@ pub(crate) fn parse(bytes: &[u8], expected: Option<Dims>) -> Result<Parsed<'_>, 
     }
     let (file, rest) = postcard::take_from_bytes::<ModelFile<'_>>(body)
         .map_err(|e| Error::Decode(postcard_kind(e)))?;
+    // Version 1 ends after `dec2`; version 2 adds the fixed-point gains.
+    let (ext, rest) = if version >= 2 {
+        postcard::take_from_bytes::<Extension<'_>>(rest)
+            .map_err(|e| Error::Decode(postcard_kind(e)))?
+    } else {
+        (Extension::default(), rest)
+    };
     if !rest.is_empty() {
         return Err(Error::TrailingBytes(rest.len()));
     }
-    validate(&file, expected)
+    if file.precision.is_fixed() && version < 2 {
+        return Err(Error::PrecisionNeedsVersion { version, needs: 2 });
+    }
+    validate(&file, &ext, expected)
 }
 
-fn validate<'a>(file: &ModelFile<'a>, expected: Option<Dims>) -> Result<Parsed<'a>, Error> {
+fn validate<'a>(
+    file: &ModelFile<'a>,
+    ext: &Extension<'a>,
+    expected: Option<Dims>,
+) -> Result<Parsed<'a>, Error> {
     let dims = file.dims;
     if let Some(exp) = expected {
         for ((field, want), (_, found)) in exp.usizes().into_iter().zip(dims.usizes()) {
@@ -153,15 +182,33 @@ fn validate<'a>(file: &ModelFile<'a>, expected: Option<Dims>) -> Result<Parsed<'
         output_offset: vec("output_offset", file.output_offset, output)?,
         output_scale: scale("output_scale", file.output_scale, output)?,
         z_init: vec("z_init", file.z_init, latent)?,
-        w_ih: Matrix::new("w_ih", p, file.lstm.w_ih, gates, lstm_in)?,
-        w_hh: Matrix::new("w_hh", p, file.lstm.w_hh, gates, hidden)?,
-        b: vec("b", file.lstm.b, gates)?,
-        w_head: Matrix::new("w_head", p, file.head.w, latent, hidden)?,
-        b_head: vec("b_head", file.head.b, latent)?,
-        w_dec1: Matrix::new("w_dec1", p, file.dec1.w, dec_hidden, latent)?,
-        b_dec1: vec("b_dec1", file.dec1.b, dec_hidden)?,
-        w_dec2: Matrix::new("w_dec2", p, file.dec2.w, output, dec_hidden)?,
-        b_dec2: vec("b_dec2", file.dec2.b, output)?,
+        weights: if p.is_fixed() {
+            Weights::Fixed(fixed(file, ext, p, scale)?)
+        } else {
+            for (field, blob) in [
+                ("forcing_gain", ext.forcing_gain),
+                ("output_gain", ext.output_gain),
+            ] {
+                if !blob.data.is_empty() {
+                    return Err(Error::BadLength {
+                        field,
+                        expected: 0,
+                        found: blob.data.len(),
+                    });
+                }
+            }
+            Weights::Float(FloatWeights {
+                w_ih: Matrix::new("w_ih", p, file.lstm.w_ih, gates, lstm_in)?,
+                w_hh: Matrix::new("w_hh", p, file.lstm.w_hh, gates, hidden)?,
+                b: vec("b", file.lstm.b, gates)?,
+                w_head: Matrix::new("w_head", p, file.head.w, latent, hidden)?,
+                b_head: vec("b_head", file.head.b, latent)?,
+                w_dec1: Matrix::new("w_dec1", p, file.dec1.w, dec_hidden, latent)?,
+                b_dec1: vec("b_dec1", file.dec1.b, dec_hidden)?,
+                w_dec2: Matrix::new("w_dec2", p, file.dec2.w, output, dec_hidden)?,
+                b_dec2: vec("b_dec2", file.dec2.b, output)?,
+            })
+        },
     };
     for (index, z) in parsed.z_init.iter().enumerate() {
         if !(-1.0..=1.0).contains(z) {
@@ -172,6 +219,88 @@ fn validate<'a>(file: &ModelFile<'a>, expected: Option<Dims>) -> Result<Parsed<'
         }
     }
     Ok(parsed)
+}
+
+/// The fixed-point layers: lengths, exponent ranges, the gains, and the accumulator bound
+/// `Σ_k |q[r][k]| · 2¹⁵ + |b[r]| ≤ 2³¹ − 1` of every row (for the gates over `w_ih` and `w_hh`
+/// together), which makes overflow impossible for any i16 input.
+fn fixed<'a>(
+    file: &ModelFile<'a>,
+    ext: &Extension<'a>,
+    p: Precision,
+    scale: impl Fn(&'static str, WireBlob<'a>, usize) -> Result<&'a [f32], Error>,
+) -> Result<FixedWeights<'a>, Error> {
+    let [f, l, h, d, o] = file.dims.usizes().map(|(_, v)| v);
+    let gates = 4 * h; // h <= u16::MAX, checked
+    let matrix = |field: &'static str, m: &WireMatrix<'a>, rows: usize, cols: usize| {
+        let n = rows
+            .checked_mul(cols)
+            .ok_or(Error::InvalidDimension { field, value: rows })?;
+        Ok::<_, Error>(if p == Precision::Fixed8 {
+            QMatrix::I8(i8s(field, m.values.data, n)?)
+        } else {
+            QMatrix::I16(i16s(field, m.values.data, n)?)
+        })
+    };
+    let exps = |field: &'static str, blob: WireBlob<'a>, n: usize, lo: i8, hi: i8| {
+        let e = i8s(field, blob.data, n)?;
+        match e.iter().position(|v| !(lo..=hi).contains(v)) {
+            Some(index) => Err(Error::OutOfRange { field, index }),
+            None => Ok(e),
+        }
+    };
+    if !file.lstm.w_hh.row_scales.data.is_empty() {
+        return Err(Error::BadLength {
+            field: "w_hh",
+            expected: 0,
+            found: file.lstm.w_hh.row_scales.data.len(),
+        });
+    }
+    let w = FixedWeights {
+        forcing_gain: scale("forcing_gain", ext.forcing_gain, f)?,
+        output_gain: scale("output_gain", ext.output_gain, o)?,
+        w_ih: matrix("w_ih", &file.lstm.w_ih, gates, f + l)?,
+        w_hh: matrix("w_hh", &file.lstm.w_hh, gates, h)?,
+        e_gate: exps("w_ih", file.lstm.w_ih.row_scales, gates, -31, -1)?,
+        b: i32s("b", file.lstm.b.data, gates)?,
+        w_head: matrix("w_head", &file.head.w, l, h)?,
+        e_head: exps("w_head", file.head.w.row_scales, l, -31, 0)?,
+        b_head: i32s("b_head", file.head.b.data, l)?,
+        w_dec1: matrix("w_dec1", &file.dec1.w, d, l)?,
+        e_dec1: exps("w_dec1", file.dec1.w.row_scales, d, -31, -1)?,
+        b_dec1: i32s("b_dec1", file.dec1.b.data, d)?,
+        w_dec2: matrix("w_dec2", &file.dec2.w, o, d)?,
+        e_dec2: exps("w_dec2", file.dec2.w.row_scales, o, i8::MIN, i8::MAX)?,
+        b_dec2: i32s("b_dec2", file.dec2.b.data, o)?,
+    };
+    check_bound("gates", &[(&w.w_ih, f + l), (&w.w_hh, h)], w.b)?;
+    check_bound("w_head", &[(&w.w_head, h)], w.b_head)?;
+    check_bound("w_dec1", &[(&w.w_dec1, l)], w.b_dec1)?;
+    check_bound("w_dec2", &[(&w.w_dec2, d)], w.b_dec2)?;
+    Ok(w)
+}
+
+/// Row `r`'s worst accumulator, `Σ_k |q[r][k]| · 2¹⁵ + |b[r]|` over the given matrices (each
+/// with its column count), must not exceed 2³¹ − 1: inputs are i16, so |x| ≤ 2¹⁵.
+pub(crate) fn check_bound(
+    field: &'static str,
+    parts: &[(&QMatrix<'_>, usize)],
+    b: &[i32],
+) -> Result<(), Error> {
+    for (row, &bias) in b.iter().enumerate() {
+        let mut sum = u64::from(bias.unsigned_abs());
+        for (m, cols) in parts {
+            let mut l1 = 0u64;
+            for k in 0..*cols {
+                l1 += u64::from(m.get(row * cols + k).unwrap_or(0).unsigned_abs());
+            }
+            sum += l1 << 15;
+        }
+        if sum > i32::MAX as u64 {
+            return Err(Error::AccumulatorOverflow { field, row });
+        }
+    }
+    Ok(())
 }
 
 /// `output` names separated by single `\n`, each non-empty printable ASCII without spaces.
@@ -228,7 +357,7 @@ mod tests {
 
     /// Serialises a hand-built body (with alignment padding) and a correct CRC.
     fn write(file: &ModelFile<'_>) -> Vec<u8> {
-        crate::spec::writer::write_file(file).unwrap()
+        crate::spec::writer::write_file(file, &crate::format::Extension::default()).unwrap()
     }
 
     /// Decodes `bytes`, lets `edit` change the body, and writes it back with a fresh CRC.
@@ -243,7 +372,7 @@ mod tests {
     fn the_file_starts_with_magic_and_version_and_ends_with_its_crc() {
         let f = small_file(Precision::F32);
         assert_eq!(&f[..4], b"SSIR");
-        assert_eq!(f[4], 1, "version 1 as a one-byte varint");
+        assert_eq!(f[4], 2, "version 2 as a one-byte varint");
         assert_eq!(f[5], 0, "precision F32 = variant 0");
         let n = f.len() - 4;
         assert_eq!(
@@ -310,13 +439,21 @@ mod tests {
             Small::from_bytes(b"PK\x03\x04 not a model").unwrap_err(),
             Error::BadMagic
         );
-        let mut v2 = small_file(Precision::F32);
-        v2[4] = 2;
+        let mut v3 = small_file(Precision::F32);
+        v3[4] = 3;
         assert_eq!(
-            Small::from_bytes(&v2).unwrap_err(),
+            Small::from_bytes(&v3).unwrap_err(),
             Error::UnsupportedVersion {
-                found: 2,
-                supported: 1
+                found: 3,
+                supported: 2
+            }
+        );
+        v3[4] = 0;
+        assert_eq!(
+            Small::from_bytes(&v3).unwrap_err(),
+            Error::UnsupportedVersion {
+                found: 0,
+                supported: 2
             }
         );
     }
@@ -376,6 +513,8 @@ mod tests {
         let mut buf = vec![0u8; 4096];
         let n = postcard::to_slice(&edited_file, &mut buf).unwrap().len();
         buf.truncate(n);
+        // The version-2 extension of an f32 file (two empty blobs), then room for the CRC.
+        buf.extend_from_slice(&[0; 4]);
         buf.extend_from_slice(&[0; 4]);
         let bad = reseal(buf);
         assert_eq!(
@@ -578,7 +717,7 @@ mod tests {
 
         #[test]
         fn random_bodies_behind_magic_version_and_crc_never_panic(body in proptest::collection::vec(any::<u8>(), 0..512)) {
-            let mut bytes = b"SSIR\x01".to_vec();
+            let mut bytes = b"SSIR\x02".to_vec();
             bytes.extend_from_slice(&body);
             bytes.extend_from_slice(&[0; 4]);
             let bytes = reseal(bytes);

@@ -3,8 +3,9 @@
 
 use crate::activation::{sigmoid, tanh};
 use crate::error::Error;
+use crate::fixed::{self, StateMut};
 use crate::format::{Dims, Precision};
-use crate::load::{parse, Parsed};
+use crate::load::{parse, FloatWeights, Parsed, Weights};
 
 /// A loaded, validated ROM whose weights stay in the byte string it was loaded from.
 ///
@@ -186,11 +187,19 @@ impl<
 
     /// Puts `state` at rest: `h = c = 0`, latent `z_init`, fed-back latent
     /// `(z_init − latent_offset) / latent_scale`, output zeros.
+    ///
+    /// For a fixed-point file the latent is `z_init` rounded to Q15 (the engine's latent
+    /// format, within 2⁻¹⁶ of `z_init`).
     pub fn reset(&self, state: &mut State<LATENT, HIDDEN, OUTPUT>) {
         state.h = [0.0; HIDDEN];
         state.c = [0.0; HIDDEN];
         state.x = [0.0; OUTPUT];
         copy(&mut state.z, self.p.z_init);
+        if let Weights::Fixed(_) = self.p.weights {
+            for z in state.z.iter_mut() {
+                *z = f32::from(fixed::to_q15(*z)) / fixed::ONE_Q15;
+            }
+        }
         self.feed_back(state);
     }
 
@@ -232,6 +241,36 @@ impl<
         state: &'s mut State<LATENT, HIDDEN, OUTPUT>,
         forcing: &[f32; FORCING],
     ) -> &'s [f32; OUTPUT] {
+        match &self.p.weights {
+            Weights::Float(w) => self.step_float(w, state, forcing),
+            Weights::Fixed(w) => {
+                let st = StateMut {
+                    h: &mut state.h,
+                    c: &mut state.c,
+                    z: &mut state.z,
+                    x: &mut state.x,
+                };
+                fixed::step::<FORCING, LATENT, HIDDEN, DEC_HIDDEN, OUTPUT>(
+                    w,
+                    self.p.forcing_offset,
+                    self.p.output_offset,
+                    st,
+                    forcing,
+                );
+                self.feed_back(state);
+            }
+        }
+        &state.x
+    }
+
+    /// The f32 engine (f32 and int8 files), docs/rom-math.md step by step.
+    #[inline(always)]
+    fn step_float(
+        &self,
+        w: &FloatWeights<'_>,
+        state: &mut State<LATENT, HIDDEN, OUTPUT>,
+        forcing: &[f32; FORCING],
+    ) {
         let p = &self.p;
 
         // 1. Scaled forcing s; the fed-back latent is state.z_fed.
@@ -245,10 +284,10 @@ impl<
         //    summed in that order, rows in blocks i, f, g, o.
         let mut gates = [[0.0f32; HIDDEN]; 4];
         let a = gates.as_flattened_mut();
-        copy(a, p.b);
-        p.w_ih.mul_acc(a, FORCING + LATENT, 0, &s);
-        p.w_ih.mul_acc(a, FORCING + LATENT, FORCING, &state.z_fed);
-        p.w_hh.mul_acc(a, HIDDEN, 0, &state.h);
+        copy(a, w.b);
+        w.w_ih.mul_acc(a, FORCING + LATENT, 0, &s);
+        w.w_ih.mul_acc(a, FORCING + LATENT, FORCING, &state.z_fed);
+        w.w_hh.mul_acc(a, HIDDEN, 0, &state.h);
 
         // 3. Gate activations, then the cell update, elementwise (separate simple loops so the
         //    host compiler vectorises them; the order of operations per element is the same).
@@ -274,8 +313,8 @@ impl<
 
         // 4. Linear head ẑ_k = b_head + w_head·h.
         let mut z_hat = [0.0f32; LATENT];
-        copy(&mut z_hat, p.b_head);
-        p.w_head.mul_acc(&mut z_hat, HIDDEN, 0, &state.h);
+        copy(&mut z_hat, w.b_head);
+        w.w_head.mul_acc(&mut z_hat, HIDDEN, 0, &state.h);
 
         // 5. Bottleneck range, then feed back the clamped value.
         let lat = p.latent_offset.iter().zip(p.latent_scale);
@@ -287,20 +326,19 @@ impl<
 
         // 6. Decoder d = tanh(b_dec1 + w_dec1·z), x̂ = b_dec2 + w_dec2·d.
         let mut d = [0.0f32; DEC_HIDDEN];
-        copy(&mut d, p.b_dec1);
-        p.w_dec1.mul_acc(&mut d, LATENT, 0, &state.z);
+        copy(&mut d, w.b_dec1);
+        w.w_dec1.mul_acc(&mut d, LATENT, 0, &state.z);
         for v in d.iter_mut() {
             *v = tanh(*v);
         }
-        copy(&mut state.x, p.b_dec2);
-        p.w_dec2.mul_acc(&mut state.x, DEC_HIDDEN, 0, &d);
+        copy(&mut state.x, w.b_dec2);
+        w.w_dec2.mul_acc(&mut state.x, DEC_HIDDEN, 0, &d);
 
         // 7. Physical output x = x̂ · output_scale + output_offset.
         let oscale = p.output_scale.iter().zip(p.output_offset);
         for (x, (&scale, &off)) in state.x.iter_mut().zip(oscale) {
             *x = *x * scale + off;
         }
-        &state.x
     }
 }
 
@@ -428,8 +466,8 @@ mod tests {
         let file = encode(spec, precision).unwrap();
         let model = StudyModel::from_bytes(&file).unwrap();
         let reference_spec = match precision {
-            Precision::F32 => spec.clone(),
             Precision::Int8 => spec.quantised(),
+            _ => spec.clone(),
         };
         let mut reference = Reference::new(&reference_spec);
         let mut state = model.new_state();

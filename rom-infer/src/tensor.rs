@@ -53,17 +53,8 @@ impl<'a> Matrix<'a> {
         let n = rows
             .checked_mul(cols)
             .ok_or(Error::InvalidDimension { field, value: rows })?;
+        // Only f32 and int8 files have `Matrix` weights (fixed point: `QMatrix`).
         match precision {
-            Precision::F32 => {
-                if !wire.row_scales.data.is_empty() {
-                    return Err(Error::BadLength {
-                        field,
-                        expected: 0,
-                        found: wire.row_scales.data.len(),
-                    });
-                }
-                Ok(Matrix::F32(f32s(field, wire.values.data, n)?))
-            }
             Precision::Int8 => {
                 if wire.values.data.len() != n {
                     return Err(Error::BadLength {
@@ -78,6 +69,16 @@ impl<'a> Matrix<'a> {
                     q: bytemuck::cast_slice(wire.values.data),
                     scales,
                 })
+            }
+            _ => {
+                if !wire.row_scales.data.is_empty() {
+                    return Err(Error::BadLength {
+                        field,
+                        expected: 0,
+                        found: wire.row_scales.data.len(),
+                    });
+                }
+                Ok(Matrix::F32(f32s(field, wire.values.data, n)?))
             }
         }
     }

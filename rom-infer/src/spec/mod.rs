@@ -1,8 +1,10 @@
 //! Host side of the model file (feature `std`): an owned [`ModelSpec`] with run-time sizes,
 //! and the three things done with it, one file each:
 //!
-//! - `writer`: [`encode`] (quantising for int8) and the byte-level writer;
-//! - `reader`: [`decode`], any valid file back into a spec;
+//! - `writer`: [`encode`] (quantising for int8 and fixed point) and the byte-level writer;
+//! - `fixed`: the fixed-point quantiser (folded scalings, row exponents, accumulator bound);
+//! - `reader`: [`decode`], any valid file back into a spec, and [`decode_fixed`], the raw
+//!   integers of a fixed-point file;
 //! - `random`: [`ModelSpec::random`] and [`random_forcing`], seeded, realistic models and
 //!   forcing for tests, benchmarks and the firmware check.
 //!
@@ -15,13 +17,15 @@ use std::vec::Vec;
 use crate::error::Error;
 use crate::format::Dims;
 
+pub(crate) mod fixed;
 mod random;
 mod reader;
 pub(crate) mod writer;
 
+pub use fixed::{FixedSpec, DEFAULT_FORCING_RANGE};
 pub use random::random_forcing;
-pub use reader::decode;
-pub use writer::encode;
+pub use reader::{decode, decode_fixed};
+pub use writer::{encode, encode_with_forcing_range};
 
 /// Everything a model file holds, owned and with run-time sizes; the quantities and names of
 /// docs/rom-math.md. Matrices are row-major `[out][in]` `Vec<f32>`s.

@@ -3,29 +3,93 @@
 
 use std::string::String;
 
+use std::vec::Vec;
+
+use super::fixed::{raw, unfold, FixedSpec};
 use super::ModelSpec;
 use crate::error::Error;
 use crate::format::Precision;
-use crate::load::{parse, Parsed};
+use crate::load::{parse, Parsed, Weights};
 
-/// Reads any valid format-v1 file, whatever its dimensions, into an owned spec; int8 weights come
-/// back dequantised as `scale[r] · q[r][k]` (so `decode(encode(s, Int8)) == s.quantised()`).
-/// For host tools and for comparing an int8 model against a host reference.
-pub fn decode(bytes: &[u8]) -> Result<(ModelSpec, Precision), Error> {
-    if (bytes.as_ptr() as usize) % 4 != 0 {
-        // Host convenience: copy a misaligned buffer into an aligned one.
-        let mut words = vec![0u32; bytes.len().div_ceil(4)];
-        let aligned: &mut [u8] = bytemuck::cast_slice_mut(&mut words);
-        let aligned = aligned
-            .get_mut(..bytes.len())
-            .ok_or(Error::Misaligned { field: "file" })?;
-        aligned.copy_from_slice(bytes);
-        return decode(aligned);
+/// Runs `f` on `bytes` at a 4-byte-aligned address (copying them if they are not).
+fn aligned<T>(bytes: &[u8], f: impl FnOnce(&[u8]) -> Result<T, Error>) -> Result<T, Error> {
+    if (bytes.as_ptr() as usize) % 4 == 0 {
+        return f(bytes);
     }
+    // Host convenience: copy a misaligned buffer into an aligned one.
+    let mut words = vec![0u32; bytes.len().div_ceil(4)];
+    let buf: &mut [u8] = bytemuck::cast_slice_mut(&mut words);
+    let buf = buf
+        .get_mut(..bytes.len())
+        .ok_or(Error::Misaligned { field: "file" })?;
+    buf.copy_from_slice(bytes);
+    f(buf)
+}
+
+/// Reads any valid file (format v1 or v2), whatever its dimensions, into an owned spec; int8
+/// weights come back dequantised as `scale[r] · q[r][k]` (so
+/// `decode(encode(s, Int8)) == s.quantised()`), fixed-point weights as `q · 2^e` with the
+/// folded scalings taken out again (the weights the integer engine computes with, in the spec's
+/// units, rounded to f32). For host tools and for comparing a model against a host reference.
+pub fn decode(bytes: &[u8]) -> Result<(ModelSpec, Precision), Error> {
+    aligned(bytes, decode_aligned)
+}
+
+/// The raw integers of a fixed-point file (precision [`Precision::Fixed16`] or
+/// [`Precision::Fixed8`]): what a second implementation of the integer arithmetic computes
+/// from. Any other valid file gives [`Error::Decode`].
+pub fn decode_fixed(bytes: &[u8]) -> Result<FixedSpec, Error> {
+    aligned(bytes, |bytes| {
+        let p = parse(bytes, None)?;
+        match p.weights {
+            Weights::Fixed(w) => Ok(raw(
+                p.precision,
+                p.dims,
+                [
+                    p.forcing_offset,
+                    p.latent_offset,
+                    p.latent_scale,
+                    p.output_offset,
+                    p.z_init,
+                    p.output_scale,
+                ],
+                &w,
+            )),
+            Weights::Float(_) => Err(Error::Decode("not a fixed-point model file")),
+        }
+    })
+}
+
+fn decode_aligned(bytes: &[u8]) -> Result<(ModelSpec, Precision), Error> {
     let p: Parsed<'_> = parse(bytes, None)?;
     let [_, (_, l), (_, h), (_, d), _] = p.dims.usizes();
     let f = p.dims.forcing as usize;
     let v = |x: &[f32]| x.to_vec();
+    let [w_ih, w_hh, b, w_head, b_head, w_dec1, b_dec1, w_dec2, b_dec2]: [Vec<f32>; 9] =
+        match p.weights {
+            Weights::Float(w) => [
+                w.w_ih.dequantised(f + l),
+                w.w_hh.dequantised(h),
+                v(w.b),
+                w.w_head.dequantised(h),
+                v(w.b_head),
+                w.w_dec1.dequantised(l),
+                v(w.b_dec1),
+                w.w_dec2.dequantised(d),
+                v(w.b_dec2),
+            ],
+            Weights::Fixed(w) => {
+                let vectors = [
+                    p.forcing_offset,
+                    p.latent_offset,
+                    p.latent_scale,
+                    p.output_offset,
+                    p.z_init,
+                    p.output_scale,
+                ];
+                unfold(&raw(p.precision, p.dims, vectors, &w), p.forcing_scale)
+            }
+        };
     let spec = ModelSpec {
         dims: p.dims,
         dt_s: p.dt_s,
@@ -37,15 +101,15 @@ pub fn decode(bytes: &[u8]) -> Result<(ModelSpec, Precision), Error> {
         output_offset: v(p.output_offset),
         output_scale: v(p.output_scale),
         z_init: v(p.z_init),
-        w_ih: p.w_ih.dequantised(f + l),
-        w_hh: p.w_hh.dequantised(h),
-        b: v(p.b),
-        w_head: p.w_head.dequantised(h),
-        b_head: v(p.b_head),
-        w_dec1: p.w_dec1.dequantised(l),
-        b_dec1: v(p.b_dec1),
-        w_dec2: p.w_dec2.dequantised(d),
-        b_dec2: v(p.b_dec2),
+        w_ih,
+        w_hh,
+        b,
+        w_head,
+        b_head,
+        w_dec1,
+        b_dec1,
+        w_dec2,
+        b_dec2,
     };
     Ok((spec, p.precision))
 }

@@ -1,12 +1,14 @@
-//! The model-file writer: [`encode`] turns a [`ModelSpec`] into format-v1 bytes (quantising
-//! weights for int8), through a byte-level writer that pads every array to a 4-byte boundary.
+//! The model-file writer: [`encode`] and [`encode_with_forcing_range`] turn a [`ModelSpec`] into
+//! format-v2 bytes (quantising weights for int8 and the fixed-point precisions), through a
+//! byte-level writer that pads every array to a 4-byte boundary.
 
 use std::vec::Vec;
 
+use super::fixed::{self, QLayer, DEFAULT_FORCING_RANGE};
 use super::ModelSpec;
 use crate::error::{postcard_kind, Error};
 use crate::format::{
-    crc32, Activation, ModelFile, Precision, WireBlob, WireDense, WireLstm, WireMatrix,
+    crc32, Activation, Extension, ModelFile, Precision, WireBlob, WireDense, WireLstm, WireMatrix,
     FORMAT_VERSION, MAGIC,
 };
 use crate::load::parse;
@@ -36,13 +38,28 @@ fn le_bytes(v: &[f32]) -> Vec<u8> {
 
 /// A weight matrix as it goes on the wire: (values, row scales).
 fn wire_matrix(w: &[f32], cols: usize, precision: Precision) -> (Vec<u8>, Vec<u8>) {
-    match precision {
-        Precision::F32 => (le_bytes(w), Vec::new()),
-        Precision::Int8 => {
-            let (q, s) = quantise(w, cols);
-            (q, le_bytes(&s))
-        }
+    if precision == Precision::Int8 {
+        let (q, s) = quantise(w, cols);
+        (q, le_bytes(&s))
+    } else {
+        (le_bytes(w), Vec::new())
     }
+}
+
+/// Fixed-point weights on the wire: i16 little-endian or i8.
+fn q_bytes(q: &[i32], precision: Precision) -> Vec<u8> {
+    if precision == Precision::Fixed8 {
+        q.iter().map(|&v| (v as i8) as u8).collect()
+    } else {
+        q.iter().flat_map(|&v| (v as i16).to_le_bytes()).collect()
+    }
+}
+
+/// The wire form of a quantised layer: (values, exponents), biases.
+fn q_layer(layer: &QLayer, precision: Precision) -> ((Vec<u8>, Vec<u8>), Vec<u8>) {
+    let exps = layer.e.iter().map(|&e| e as u8).collect();
+    let bias = layer.b.iter().flat_map(|v| v.to_le_bytes()).collect();
+    ((q_bytes(&layer.q, precision), exps), bias)
 }
 
 impl ModelSpec {
@@ -68,10 +85,13 @@ impl ModelSpec {
     }
 }
 
-/// Writes `spec` as a format-v1 model file with the given weight precision.
+/// Writes `spec` as a format-v2 model file with the given precision.
 ///
 /// Int8 quantises each weight matrix per output row (see FORMAT.md); biases, scalings and
-/// `z_init` stay f32. The result is checked with the same validator [`crate::Model::from_bytes`]
+/// `z_init` stay f32. [`Precision::Fixed16`] and [`Precision::Fixed8`] fold the scalings into
+/// integer weights with the input range derived from the spec's scalings,
+/// [`crate::DEFAULT_FORCING_RANGE`] standard deviations (see [`encode_with_forcing_range`] to
+/// give measured ranges). The result is checked with the same validator [`crate::Model::from_bytes`]
 /// uses, so a file `encode` returns always loads into a model of matching dimensions.
 ///
 /// ```
@@ -85,6 +105,34 @@ impl ModelSpec {
 /// # Ok::<(), rom_infer::Error>(())
 /// ```
 pub fn encode(spec: &ModelSpec, precision: Precision) -> Result<Vec<u8>, Error> {
+    let range = vec![DEFAULT_FORCING_RANGE; spec.forcing_scale.len()];
+    encode_with_forcing_range(spec, precision, &range)
+}
+
+/// [`encode`] with the range of the scaled forcing given explicitly: `forcing_range[j]` bounds
+/// `|s_j| = |u_j − forcing_offset_j| / forcing_scale_j` over the data the model will see (e.g.
+/// the training data's largest value with a margin). Only the fixed-point precisions use it:
+/// it sets their input scale `2¹⁵ / R` (beyond R the input saturates); f32 and int8 files are
+/// the same as [`encode`]'s.
+///
+/// Each fixed-point row gets the smallest power-of-two exponent for which its weights fit the
+/// integer type and its accumulator bound holds (FORMAT.md); a model whose weights are too
+/// large for any allowed exponent is refused with [`Error::Encode`] naming the layer.
+///
+/// ```
+/// use rom_infer::{encode_with_forcing_range, Dims, ModelSpec, Precision, StudyModel};
+/// let spec = ModelSpec::random(5, Dims::STUDY);
+/// let file = encode_with_forcing_range(&spec, Precision::Fixed16, &[3.0; 4])?;
+/// assert!(file.len() < 32 * 1024);
+/// let model = StudyModel::from_bytes(&file)?;
+/// assert_eq!(model.precision(), Precision::Fixed16);
+/// # Ok::<(), rom_infer::Error>(())
+/// ```
+pub fn encode_with_forcing_range(
+    spec: &ModelSpec,
+    precision: Precision,
+    forcing_range: &[f32],
+) -> Result<Vec<u8>, Error> {
     spec.check_lengths()?;
     for name in &spec.dof_names {
         if name.is_empty() || !name.bytes().all(|c| c.is_ascii_graphic()) {
@@ -109,13 +157,40 @@ pub fn encode(spec: &ModelSpec, precision: Precision) -> Result<Vec<u8>, Error> 
         v(&spec.b_dec1),
         v(&spec.b_dec2),
     ];
-    let mats = [
+    let mut vecs = vecs;
+    let mut mats = [
         wire_matrix(&spec.w_ih, f + l, precision),
         wire_matrix(&spec.w_hh, h, precision),
         wire_matrix(&spec.w_head, h, precision),
         wire_matrix(&spec.w_dec1, l, precision),
         wire_matrix(&spec.w_dec2, d, precision),
     ];
+    let mut gains = (Vec::new(), Vec::new());
+    if precision.is_fixed() {
+        // Check the f32 contents first (the same errors as the other precisions).
+        parse(
+            &encode_with_forcing_range(spec, Precision::F32, forcing_range)?,
+            None,
+        )?;
+        let parts = fixed::quantise(spec, precision, forcing_range)?;
+        // Gate rows cover [w_ih | w_hh]; split them back into the two matrices.
+        let (mut ih, mut hh) = (Vec::new(), Vec::new());
+        for row in parts.gates.q.chunks(f + l + h) {
+            let (a, b) = row.split_at((f + l).min(row.len()));
+            ih.extend_from_slice(a);
+            hh.extend_from_slice(b);
+        }
+        let exps = parts.gates.e.iter().map(|&e| e as u8).collect();
+        mats[0] = (q_bytes(&ih, precision), exps);
+        mats[1] = (q_bytes(&hh, precision), Vec::new());
+        vecs[7] = parts.gates.b.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let (head, b_head) = q_layer(&parts.head, precision);
+        let (dec1, b_dec1) = q_layer(&parts.dec1, precision);
+        let (dec2, b_dec2) = q_layer(&parts.dec2, precision);
+        [mats[2], mats[3], mats[4]] = [head, dec1, dec2];
+        [vecs[8], vecs[9], vecs[10]] = [b_head, b_dec1, b_dec2];
+        gains = (le_bytes(&parts.forcing_gain), le_bytes(&parts.output_gain));
+    }
     let [fo, fs, lo, ls, oo, os, zi, b, bh, bd1, bd2] = &vecs;
     let [m_ih, m_hh, m_head, m_d1, m_d2] = &mats;
     fn wm((values, row_scales): &(Vec<u8>, Vec<u8>)) -> WireMatrix<'_> {
@@ -157,7 +232,11 @@ pub fn encode(spec: &ModelSpec, precision: Precision) -> Result<Vec<u8>, Error> 
             b: blob(bd2),
         },
     };
-    let bytes = write_file(&file)?;
+    let ext = Extension {
+        forcing_gain: blob(&gains.0),
+        output_gain: blob(&gains.1),
+    };
+    let bytes = write_file(&file, &ext)?;
     parse(&bytes, None)?;
     Ok(bytes)
 }
@@ -169,8 +248,9 @@ fn blob(data: &[u8]) -> WireBlob<'_> {
 
 /// Serialises `file` field by field exactly as postcard serialises `ModelFile` (a struct is the
 /// concatenation of its fields), except that each blob's `pad` is recomputed from the current
-/// offset so that its `data` starts at a multiple of 4; then appends the CRC-32.
-pub(crate) fn write_file(file: &ModelFile<'_>) -> Result<Vec<u8>, Error> {
+/// offset so that its `data` starts at a multiple of 4; then the version-2 extension (for
+/// `file.version ≥ 2`) and the CRC-32.
+pub(crate) fn write_file(file: &ModelFile<'_>, ext: &Extension<'_>) -> Result<Vec<u8>, Error> {
     let mut w = Vec::new();
     let put = |w: &mut Vec<u8>, v: &dyn erased::Put| v.put(w);
     put(&mut w, &file.magic)?;
@@ -202,6 +282,10 @@ pub(crate) fn write_file(file: &ModelFile<'_>) -> Result<Vec<u8>, Error> {
     for layer in [&file.head, &file.dec1, &file.dec2] {
         matrix(&mut w, &layer.w);
         put_blob(&mut w, layer.b.data);
+    }
+    if file.version >= 2 {
+        put_blob(&mut w, ext.forcing_gain.data);
+        put_blob(&mut w, ext.output_gain.data);
     }
     let crc = crc32(&w);
     w.extend_from_slice(&crc.to_le_bytes());

@@ -1,10 +1,10 @@
-//! Accuracy cost of int8 weights: runs the f32 and the int8 file of the same seeded random study
-//! model side by side in free run on long random forcing and reports, per seed, the largest
-//! output difference relative to each DOF's range over the run, the RMS of that relative
-//! difference, and the largest latent difference.
+//! Accuracy cost of the smaller precisions: runs the f32 file and the int8, fixed16 and fixed8
+//! files of the same seeded random study model side by side in free run on long random forcing
+//! and reports, per precision and seed, the largest output difference relative to each DOF's
+//! range over the run, the RMS of that relative difference, and the largest latent difference.
 //!
 //! ```text
-//! cargo run --release -p rom-infer --features std --example int8_accuracy -- [SEEDS] [STEPS]
+//! cargo run --release -p rom-infer --features std --example accuracy -- [SEEDS] [STEPS]
 //! ```
 
 use rom_infer::{encode, random_forcing, Dims, ModelSpec, Precision, StudyModel};
@@ -13,13 +13,21 @@ fn main() -> Result<(), rom_infer::Error> {
     let mut args = std::env::args().skip(1).map(|a| a.parse::<usize>().ok());
     let seeds = args.next().flatten().unwrap_or(8);
     let steps = args.next().flatten().unwrap_or(20_000);
-    println!("seed  max|Δx|/range  rms(Δx/range)  max|Δz|   ({steps} steps, free run)");
+    for precision in [Precision::Int8, Precision::Fixed16, Precision::Fixed8] {
+        compare(precision, seeds, steps)?;
+    }
+    Ok(())
+}
+
+fn compare(precision: Precision, seeds: usize, steps: usize) -> Result<(), rom_infer::Error> {
+    println!("{precision:?} against F32 ({steps} steps, free run)");
+    println!("seed  max|Δx|/range  rms(Δx/range)  max|Δz|");
     let mut worst = 0.0f64;
     let mut rms_all = Vec::new();
     for seed in 0..seeds as u64 {
         let spec = ModelSpec::random(seed, Dims::STUDY);
         let f_file = encode(&spec, Precision::F32)?;
-        let q_file = encode(&spec, Precision::Int8)?;
+        let q_file = encode(&spec, precision)?;
         let f = StudyModel::from_bytes(&f_file)?;
         let q = StudyModel::from_bytes(&q_file)?;
         let (mut fs, mut qs) = (f.new_state(), q.new_state());
@@ -58,6 +66,6 @@ fn main() -> Result<(), rom_infer::Error> {
         println!("{seed:4}  {:12.3e}  {:13.3e}  {dz:8.2e}", max_rel, rms);
     }
     let mean_rms = rms_all.iter().sum::<f64>() / rms_all.len().max(1) as f64;
-    println!("worst max|Δx|/range {worst:.3e}, mean rms {mean_rms:.3e}");
+    println!("worst max|Δx|/range {worst:.3e}, mean rms {mean_rms:.3e}\n");
     Ok(())
 }

@@ -1,0 +1,158 @@
+//! The integer matrix–vector kernel: i16 or i8 weights times i16 activations into i32
+//! accumulators.
+//!
+//! Every product of an i16 (or i8) weight and an i16 activation is at most 2³⁰ in magnitude, so
+//! it is exact in i32; the sum is done with wrapping adds, and the loader has proven that no
+//! partial sum can leave the i32 range (`Σ_k |q[r][k]| · 2¹⁵ + |b[r]| ≤ 2³¹ − 1`, FORMAT.md),
+//! so it never wraps and is the exact integer dot product, in any order, on any target.
+//!
+//! Written for the Cortex-M4's DSP extension: the columns go in pairs, `acc + w₀·x₀ + w₁·x₁`
+//! over adjacent i16 loads, which LLVM turns into one `SMLAD` (two multiply-accumulates) per
+//! pair for i16 weights; `firmware/check.sh` fails if the step's code has no `SMLAD`.
+
+/// A row-major `[out][in]` integer weight matrix borrowed from a model file. The row exponents
+/// (`w[r][k] = q[r][k] · 2^e[r]`) are kept beside it by the caller; the column count is passed
+/// from the runtime's const generics, as for the f32 kernels.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum QMatrix<'a> {
+    /// 16-bit weights.
+    I16(&'a [i16]),
+    /// 8-bit weights.
+    I8(&'a [i8]),
+}
+
+impl QMatrix<'_> {
+    /// `acc[r] += Σ_k q[r][col0 + k] · x[k]` for every row `r < acc.len()` of a matrix with
+    /// `cols` columns (callers guarantee `col0 + x.len() ≤ cols`).
+    #[inline(always)]
+    pub fn mul_acc(&self, acc: &mut [i32], cols: usize, col0: usize, x: &[i16]) {
+        match *self {
+            QMatrix::I16(q) => rows(acc, q, cols, col0, x, |v: &i16| i32::from(*v)),
+            QMatrix::I8(q) => rows(acc, q, cols, col0, x, |v: &i8| i32::from(*v)),
+        }
+    }
+
+    /// Weight `q[r][k]` widened, for the host decoder and the load-time bound.
+    pub fn get(&self, index: usize) -> Option<i32> {
+        match *self {
+            QMatrix::I16(q) => q.get(index).map(|&v| i32::from(v)),
+            QMatrix::I8(q) => q.get(index).map(|&v| i32::from(v)),
+        }
+    }
+
+    /// Number of weights.
+    pub fn len(&self) -> usize {
+        match *self {
+            QMatrix::I16(q) => q.len(),
+            QMatrix::I8(q) => q.len(),
+        }
+    }
+}
+
+#[inline(always)]
+fn rows<T>(
+    acc: &mut [i32],
+    q: &[T],
+    cols: usize,
+    col0: usize,
+    x: &[i16],
+    get: impl Fn(&T) -> i32 + Copy,
+) {
+    for (r, a) in acc.iter_mut().enumerate() {
+        let start = r * cols + col0;
+        if let Some(row) = q.get(start..start + x.len()) {
+            *a = a.wrapping_add(dot(row, x, get));
+        }
+    }
+}
+
+/// `Σ_k w[k] · x[k]` in wrapping i32 arithmetic, columns in pairs.
+#[inline(always)]
+fn dot<T>(w: &[T], x: &[i16], get: impl Fn(&T) -> i32 + Copy) -> i32 {
+    let mut acc = 0i32;
+    let mut wc = w.chunks_exact(2);
+    let mut xc = x.chunks_exact(2);
+    for (wp, xp) in (&mut wc).zip(&mut xc) {
+        if let (Ok([w0, w1]), Ok([x0, x1])) = (<&[T; 2]>::try_from(wp), <&[i16; 2]>::try_from(xp)) {
+            // |w|, |x| ≤ 2¹⁵: each product ≤ 2³⁰, exact.
+            let pair = (get(w0) * i32::from(*x0)).wrapping_add(get(w1) * i32::from(*x1));
+            acc = acc.wrapping_add(pair);
+        }
+    }
+    for (wv, xv) in wc.remainder().iter().zip(xc.remainder()) {
+        acc = acc.wrapping_add(get(wv) * i32::from(*xv));
+    }
+    acc
+}
+
+/// `round(v / 2^s)`, halves rounded up, for `s` in 0..=31, without overflow.
+#[inline(always)]
+pub(crate) fn shr_round(v: i32, s: u32) -> i32 {
+    if s == 0 {
+        v
+    } else {
+        let r = v.wrapping_shr(s - 1);
+        (r >> 1) + (r & 1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dot_products_equal_the_i64_sum_for_every_length_and_both_widths() {
+        // Against a second computation in i64 with plain indexing, weights and inputs at the
+        // extremes of their types among them.
+        for n in 0..20usize {
+            let x: Vec<i16> = (0..n)
+                .map(|k| {
+                    if k % 3 == 0 {
+                        i16::MIN
+                    } else {
+                        (k as i16 * 977) ^ 0x2a5
+                    }
+                })
+                .collect();
+            let w16: Vec<i16> = (0..n)
+                .map(|k| {
+                    if k % 4 == 1 {
+                        i16::MIN
+                    } else {
+                        (k as i16 * -1231) | 1
+                    }
+                })
+                .collect();
+            let w8: Vec<i8> = (0..n).map(|k| (k as i8).wrapping_mul(37) | 1).collect();
+            let want16: i64 = (0..n).map(|k| i64::from(w16[k]) * i64::from(x[k])).sum();
+            let want8: i64 = (0..n).map(|k| i64::from(w8[k]) * i64::from(x[k])).sum();
+            let mut acc = [5i32];
+            QMatrix::I16(&w16).mul_acc(&mut acc, n, 0, &x);
+            assert_eq!(i64::from(acc[0]), want16 + 5, "i16, n = {n}");
+            let mut acc = [-5i32];
+            QMatrix::I8(&w8).mul_acc(&mut acc, n, 0, &x);
+            assert_eq!(i64::from(acc[0]), want8 - 5, "i8, n = {n}");
+        }
+    }
+
+    #[test]
+    fn mul_acc_uses_the_column_offset() {
+        // [[1, 2, 3], [4, -5, 6]] at column 1 with x = [10, 100]: [2·10 + 3·100, −5·10 + 6·100].
+        let mut acc = [1, 2];
+        QMatrix::I16(&[1, 2, 3, 4, -5, 6]).mul_acc(&mut acc, 3, 1, &[10, 100]);
+        assert_eq!(acc, [321, 552]);
+    }
+
+    #[test]
+    fn rounding_shift_rounds_halves_up_and_never_overflows() {
+        for v in [-7i32, -6, -5, -4, -3, -2, -1, 0, 1, 2, 3, 5, 6, 7, 1 << 20] {
+            for s in 0..8u32 {
+                let want = (f64::from(v) / f64::from(1u32 << s) + 0.5).floor();
+                assert_eq!(f64::from(shr_round(v, s)), want, "{v} >> {s}");
+            }
+        }
+        assert_eq!(shr_round(i32::MAX, 1), 1 << 30);
+        assert_eq!(shr_round(i32::MIN, 31), -1);
+        assert_eq!(shr_round(i32::MAX, 31), 1);
+    }
+}

@@ -1,0 +1,209 @@
+//! The fixed-point engine: the step of docs/rom-math.md in integer arithmetic, for model files
+//! of precision [`crate::Precision::Fixed16`] (16-bit weights) and [`crate::Precision::Fixed8`]
+//! (8-bit weights). Only the forcing's entry and the displacements' exit use f32 (four and
+//! `OUTPUT` values per step); everything between is integer, so host and target compute the
+//! same bits with or without an FPU.
+//!
+//! Number formats (`Qn`: value = integer / 2ⁿ):
+//! - activations i16 Q15: the scaled forcing divided by its range (`s / R`, saturated to
+//!   [−1, 1)), the latent `z`, `h`, the decoder's hidden layer;
+//! - weights i16 or i8 with one power-of-two exponent per row, `w = q · 2^e`; biases i32 in the
+//!   accumulator's unit `2^(e − 15)`; accumulators i32, overflow excluded at load;
+//! - gate and decoder pre-activations requantised to Q16 (i32) by a rounding shift, σ and tanh
+//!   from the table of `activation` into Q15;
+//! - the cell state i32 Q15, saturated to ±256 (its only unproven bound; a trained LSTM's cells
+//!   stay within a few units).
+//!
+//! The writer folds the normalisations into the weights, so the integer step needs none: the
+//! forcing columns of `w_ih` carry the range `R`, the latent columns `1 / latent_scale` (and
+//! the bias `−w · latent_offset / latent_scale`), the head `latent_scale` (and the bias
+//! `latent_offset`); `forcing_gain = 2¹⁵ / (forcing_scale · R)` and
+//! `output_gain = 2^(e − 15) · output_scale` convert at the two ends. FORMAT.md gives the
+//! layout and the exact arithmetic.
+
+pub(crate) mod activation;
+pub(crate) mod kernel;
+
+use activation::{sigmoid_q, tanh_q};
+use kernel::{shr_round, QMatrix};
+
+/// 1 in Q15.
+pub(crate) const ONE_Q15: f32 = 32768.0;
+/// 2⁻¹⁵, exact in f32.
+const INV_Q15: f32 = 1.0 / 32768.0;
+/// Saturation of the cell state in Q15: |c| ≤ 256.
+pub(crate) const C_MAX: i32 = 256 << 15;
+
+/// The integer parts of a validated fixed-point model file.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct FixedWeights<'a> {
+    /// `2¹⁵ / (forcing_scale · R)` per forcing channel.
+    pub forcing_gain: &'a [f32],
+    /// `2^(e_dec2[r] − 15) · output_scale[r]` per output.
+    pub output_gain: &'a [f32],
+    /// LSTM input weights (forcing columns on `s / R`, latent columns on `z`).
+    pub w_ih: QMatrix<'a>,
+    /// LSTM recurrent weights; its rows share the exponents of `w_ih`'s.
+    pub w_hh: QMatrix<'a>,
+    /// Exponent of each gate row, in −31..=−1.
+    pub e_gate: &'a [i8],
+    /// Gate biases, unit `2^(e_gate − 15)`.
+    pub b: &'a [i32],
+    /// Head with the latent scaling folded in: its output is `z` itself.
+    pub w_head: QMatrix<'a>,
+    /// Exponent of each head row, in −31..=0.
+    pub e_head: &'a [i8],
+    /// Head biases.
+    pub b_head: &'a [i32],
+    /// Decoder hidden layer.
+    pub w_dec1: QMatrix<'a>,
+    /// Exponent of each `dec1` row, in −31..=−1.
+    pub e_dec1: &'a [i8],
+    /// `dec1` biases.
+    pub b_dec1: &'a [i32],
+    /// Decoder output layer.
+    pub w_dec2: QMatrix<'a>,
+    /// Exponent of each `dec2` row (enters `output_gain`).
+    pub e_dec2: &'a [i8],
+    /// `dec2` biases.
+    pub b_dec2: &'a [i32],
+}
+
+/// An f32 in [−1, 1] (or any f32) to Q15: round half away from zero, saturated to i16; NaN
+/// gives 0. `as i32` saturates and truncates towards zero identically on every target.
+#[inline(always)]
+pub(crate) fn to_q15(v: f32) -> i16 {
+    let t = v * ONE_Q15;
+    let r = if t >= 0.0 { t + 0.5 } else { t - 0.5 };
+    (r as i32).clamp(-32768, 32767) as i16
+}
+
+/// A state value written by this engine (an exact multiple of 2⁻¹⁵) back to its integer.
+#[inline(always)]
+fn from_state(v: f32) -> i32 {
+    (v * ONE_Q15) as i32
+}
+
+/// The mutable parts of a [`crate::State`] the step reads and writes.
+pub(crate) struct StateMut<'s, const LATENT: usize, const HIDDEN: usize, const OUTPUT: usize> {
+    pub h: &'s mut [f32; HIDDEN],
+    pub c: &'s mut [f32; HIDDEN],
+    pub z: &'s mut [f32; LATENT],
+    pub x: &'s mut [f32; OUTPUT],
+}
+
+/// One step: `forcing` (physical) in, `state` advanced; `forcing_offset` and `output_offset`
+/// are the file's f32 vectors.
+#[inline(always)]
+pub(crate) fn step<
+    const FORCING: usize,
+    const LATENT: usize,
+    const HIDDEN: usize,
+    const DEC_HIDDEN: usize,
+    const OUTPUT: usize,
+>(
+    w: &FixedWeights<'_>,
+    forcing_offset: &[f32],
+    output_offset: &[f32],
+    st: StateMut<'_, LATENT, HIDDEN, OUTPUT>,
+    forcing: &[f32; FORCING],
+) {
+    // 1. Inputs in Q15: the forcing through its gain; z and h from the state (exact).
+    let mut s = [0i16; FORCING];
+    for ((q, &fv), (&off, &gain)) in s
+        .iter_mut()
+        .zip(forcing)
+        .zip(forcing_offset.iter().zip(w.forcing_gain))
+    {
+        let t = (fv - off) * gain;
+        let r = if t >= 0.0 { t + 0.5 } else { t - 0.5 };
+        *q = (r as i32).clamp(-32768, 32767) as i16;
+    }
+    let mut z = [0i16; LATENT];
+    for (q, &v) in z.iter_mut().zip(st.z.iter()) {
+        *q = from_state(v).clamp(-32768, 32767) as i16;
+    }
+    let mut h = [0i16; HIDDEN];
+    for (q, &v) in h.iter_mut().zip(st.h.iter()) {
+        *q = from_state(v).clamp(-32768, 32767) as i16;
+    }
+
+    // 2. Gate pre-activations: one i32 sum per row over [s; z] and h, then Q16.
+    let mut gates = [[0i32; HIDDEN]; 4];
+    let a = gates.as_flattened_mut();
+    copy(a, w.b);
+    w.w_ih.mul_acc(a, FORCING + LATENT, 0, &s);
+    w.w_ih.mul_acc(a, FORCING + LATENT, FORCING, &z);
+    w.w_hh.mul_acc(a, HIDDEN, 0, &h);
+    requantise(a, w.e_gate, 1);
+
+    // 3. Gates and the cell update, per cell.
+    let [ai, af, ag, ao] = &gates;
+    let cells = st.c.iter_mut().zip(st.h.iter_mut()).zip(h.iter_mut());
+    let gate_values = ai.iter().zip(af).zip(ag.iter().zip(ao));
+    for (((c, hf), hq), ((&pi, &pf), (&pg, &po))) in cells.zip(gate_values) {
+        let (i, f) = (i32::from(sigmoid_q(pi)), i32::from(sigmoid_q(pf)));
+        let (g, o) = (i32::from(tanh_q(pg)), i32::from(sigmoid_q(po)));
+        // f·c / 2¹⁵ without a 64-bit product: c = c_hi·2¹⁵ + c_lo, 0 ≤ c_lo < 2¹⁵, so
+        // round(f·c / 2¹⁵) = f·c_hi + round(f·c_lo / 2¹⁵) exactly.
+        let cq = from_state(*c).clamp(-C_MAX, C_MAX);
+        let (c_hi, c_lo) = (cq >> 15, cq & 0x7fff);
+        let fc = f * c_hi + ((f * c_lo + (1 << 14)) >> 15);
+        let ig = (i * g + (1 << 14)) >> 15;
+        let c_new = (fc + ig).clamp(-C_MAX, C_MAX);
+        *c = c_new as f32 * INV_Q15;
+        // tanh(c): c in Q15 is 2c in Q16.
+        let t = i32::from(tanh_q(c_new * 2));
+        let h_new = ((o * t + (1 << 14)) >> 15) as i16;
+        *hq = h_new;
+        *hf = f32::from(h_new) * INV_Q15;
+    }
+
+    // 4.–5. Head: z directly (the latent scaling is folded in), clamped to Q15's [−1, 1).
+    let mut zh = [0i32; LATENT];
+    copy(&mut zh, w.b_head);
+    w.w_head.mul_acc(&mut zh, HIDDEN, 0, &h);
+    requantise(&mut zh, w.e_head, 0);
+    for ((q, zf), &v) in z.iter_mut().zip(st.z.iter_mut()).zip(&zh) {
+        let v = v.clamp(-32768, 32767) as i16;
+        *q = v;
+        *zf = f32::from(v) * INV_Q15;
+    }
+
+    // 6. Decoder: d = tanh(w_dec1·z + b_dec1) in Q15, x = (w_dec2·d + b_dec2) through the gain.
+    let mut d_acc = [0i32; DEC_HIDDEN];
+    copy(&mut d_acc, w.b_dec1);
+    w.w_dec1.mul_acc(&mut d_acc, LATENT, 0, &z);
+    requantise(&mut d_acc, w.e_dec1, 1);
+    let mut d = [0i16; DEC_HIDDEN];
+    for (q, &v) in d.iter_mut().zip(&d_acc) {
+        *q = tanh_q(v);
+    }
+    let mut x_acc = [0i32; OUTPUT];
+    copy(&mut x_acc, w.b_dec2);
+    w.w_dec2.mul_acc(&mut x_acc, DEC_HIDDEN, 0, &d);
+
+    // 7. Physical output.
+    let ends = w.output_gain.iter().zip(output_offset);
+    for ((x, &acc), (&gain, &off)) in st.x.iter_mut().zip(&x_acc).zip(ends) {
+        *x = acc as f32 * gain + off;
+    }
+}
+
+/// From the accumulator's unit `2^(e − 15)` to Q15 (`extra` 0) or Q16 (`extra` 1):
+/// `acc[r] ← round(acc[r] · 2^(e[r] + extra))`, a rounding right shift by `−(e[r] + extra)`,
+/// which the loader has checked lies in 0..=31.
+#[inline(always)]
+fn requantise(acc: &mut [i32], e: &[i8], extra: i32) {
+    for (v, &e) in acc.iter_mut().zip(e) {
+        let s = -(i32::from(e) + extra);
+        *v = shr_round(*v, s.clamp(0, 31) as u32);
+    }
+}
+
+#[inline(always)]
+fn copy(out: &mut [i32], v: &[i32]) {
+    for (o, x) in out.iter_mut().zip(v) {
+        *o = *x;
+    }
+}

@@ -1,0 +1,343 @@
+//! The fixed-point side of the writer and the host reader: folding the normalisations into the
+//! weights, one power-of-two exponent per row chosen so that the accumulator cannot overflow,
+//! and the way back (dequantised weights in the spec's units, and the raw integers).
+
+use std::vec::Vec;
+
+use super::ModelSpec;
+use crate::error::Error;
+use crate::fixed::FixedWeights;
+use crate::format::{Dims, Precision};
+
+/// Range of the scaled forcing `s = (u − forcing_offset) / forcing_scale` that [`crate::encode`]
+/// assumes for fixed-point files: |s| ≤ 8, i.e. 8 standard deviations of the training data for
+/// rom-train's standardising scalings. Larger values saturate; the resolution is 8 / 2¹⁵ =
+/// 2.4e-4 standard deviations. [`crate::encode_with_forcing_range`] takes measured ranges instead.
+pub const DEFAULT_FORCING_RANGE: f32 = 8.0;
+
+/// Largest accumulator magnitude the loader accepts: `Σ_k |q[r][k]| · 2¹⁵ + |b[r]|`.
+pub(crate) const ACC_LIMIT: u64 = i32::MAX as u64;
+
+/// Everything the fixed-point engine reads, as integers: what the host reference of the integer
+/// arithmetic (`tests/`) computes from, with the file's f32 vectors beside it.
+///
+/// Matrices are row-major `[out][in]`, weights widened to i32; exponents per row
+/// (`w = q · 2^e`), biases in the accumulator's unit `2^(e − 15)`. See FORMAT.md.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FixedSpec {
+    /// Weight width of the file ([`Precision::Fixed16`] or [`Precision::Fixed8`]).
+    pub precision: Precision,
+    /// Layer sizes.
+    pub dims: Dims,
+    /// As in the file (N, N·m).
+    pub forcing_offset: Vec<f32>,
+    /// `2¹⁵ / (forcing_scale · R)` per channel.
+    pub forcing_gain: Vec<f32>,
+    /// As in the file.
+    pub latent_offset: Vec<f32>,
+    /// As in the file.
+    pub latent_scale: Vec<f32>,
+    /// As in the file (m).
+    pub output_offset: Vec<f32>,
+    /// `2^(e_dec2 − 15) · output_scale` per output.
+    pub output_gain: Vec<f32>,
+    /// As in the file.
+    pub z_init: Vec<f32>,
+    /// `[4·hidden][forcing + latent]`.
+    pub w_ih: Vec<i32>,
+    /// `[4·hidden][hidden]`.
+    pub w_hh: Vec<i32>,
+    /// `[4·hidden]`, shared by `w_ih` and `w_hh`.
+    pub e_gate: Vec<i8>,
+    /// `[4·hidden]`.
+    pub b: Vec<i32>,
+    /// `[latent][hidden]`.
+    pub w_head: Vec<i32>,
+    /// `[latent]`.
+    pub e_head: Vec<i8>,
+    /// `[latent]`.
+    pub b_head: Vec<i32>,
+    /// `[dec_hidden][latent]`.
+    pub w_dec1: Vec<i32>,
+    /// `[dec_hidden]`.
+    pub e_dec1: Vec<i8>,
+    /// `[dec_hidden]`.
+    pub b_dec1: Vec<i32>,
+    /// `[output][dec_hidden]`.
+    pub w_dec2: Vec<i32>,
+    /// `[output]`.
+    pub e_dec2: Vec<i8>,
+    /// `[output]`.
+    pub b_dec2: Vec<i32>,
+}
+
+/// One quantised layer: weights, row exponents, biases.
+pub(super) struct QLayer {
+    pub q: Vec<i32>,
+    pub e: Vec<i8>,
+    pub b: Vec<i32>,
+}
+
+/// The fixed-point contents of a file, ready for the wire.
+pub(super) struct FixedParts {
+    pub forcing_gain: Vec<f32>,
+    pub output_gain: Vec<f32>,
+    /// Gate rows over `[w_ih | w_hh]`, `forcing + latent + hidden` columns.
+    pub gates: QLayer,
+    pub head: QLayer,
+    pub dec1: QLayer,
+    pub dec2: QLayer,
+}
+
+/// Exponent range of rows whose accumulator is shifted into Q16 (gates, `dec1`), into Q15
+/// (head), or converted to f32 (`dec2`).
+const E_Q16: (i32, i32) = (-31, -1);
+const E_Q15: (i32, i32) = (-31, 0);
+const E_F32: (i32, i32) = (-128, 127);
+
+/// `round(x)`, halves away from zero.
+fn round_half_away(x: f64) -> f64 {
+    if x >= 0.0 {
+        (x + 0.5).floor()
+    } else {
+        -((-x + 0.5).floor())
+    }
+}
+
+/// Quantises one row `w` (with bias `b`) to integers of magnitude ≤ `qmax`: the smallest
+/// exponent `e ≥ lo` with every `|round(w / 2^e)| ≤ qmax` and
+/// `Σ |q| · 2¹⁵ + |round(b / 2^(e − 15))| ≤ 2³¹ − 1`. `Err` if that exponent exceeds `hi`.
+fn quantise_row(
+    field: &'static str,
+    w: &[f64],
+    b: f64,
+    qmax: i32,
+    (lo, hi): (i32, i32),
+) -> Result<(i8, Vec<i32>, i32), Error> {
+    let m = w.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut e = if m > 0.0 {
+        (m / f64::from(qmax)).log2().ceil() as i32
+    } else {
+        lo
+    }
+    .max(lo);
+    // A few steps at most: each one halves every |q| and |b_q|.
+    while e <= hi {
+        let step = 2f64.powi(e);
+        let q: Vec<f64> = w.iter().map(|v| round_half_away(v / step)).collect();
+        let bq = round_half_away(b / (step / 32768.0));
+        let bound = q.iter().map(|v| v.abs()).sum::<f64>() * 32768.0 + bq.abs();
+        if q.iter().all(|v| v.abs() <= f64::from(qmax)) && bound <= ACC_LIMIT as f64 {
+            let e8 = i8::try_from(e).map_err(|_| Error::Encode("row exponent outside i8"))?;
+            return Ok((e8, q.iter().map(|&v| v as i32).collect(), bq as i32));
+        }
+        e += 1;
+    }
+    Err(Error::Encode(field))
+}
+
+fn layer(
+    field: &'static str,
+    rows: impl Iterator<Item = (Vec<f64>, f64)>,
+    qmax: i32,
+    range: (i32, i32),
+) -> Result<QLayer, Error> {
+    let mut out = QLayer {
+        q: Vec::new(),
+        e: Vec::new(),
+        b: Vec::new(),
+    };
+    for (w, b) in rows {
+        let (e, q, bq) = quantise_row(field, &w, b, qmax, range)?;
+        out.q.extend(q);
+        out.e.push(e);
+        out.b.push(bq);
+    }
+    Ok(out)
+}
+
+/// Folds and quantises `spec` for the fixed-point engine (`spec` already length-checked).
+pub(super) fn quantise(
+    spec: &ModelSpec,
+    precision: Precision,
+    forcing_range: &[f32],
+) -> Result<FixedParts, Error> {
+    let qmax = match precision {
+        Precision::Fixed8 => 127,
+        _ => 32767,
+    };
+    let [f, l, h, d, o] = spec.dims.usizes().map(|(_, v)| v);
+    if forcing_range.len() != f {
+        return Err(Error::BadLength {
+            field: "forcing_range",
+            expected: f,
+            found: forcing_range.len(),
+        });
+    }
+    for (index, r) in forcing_range.iter().enumerate() {
+        if !r.is_finite() {
+            return Err(Error::NonFinite {
+                field: "forcing_range",
+                index,
+            });
+        }
+        if *r <= 0.0 {
+            return Err(Error::NonPositiveScale {
+                field: "forcing_range",
+                index,
+            });
+        }
+    }
+    let g = |v: &[f32], i: usize| v.get(i).map_or(0.0, |&x| f64::from(x));
+    let range = |j: usize| g(forcing_range, j);
+    let gates = (0..4 * h).map(|r| {
+        let mut w = Vec::with_capacity(f + l + h);
+        let mut b = g(&spec.b, r);
+        for j in 0..f {
+            w.push(g(&spec.w_ih, r * (f + l) + j) * range(j));
+        }
+        for j in 0..l {
+            let wf = g(&spec.w_ih, r * (f + l) + f + j) / g(&spec.latent_scale, j);
+            b -= wf * g(&spec.latent_offset, j);
+            w.push(wf);
+        }
+        w.extend((0..h).map(|k| g(&spec.w_hh, r * h + k)));
+        (w, b)
+    });
+    let gates = layer(
+        "w_ih/w_hh: weights too large for the fixed-point format",
+        gates,
+        qmax,
+        E_Q16,
+    )?;
+    let head = (0..l).map(|r| {
+        let ls = g(&spec.latent_scale, r);
+        let w = (0..h).map(|k| g(&spec.w_head, r * h + k) * ls).collect();
+        (w, g(&spec.b_head, r) * ls + g(&spec.latent_offset, r))
+    });
+    let head = layer(
+        "w_head: weights too large for the fixed-point format",
+        head,
+        qmax,
+        E_Q15,
+    )?;
+    let dense = |w: &[f32], b: &[f32], rows: usize, cols: usize| {
+        (0..rows)
+            .map(|r| ((0..cols).map(|k| g(w, r * cols + k)).collect(), g(b, r)))
+            .collect::<Vec<_>>()
+    };
+    let dec1 = layer(
+        "w_dec1: weights too large for the fixed-point format",
+        dense(&spec.w_dec1, &spec.b_dec1, d, l).into_iter(),
+        qmax,
+        E_Q16,
+    )?;
+    let dec2 = layer(
+        "w_dec2: weights too large for the fixed-point format",
+        dense(&spec.w_dec2, &spec.b_dec2, o, d).into_iter(),
+        qmax,
+        E_F32,
+    )?;
+    let forcing_gain = (0..f)
+        .map(|j| (32768.0 / (g(&spec.forcing_scale, j) * range(j))) as f32)
+        .collect();
+    let output_gain = dec2
+        .e
+        .iter()
+        .enumerate()
+        .map(|(r, &e)| (2f64.powi(i32::from(e) - 15) * g(&spec.output_scale, r)) as f32)
+        .collect();
+    Ok(FixedParts {
+        forcing_gain,
+        output_gain,
+        gates,
+        head,
+        dec1,
+        dec2,
+    })
+}
+
+/// The raw integers of a validated fixed-point file.
+pub(super) fn raw(
+    precision: Precision,
+    dims: Dims,
+    vectors: [&[f32]; 6],
+    w: &FixedWeights<'_>,
+) -> FixedSpec {
+    let q = |m: &crate::fixed::kernel::QMatrix<'_>| -> Vec<i32> {
+        (0..m.len()).filter_map(|i| m.get(i)).collect()
+    };
+    let [forcing_offset, latent_offset, latent_scale, output_offset, z_init, _] = vectors;
+    FixedSpec {
+        precision,
+        dims,
+        forcing_offset: forcing_offset.to_vec(),
+        forcing_gain: w.forcing_gain.to_vec(),
+        latent_offset: latent_offset.to_vec(),
+        latent_scale: latent_scale.to_vec(),
+        output_offset: output_offset.to_vec(),
+        output_gain: w.output_gain.to_vec(),
+        z_init: z_init.to_vec(),
+        w_ih: q(&w.w_ih),
+        w_hh: q(&w.w_hh),
+        e_gate: w.e_gate.to_vec(),
+        b: w.b.to_vec(),
+        w_head: q(&w.w_head),
+        e_head: w.e_head.to_vec(),
+        b_head: w.b_head.to_vec(),
+        w_dec1: q(&w.w_dec1),
+        e_dec1: w.e_dec1.to_vec(),
+        b_dec1: w.b_dec1.to_vec(),
+        w_dec2: q(&w.w_dec2),
+        e_dec2: w.e_dec2.to_vec(),
+        b_dec2: w.b_dec2.to_vec(),
+    }
+}
+
+/// The weights a fixed-point file computes with, unfolded back into the spec's units
+/// (docs/rom-math.md): what [`crate::decode`] returns for such a file.
+pub(super) fn unfold(raw: &FixedSpec, forcing_scale: &[f32]) -> [Vec<f32>; 9] {
+    let [f, l, h, d, o] = raw.dims.usizes().map(|(_, v)| v);
+    let g = |v: &[f32], i: usize| v.get(i).map_or(0.0, |&x| f64::from(x));
+    let qi = |v: &[i32], i: usize| v.get(i).map_or(0.0, |&x| f64::from(x));
+    let p2 = |e: &[i8], r: usize| 2f64.powi(e.get(r).map_or(0, |&x| i32::from(x)));
+    let (mut w_ih, mut w_hh, mut b) = (Vec::new(), Vec::new(), Vec::new());
+    for r in 0..4 * h {
+        let step = p2(&raw.e_gate, r);
+        let mut bias = qi(&raw.b, r) * step / 32768.0;
+        for j in 0..f {
+            // R = 2¹⁵ / (forcing_scale · gain): the folded column is w · R.
+            let range = 32768.0 / (g(forcing_scale, j) * g(&raw.forcing_gain, j));
+            w_ih.push((qi(&raw.w_ih, r * (f + l) + j) * step / range) as f32);
+        }
+        for j in 0..l {
+            let wf = qi(&raw.w_ih, r * (f + l) + f + j) * step;
+            bias += wf * g(&raw.latent_offset, j);
+            w_ih.push((wf * g(&raw.latent_scale, j)) as f32);
+        }
+        w_hh.extend((0..h).map(|k| (qi(&raw.w_hh, r * h + k) * step) as f32));
+        b.push(bias as f32);
+    }
+    let (mut w_head, mut b_head) = (Vec::new(), Vec::new());
+    for r in 0..l {
+        let (step, ls) = (p2(&raw.e_head, r), g(&raw.latent_scale, r));
+        w_head.extend((0..h).map(|k| (qi(&raw.w_head, r * h + k) * step / ls) as f32));
+        let bias = qi(&raw.b_head, r) * step / 32768.0;
+        b_head.push(((bias - g(&raw.latent_offset, r)) / ls) as f32);
+    }
+    let dense = |w: &[i32], e: &[i8], bq: &[i32], rows: usize, cols: usize| {
+        let mut wv = Vec::with_capacity(rows * cols);
+        let mut bv = Vec::with_capacity(rows);
+        for r in 0..rows {
+            let step = p2(e, r);
+            wv.extend((0..cols).map(|k| (qi(w, r * cols + k) * step) as f32));
+            bv.push((qi(bq, r) * step / 32768.0) as f32);
+        }
+        (wv, bv)
+    };
+    let (w_dec1, b_dec1) = dense(&raw.w_dec1, &raw.e_dec1, &raw.b_dec1, d, l);
+    let (w_dec2, b_dec2) = dense(&raw.w_dec2, &raw.e_dec2, &raw.b_dec2, o, d);
+    [
+        w_ih, w_hh, b, w_head, b_head, w_dec1, b_dec1, w_dec2, b_dec2,
+    ]
+}
