@@ -4,8 +4,8 @@
 //! ```text
 //! cargo run --release -p rom-infer --features std --example make_model -- OUT_DIR [SEED] [STEPS]
 //! ```
-//! writes `OUT_DIR/study_f32.postcard`, `study_int8.postcard`, `forcing.bin` (LE f32
-//! `[step][fx, fy, mx, my]`) and `expected_f32.txt`, `expected_int8.txt` (one `S<k>` line per
+//! writes `OUT_DIR/study_{f32,int8,fixed16,fixed8}.postcard`, `forcing.bin` (LE f32
+//! `[step][fx, fy, mx, my]`) and `expected_{f32,int8,fixed16,fixed8}.txt` (one `S<k>` line per
 //! step: 62 output and 4 latent f32 bit patterns in hex).
 
 use std::fmt::Write as _;
@@ -42,7 +42,13 @@ fn run() -> Result<(), String> {
             .flat_map(|v| v.to_le_bytes())
             .collect::<Vec<u8>>(),
     )?;
-    for (precision, tag) in [(Precision::F32, "f32"), (Precision::Int8, "int8")] {
+    let precisions = [
+        (Precision::F32, "f32"),
+        (Precision::Int8, "int8"),
+        (Precision::Fixed16, "fixed16"),
+        (Precision::Fixed8, "fixed8"),
+    ];
+    for (precision, tag) in precisions {
         let file = encode(&spec, precision).map_err(|e| e.to_string())?;
         write(&format!("study_{tag}.postcard"), &file)?;
         let model = StudyModel::from_bytes(&file).map_err(|e| e.to_string())?;

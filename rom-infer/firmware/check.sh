@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
-# Builds the firmware for the f32 and the int8 study model, runs both under QEMU (mps2-an386,
-# Cortex-M4F) and checks that every output bit equals host rom-infer's for the same model and
-# forcing; prints the footprint and speed figures quoted in rom-infer/README.md. Also checks that
-# the Python writer in rom-infer/FORMAT.md reproduces rom-infer's files (when python3 exists).
+# Builds the firmware for the f32, int8, fixed16 and fixed8 study models, runs each under QEMU
+# (mps2-an386, Cortex-M4F) and the f32 and fixed-point ones also on a Cortex-M0 (QEMU microbit,
+# nRF51, no FPU), and checks that every output bit equals host rom-infer's for the same model and
+# forcing; fails if the Cortex-M4F step code of the fixed16 build has no SMLAD; prints the
+# footprint and speed figures quoted in rom-infer/README.md. Also checks that the Python writer in
+# rom-infer/FORMAT.md reproduces rom-infer's files (when python3 exists).
 #
 # Usage: rom-infer/firmware/check.sh   (from anywhere; non-interactive, installs what it needs)
-# Exit status: 0 when both precisions match bit for bit, non-zero otherwise.
+# Exit status: 0 when every run matches bit for bit and SMLAD is there, non-zero otherwise.
 set -euo pipefail
 FW="$(cd "$(dirname "$0")" && pwd)"
 ROOT="$(cd "$FW/../.." && pwd)"
@@ -14,10 +16,11 @@ OUT="$FW/target/check"
 
 step() { printf '\n==> %s\n' "$*"; }
 
-step "toolchain: thumbv7em-none-eabihf target, llvm-tools (llvm-size, for the footprint only)"
-rustup target add thumbv7em-none-eabihf
+step "toolchain: Cortex-M4F and Cortex-M0 targets, llvm-tools (llvm-size, llvm-objdump)"
+rustup target add thumbv7em-none-eabihf thumbv6m-none-eabi
 rustup component add llvm-tools >/dev/null 2>&1 || true
 LLVM_SIZE="$(find "$(rustc --print sysroot)" -name llvm-size -type f | head -n 1)"
+LLVM_OBJDUMP="$(find "$(rustc --print sysroot)" -name llvm-objdump -type f | head -n 1)"
 
 if ! command -v qemu-system-arm >/dev/null 2>&1; then
     step "installing qemu-system-arm"
@@ -27,7 +30,7 @@ if ! command -v qemu-system-arm >/dev/null 2>&1; then
     $SUDO apt-get install -y -qq qemu-system-arm >/dev/null
 fi
 
-step "host: seeded random study model (f32 + int8), forcing, expected outputs"
+step "host: seeded random study model (f32, int8, fixed16, fixed8), forcing, expected outputs"
 # Dev profile: reuses the test build of the workspace, and doubles as a check that the host
 # outputs do not depend on the optimisation level.
 (cd "$ROOT" && cargo run --quiet -p rom-infer --features std --example make_model -- "$MODELS")
@@ -40,7 +43,8 @@ failed=0
 step "FORMAT.md: its Python writer reproduces both files byte for byte"
 if command -v python3 >/dev/null 2>&1; then
     if python3 "$FW/tools/format_check.py" "$FW/../FORMAT.md" \
-        "$MODELS/study_f32.postcard" "$MODELS/study_int8.postcard"; then
+        "$MODELS/study_f32.postcard" "$MODELS/study_int8.postcard" \
+        "$MODELS/study_fixed16.postcard" "$MODELS/study_fixed8.postcard"; then
         passed=$((passed + 1))
     else
         failed=$((failed + 1))
@@ -49,42 +53,89 @@ if command -v python3 >/dev/null 2>&1; then
 else
     echo "python3 not installed: FORMAT.md writer check skipped"
 fi
-for precision in f32 int8; do
-    features=()
-    [ "$precision" = int8 ] && features=(--features int8)
-    step "firmware ($precision): build"
-    (cd "$FW" && cargo build --quiet --locked --release --target-dir "$FW/target" "${features[@]}")
-    elf="$OUT/firmware_$precision.elf"
-    cp "$FW/target/thumbv7em-none-eabihf/release/rom-infer-firmware" "$elf"
+# run TARGET MACHINE PRECISION: build, run under QEMU, compare with the host's bits.
+run() {
+    local target=$1 machine=$2 precision=$3 features=() qemu_cpu=()
+    [ "$precision" != f32 ] && features=(--features "$precision")
+    [ "$machine" = mps2-an386 ] && qemu_cpu=(-cpu cortex-m4)
+    local tag="$precision on $machine"
+    step "firmware ($tag): build"
+    (cd "$FW" && cargo build --quiet --locked --release --target-dir "$FW/target" \
+        --target "$target" "${features[@]}")
+    elf="$OUT/firmware_${machine}_$precision.elf"
+    cp "$FW/target/$target/release/rom-infer-firmware" "$elf"
 
-    step "firmware ($precision): run under QEMU (-icount shift=0)"
-    timeout 120 qemu-system-arm -machine mps2-an386 -cpu cortex-m4 -nographic \
-        -semihosting-config enable=on,target=native -icount shift=0 -kernel "$elf" \
-        >"$OUT/qemu_$precision.txt"
-    grep -v '^S[0-9]' "$OUT/qemu_$precision.txt" || true
-    want_precision=$([ "$precision" = int8 ] && echo Int8 || echo F32)
-    if ! grep -q "^MODEL $want_precision " "$OUT/qemu_$precision.txt"; then
-        echo "FAIL ($precision): the image does not run the $want_precision model"
+    step "firmware ($tag): run under QEMU (-icount shift=0)"
+    local log="$OUT/qemu_${machine}_$precision.txt"
+    timeout 600 qemu-system-arm -machine "$machine" "${qemu_cpu[@]}" -nographic \
+        -semihosting-config enable=on,target=native -icount shift=0 -kernel "$elf" >"$log" || true
+    grep -v '^S[0-9]' "$log" || true
+    local want_precision
+    case "$precision" in
+        f32) want_precision=F32 ;; int8) want_precision=Int8 ;;
+        fixed16) want_precision=Fixed16 ;; fixed8) want_precision=Fixed8 ;;
+    esac
+    if ! grep -q "^MODEL $want_precision " "$log"; then
+        echo "FAIL ($tag): the image does not run the $want_precision model"
         status=1
         failed=$((failed + 1))
-        continue
+        return
     fi
-    grep '^S[0-9]' "$OUT/qemu_$precision.txt" >"$OUT/steps_$precision.txt" || true
+    grep '^S[0-9]' "$log" >"$OUT/steps_${machine}_$precision.txt" || true
+    local steps
     steps=$(wc -l <"$MODELS/expected_$precision.txt")
-    if cmp -s "$OUT/steps_$precision.txt" "$MODELS/expected_$precision.txt"; then
-        echo "OK ($precision): $steps steps × (62 outputs + 4 latents) bit-identical to host rom-infer"
+    if cmp -s "$OUT/steps_${machine}_$precision.txt" "$MODELS/expected_$precision.txt"; then
+        echo "OK ($tag): $steps steps × (62 outputs + 4 latents) bit-identical to host rom-infer"
         passed=$((passed + 1))
     else
-        echo "FAIL ($precision): QEMU output differs from host rom-infer:"
-        diff "$OUT/steps_$precision.txt" "$MODELS/expected_$precision.txt" | head -n 6 | cut -c1-160
+        echo "FAIL ($tag): QEMU output differs from host rom-infer:"
+        diff "$OUT/steps_${machine}_$precision.txt" "$MODELS/expected_$precision.txt" | head -n 6 | cut -c1-160
         status=1
         failed=$((failed + 1))
     fi
     if [ -n "$LLVM_SIZE" ]; then
-        echo "footprint ($precision), bytes:"
+        echo "footprint ($tag), bytes:"
         "$LLVM_SIZE" -A "$elf" | awk '$1 ~ /^\.(vector_table|text|rodata|data|bss|uninit)$/ {print "  " $1, $2}'
     else
-        echo "footprint ($precision): llvm-size not available (rustup component llvm-tools)"
+        echo "footprint ($tag): llvm-size not available (rustup component llvm-tools)"
+    fi
+}
+
+for precision in f32 int8 fixed16 fixed8; do
+    run thumbv7em-none-eabihf mps2-an386 "$precision"
+done
+
+step "Cortex-M4F fixed16: the step's code uses SMLAD (two 16-bit multiply-accumulates)"
+# The step is `rom_step` → `Model::step`, whose fixed-point matrix products are the kernel
+# functions of `rom_infer::fixed::kernel`; count SMLAD over those symbols.
+if [ -z "$LLVM_OBJDUMP" ]; then
+    echo "FAIL: llvm-objdump not available (rustup component llvm-tools)"
+    status=1
+    failed=$((failed + 1))
+else
+    n_smlad=$("$LLVM_OBJDUMP" -d --no-show-raw-insn "$OUT/firmware_mps2-an386_fixed16.elf" | awk '
+        /^[0-9a-f]+ <.*>:$/ { inside = ($0 ~ /rom_step|5model.*4step|5fixed6kernel/) }
+        inside && $2 == "smlad" { n++ }
+        END { print n + 0 }')
+    if [ "$n_smlad" -gt 0 ]; then
+        echo "OK: $n_smlad SMLAD instructions in the step's code"
+        passed=$((passed + 1))
+    else
+        echo "FAIL: no SMLAD in the step's code (the compiler no longer pairs the 16-bit MACs)"
+        status=1
+        failed=$((failed + 1))
+    fi
+fi
+
+for precision in f32 fixed16 fixed8; do
+    run thumbv6m-none-eabi microbit "$precision"
+done
+m0_per_step() { sed -n 's/.* \([0-9]*\) instructions\/step.*/\1/p' "$OUT/qemu_microbit_$1.txt"; }
+f32_m0=$(m0_per_step f32)
+for precision in fixed16 fixed8; do
+    q_m0=$(m0_per_step "$precision")
+    if [ -n "$f32_m0" ] && [ -n "$q_m0" ] && [ "$q_m0" -gt 0 ]; then
+        echo "Cortex-M0: f32 (soft float) $f32_m0, $precision $q_m0 instructions/step: $((f32_m0 / q_m0))× fewer"
     fi
 done
 

@@ -256,6 +256,9 @@ fn fixed<'a>(
             found: file.lstm.w_hh.row_scales.data.len(),
         });
     }
+    let e_dec2 = exps("w_dec2", file.dec2.w.row_scales, o, i8::MIN, i8::MAX)?;
+    #[cfg(not(any(test, feature = "std")))]
+    let _ = e_dec2;
     let w = FixedWeights {
         forcing_gain: scale("forcing_gain", ext.forcing_gain, f)?,
         output_gain: scale("output_gain", ext.output_gain, o)?,
@@ -270,7 +273,8 @@ fn fixed<'a>(
         e_dec1: exps("w_dec1", file.dec1.w.row_scales, d, -31, -1)?,
         b_dec1: i32s("b_dec1", file.dec1.b.data, d)?,
         w_dec2: matrix("w_dec2", &file.dec2.w, o, d)?,
-        e_dec2: exps("w_dec2", file.dec2.w.row_scales, o, i8::MIN, i8::MAX)?,
+        #[cfg(any(test, feature = "std"))]
+        e_dec2,
         b_dec2: i32s("b_dec2", file.dec2.b.data, o)?,
     };
     check_bound("gates", &[(&w.w_ih, f + l), (&w.w_hh, h)], w.b)?;
@@ -291,8 +295,8 @@ pub(crate) fn check_bound(
         let mut sum = u64::from(bias.unsigned_abs());
         for (m, cols) in parts {
             let mut l1 = 0u64;
-            for k in 0..*cols {
-                l1 += u64::from(m.get(row * cols + k).unwrap_or(0).unsigned_abs());
+            for k in (row * cols..(row + 1) * cols).take_while(|&k| k < m.len()) {
+                l1 += u64::from(m.get(k).unwrap_or(0).unsigned_abs());
             }
             sum += l1 << 15;
         }

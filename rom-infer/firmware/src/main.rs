@@ -1,4 +1,6 @@
-//! Runs the ssi-rom ROM on a Cortex-M4F (QEMU `mps2-an386`) and reports over semihosting:
+//! Runs the ssi-rom ROM on a Cortex-M4F (QEMU `mps2-an386`, target `thumbv7em-none-eabihf`) or
+//! a Cortex-M0 (QEMU `microbit`, nRF51, target `thumbv6m-none-eabi`, no FPU: f32 in software)
+//! and reports over semihosting:
 //!
 //! - `S<k> <62 output bits> | <4 latent bits>`: every step of a fixed forcing sequence, as hex
 //!   f32 bit patterns, for a bit-for-bit comparison with host rom-infer (`check.sh`);
@@ -6,7 +8,9 @@
 //! - `STACK`/`SIZE`: stack high-water marks (whole program, and `step` alone) and type sizes.
 //!
 //! The model and the forcing are embedded with `include_bytes!` from `models/`, which
-//! `examples/make_model.rs` of rom-infer writes (feature `int8` picks the int8 model).
+//! `examples/make_model.rs` of rom-infer writes (features `int8`, `fixed16`, `fixed8` pick
+//! those models, f32 otherwise). The step is the `#[no_mangle]` function `rom_step`, so
+//! `check.sh` can find its code in the disassembly.
 #![no_std]
 #![no_main]
 
@@ -18,10 +22,14 @@ use cortex_m_semihosting::{debug, hio};
 use rom_infer::{Aligned, StudyModel, StudyState};
 
 // `Aligned`: the model is used in place, and its f32 arrays need 4-byte alignment.
-#[cfg(not(feature = "int8"))]
+#[cfg(not(any(feature = "int8", feature = "fixed16", feature = "fixed8")))]
 static MODEL: &Aligned<[u8]> = &Aligned(*include_bytes!("../models/study_f32.postcard"));
 #[cfg(feature = "int8")]
 static MODEL: &Aligned<[u8]> = &Aligned(*include_bytes!("../models/study_int8.postcard"));
+#[cfg(feature = "fixed16")]
+static MODEL: &Aligned<[u8]> = &Aligned(*include_bytes!("../models/study_fixed16.postcard"));
+#[cfg(feature = "fixed8")]
+static MODEL: &Aligned<[u8]> = &Aligned(*include_bytes!("../models/study_fixed8.postcard"));
 /// Forcing, `[step][fx, fy, mx, my]` as little-endian f32 (N, N, N·m, N·m).
 static FORCING: &[u8] = include_bytes!("../models/forcing.bin");
 
@@ -57,13 +65,25 @@ fn fail(out: &mut hio::HostStream, what: fmt::Arguments<'_>) -> ! {
     }
 }
 
+/// One ROM step, kept out of line so that its code is one symbol in the disassembly.
+#[no_mangle]
+#[inline(never)]
+pub fn rom_step<'s>(
+    model: &StudyModel<'_>,
+    state: &'s mut StudyState,
+    forcing: &[f32; 4],
+) -> &'s [f32; 62] {
+    model.step(state, forcing)
+}
+
 /// Exactly `2 · n` instructions (`subs` + `bne` per iteration), to calibrate SysTick ticks
 /// against instructions.
 #[inline(never)]
 fn spin(n: u32) {
-    // SAFETY: a register-only countdown loop; touches no memory and no stack.
+    // SAFETY: a register-only countdown loop; touches no memory and no stack. r0, a low
+    // register, so the Thumb-1 `subs` encoding of the Cortex-M0 exists too.
     unsafe {
-        core::arch::asm!("1:", "subs {0}, {0}, #1", "bne 1b", inout(reg) n => _, options(nomem, nostack));
+        core::arch::asm!("1:", "subs r0, r0, #1", "bne 1b", inout("r0") n => _, options(nomem, nostack));
     }
 }
 
@@ -152,7 +172,7 @@ fn main() -> ! {
     // 1. Every step of the forcing sequence, as bits.
     let mut state: StudyState = model.new_state();
     for (k, chunk) in FORCING.chunks_exact(16).enumerate() {
-        let x = model.step(&mut state, &forcing_at(chunk));
+        let x = rom_step(&model, &mut state, &forcing_at(chunk));
         let mut line = Line {
             buf: [0; 720],
             len: 0,
@@ -172,6 +192,8 @@ fn main() -> ! {
     // 2. Instructions per step. Under `-icount shift=0` QEMU's virtual clock advances 1 ns per
     // instruction and SysTick (core clock) counts virtual time, so ticks are proportional to
     // instructions; the factor is calibrated with a loop of exactly 2 000 000 instructions.
+    // Each step is timed on its own (the 24-bit counter would wrap over 200 soft-float steps
+    // on the Cortex-M0) and the ticks summed.
     let syst = &mut core.SYST;
     syst.set_clock_source(SystClkSource::Core);
     syst.set_reload(0x00ff_ffff);
@@ -181,14 +203,17 @@ fn main() -> ! {
     let empty = ticks(syst, || {});
     model.reset(&mut state);
     let steps = FORCING.len() / 16;
-    let run = ticks(syst, || {
-        for chunk in FORCING.chunks_exact(16) {
-            model.step(&mut state, &forcing_at(chunk));
-        }
-    });
-    let per_step = u64::from(run.saturating_sub(empty)) * 2_000_000
-        / u64::from(calib.max(1))
-        / steps.max(1) as u64;
+    let mut run = 0u64;
+    for chunk in FORCING.chunks_exact(16) {
+        let forcing = forcing_at(chunk);
+        run += u64::from(
+            ticks(syst, || {
+                rom_step(&model, &mut state, &forcing);
+            })
+            .saturating_sub(empty),
+        );
+    }
+    let per_step = run * 2_000_000 / u64::from(calib.max(1)) / steps.max(1) as u64;
     let _ = writeln!(
         out,
         "INSN calibration {calib} ticks per 2000000 instructions, empty {empty} ticks, \
@@ -198,7 +223,7 @@ fn main() -> ! {
 
     // 3. RAM: stack of one step, whole-program high-water mark, type sizes.
     let step_stack = stack_used_by(|| {
-        let x = model.step(&mut state, &[1.0e6, -2.0e6, 3.0e7, -4.0e7]);
+        let x = rom_step(&model, &mut state, &[1.0e6, -2.0e6, 3.0e7, -4.0e7]);
         core::hint::black_box(x);
     });
     let (lo, hi) = stack_bounds();

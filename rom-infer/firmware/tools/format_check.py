@@ -1,9 +1,11 @@
 """Checks rom-infer/FORMAT.md against rom-infer: reads the f32 model file written by
 `examples/make_model.rs` with an independent reader that follows FORMAT.md's field table, then
 runs the Python writer printed in FORMAT.md on the decoded contents and requires it to reproduce
-both the f32 and the int8 file byte for byte.
+both the f32 and the int8 file byte for byte. Fixed-point files given after them are read with
+the same reader following FORMAT.md's fixed-point section, and their row exponents and
+accumulator bound are checked.
 
-Usage: python3 format_check.py FORMAT.md study_f32.postcard study_int8.postcard
+Usage: python3 format_check.py FORMAT.md study_f32.postcard study_int8.postcard [FIXED...]
 """
 import re
 import struct
@@ -56,8 +58,8 @@ def read(path):
         return list(struct.unpack("<%df" % (len(d) // 4), d))
 
     version, precision = varint(), varint()
-    if (version, precision) != (1, 0):
-        sys.exit("%s: expected version 1, f32" % path)
+    if version != 2 or precision not in (0, 2, 3):
+        sys.exit("%s: expected version 2, precision f32 or fixed point" % path)
     dims = [varint() for _ in range(5)]
     if [varint(), varint()] != [1, 0]:
         sys.exit("%s: activations are not tanh, identity" % path)
@@ -72,16 +74,46 @@ def read(path):
         m[v] = floats(blob())
     f, l, h, d, _ = dims
 
-    def matrix(cols):
-        values = floats(blob())
-        if blob():
-            sys.exit("%s: f32 matrix with row scales" % path)
-        return [values[i:i + cols] for i in range(0, len(values), cols)]
+    def ints(d, width):
+        fmt = {1: "b", 2: "h", 4: "i"}[width]
+        return list(struct.unpack("<%d%s" % (len(d) // width, fmt), d))
 
-    m["w_ih"], m["w_hh"], m["b"] = matrix(f + l), matrix(h), floats(blob())
-    m["w_head"], m["b_head"] = matrix(h), floats(blob())
-    m["w_dec1"], m["b_dec1"] = matrix(l), floats(blob())
-    m["w_dec2"], m["b_dec2"] = matrix(d), floats(blob())
+    def matrix(cols):
+        raw, scales = blob(), blob()
+        if precision == 0:
+            values = floats(raw)
+            if scales:
+                sys.exit("%s: f32 matrix with row scales" % path)
+            exps = []
+        else:
+            values = ints(raw, 1 if precision == 3 else 2)
+            exps = ints(scales, 1)
+        return [values[i:i + cols] for i in range(0, len(values), cols)], exps
+
+    bias = (lambda d: floats(d)) if precision == 0 else (lambda d: ints(d, 4))
+    (m["w_ih"], m["e_gate"]), (m["w_hh"], e_hh), m["b"] = matrix(f + l), matrix(h), bias(blob())
+    (m["w_head"], m["e_head"]), m["b_head"] = matrix(h), bias(blob())
+    (m["w_dec1"], m["e_dec1"]), m["b_dec1"] = matrix(l), bias(blob())
+    (m["w_dec2"], m["e_dec2"]), m["b_dec2"] = matrix(d), bias(blob())
+    m["forcing_gain"], m["output_gain"] = floats(blob()), floats(blob())
+    if precision != 0:
+        if e_hh:
+            sys.exit("%s: w_hh has row exponents (the gate rows share w_ih's)" % path)
+        ranges = {"e_gate": (-31, -1), "e_head": (-31, 0), "e_dec1": (-31, -1)}
+        for key, (lo, hi) in ranges.items():
+            if not all(lo <= e <= hi for e in m[key]):
+                sys.exit("%s: %s outside %d..%d" % (path, key, lo, hi))
+        layers = [("gates", [r + q for r, q in zip(m["w_ih"], m["w_hh"])], m["b"]),
+                  ("w_head", m["w_head"], m["b_head"]), ("w_dec1", m["w_dec1"], m["b_dec1"]),
+                  ("w_dec2", m["w_dec2"], m["b_dec2"])]
+        for name, rows, biases in layers:
+            worst = max(sum(abs(q) for q in row) * 32768 + abs(bq) for row, bq in zip(rows, biases))
+            if worst > 2**31 - 1:
+                sys.exit("%s: %s can overflow its accumulator (%d)" % (path, name, worst))
+        if len(m["forcing_gain"]) != f or len(m["output_gain"]) != dims[4]:
+            sys.exit("%s: gains of the wrong length" % path)
+    elif m["forcing_gain"] or m["output_gain"]:
+        sys.exit("%s: f32 file with fixed-point gains" % path)
     if pos != len(b) - 4:
         sys.exit("%s: %d bytes between the last blob and the CRC" % (path, len(b) - 4 - pos))
     return b, m
@@ -89,6 +121,11 @@ def read(path):
 
 def main():
     format_md, f32_path, int8_path = sys.argv[1:4]
+    for path in sys.argv[4:]:
+        _, fixed = read(path)
+        worst = max(max(abs(q) for q in row) for row in fixed["w_hh"])
+        print("%s: fixed-point layout as FORMAT.md says, every row within the accumulator "
+              "bound (largest |q| in w_hh: %d)" % (path.split("/")[-1], worst))
     w = writer_from(format_md)
     f32_bytes, model = read(f32_path)
     ok = True

@@ -6,9 +6,15 @@
 //! partial sum can leave the i32 range (`Σ_k |q[r][k]| · 2¹⁵ + |b[r]| ≤ 2³¹ − 1`, FORMAT.md),
 //! so it never wraps and is the exact integer dot product, in any order, on any target.
 //!
-//! Written for the Cortex-M4's DSP extension: the columns go in pairs, `acc + w₀·x₀ + w₁·x₁`
-//! over adjacent i16 loads, which LLVM turns into one `SMLAD` (two multiply-accumulates) per
-//! pair for i16 weights; `firmware/check.sh` fails if the step's code has no `SMLAD`.
+//! Written for the Cortex-M4's DSP extension: a plain multiply-accumulate loop over i16
+//! weights and inputs, which LLVM's ARM backend turns into `SMLAD` (two multiply-accumulates,
+//! one 32-bit load of each operand pair) when the loop keeps a run-time trip count. With the
+//! const-generic sizes inlined it would unroll the loop completely and emit one `SMLABB` per
+//! weight instead (measured), so the kernels are `#[inline(never)]` and take the sizes at run
+//! time (inlining the short products of the forcing and latent columns instead, fully unrolled,
+//! measured 98 000 instead of 67 000 instructions per step). `firmware/check.sh` fails if the
+//! step's code has no `SMLAD`. i8 weights get `LDRSB` + `SMLABB`, one instruction per
+//! multiply-accumulate more.
 
 /// A row-major `[out][in]` integer weight matrix borrowed from a model file. The row exponents
 /// (`w[r][k] = q[r][k] · 2^e[r]`) are kept beside it by the caller; the column count is passed
@@ -27,8 +33,8 @@ impl QMatrix<'_> {
     #[inline(always)]
     pub fn mul_acc(&self, acc: &mut [i32], cols: usize, col0: usize, x: &[i16]) {
         match *self {
-            QMatrix::I16(q) => rows(acc, q, cols, col0, x, |v: &i16| i32::from(*v)),
-            QMatrix::I8(q) => rows(acc, q, cols, col0, x, |v: &i8| i32::from(*v)),
+            QMatrix::I16(q) => rows_i16(acc, q, cols, col0, x),
+            QMatrix::I8(q) => rows_i8(acc, q, cols, col0, x),
         }
     }
 
@@ -47,6 +53,16 @@ impl QMatrix<'_> {
             QMatrix::I8(q) => q.len(),
         }
     }
+}
+
+#[inline(never)]
+fn rows_i16(acc: &mut [i32], q: &[i16], cols: usize, col0: usize, x: &[i16]) {
+    rows(acc, q, cols, col0, x, |v: &i16| i32::from(*v));
+}
+
+#[inline(never)]
+fn rows_i8(acc: &mut [i32], q: &[i8], cols: usize, col0: usize, x: &[i16]) {
+    rows(acc, q, cols, col0, x, |v: &i8| i32::from(*v));
 }
 
 #[inline(always)]

@@ -63,7 +63,8 @@ pub(crate) struct FixedWeights<'a> {
     pub b_dec1: &'a [i32],
     /// Decoder output layer.
     pub w_dec2: QMatrix<'a>,
-    /// Exponent of each `dec2` row (enters `output_gain`).
+    /// Exponent of each `dec2` row (enters `output_gain`; the step does not need it).
+    #[cfg(any(test, feature = "std"))]
     pub e_dec2: &'a [i8],
     /// `dec2` biases.
     pub b_dec2: &'a [i32],
