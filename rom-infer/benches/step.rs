@@ -1,4 +1,4 @@
-//! Host time per ROM step for the study architecture, f32 and int8 weights.
+//! Host time per ROM step for the study architecture, every precision.
 //!
 //! `cargo bench -p rom-infer --features std --bench step -- --measurement-time 3`
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -8,7 +8,12 @@ use std::hint::black_box;
 fn bench_step(c: &mut Criterion) {
     let spec = ModelSpec::random(2026, Dims::STUDY);
     let forcing = random_forcing(7, &spec, 1000);
-    for (precision, name) in [(Precision::F32, "step_f32"), (Precision::Int8, "step_int8")] {
+    for (precision, name) in [
+        (Precision::F32, "step_f32"),
+        (Precision::Int8, "step_int8"),
+        (Precision::Fixed16, "step_fixed16"),
+        (Precision::Fixed8, "step_fixed8"),
+    ] {
         let file = encode(&spec, precision).expect("random specs are valid");
         let model = StudyModel::from_bytes(&file).expect("encode output loads");
         let mut state = model.new_state();

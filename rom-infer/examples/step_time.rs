@@ -14,7 +14,12 @@ use rom_infer::{encode, random_forcing, Dims, ModelSpec, Precision, StudyModel};
 fn main() -> Result<(), rom_infer::Error> {
     let spec = ModelSpec::random(2026, Dims::STUDY);
     let forcing = random_forcing(7, &spec, 100);
-    for precision in [Precision::F32, Precision::Int8] {
+    for precision in [
+        Precision::F32,
+        Precision::Int8,
+        Precision::Fixed16,
+        Precision::Fixed8,
+    ] {
         let file = encode(&spec, precision)?;
         let model = StudyModel::from_bytes(&file)?;
         let mut state = model.new_state();

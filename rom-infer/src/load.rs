@@ -359,17 +359,19 @@ mod tests {
         bytes
     }
 
-    /// Serialises a hand-built body (with alignment padding) and a correct CRC.
+    /// Serialises a hand-built body (with alignment padding, empty gains) and a correct CRC.
     fn write(file: &ModelFile<'_>) -> Vec<u8> {
-        crate::spec::writer::write_file(file, &crate::format::Extension::default()).unwrap()
+        crate::spec::writer::write_file(file, &Extension::default()).unwrap()
     }
 
-    /// Decodes `bytes`, lets `edit` change the body, and writes it back with a fresh CRC.
+    /// Decodes `bytes`, lets `edit` change the body, and writes it back (with the file's
+    /// version-2 gains) with a fresh CRC.
     fn edited<'a>(bytes: &'a [u8], edit: impl FnOnce(&mut ModelFile<'a>)) -> Vec<u8> {
         let body = &bytes[..bytes.len() - CRC_LEN];
-        let mut file: ModelFile<'a> = postcard::from_bytes(body).unwrap();
+        let (mut file, rest) = postcard::take_from_bytes::<ModelFile<'a>>(body).unwrap();
+        let ext: Extension<'a> = postcard::from_bytes(rest).unwrap();
         edit(&mut file);
-        write(&file)
+        crate::spec::writer::write_file(&file, &ext).unwrap()
     }
 
     #[test]
@@ -685,6 +687,120 @@ mod tests {
                 value: u32::MAX as usize
             }
         );
+    }
+
+    #[test]
+    fn a_fixed_point_row_at_the_accumulator_bound_loads_and_one_more_is_refused() {
+        // Gate row 0 of a fixed16 file edited to Σ|q| · 2¹⁵ + |b| = 65 535 · 32 768 + 32 767 =
+        // 2³¹ − 1 exactly: the largest accumulator any i16 input can produce still fits, so it
+        // loads; the bias one larger is refused, as is the weight one larger.
+        let f = small_file(Precision::Fixed16);
+        let ncols_hh = 3usize;
+        let mut ih: Vec<u8> = {
+            let body = &f[..f.len() - CRC_LEN];
+            let file: ModelFile<'_> = postcard::from_bytes(body).unwrap();
+            file.lstm.w_ih.values.data.to_vec()
+        };
+        let row0 = [32767i16, -32767, 1, 0];
+        for (k, v) in row0.iter().enumerate() {
+            ih[2 * k..2 * k + 2].copy_from_slice(&v.to_le_bytes());
+        }
+        let hh_zero = {
+            let body = &f[..f.len() - CRC_LEN];
+            let file: ModelFile<'_> = postcard::from_bytes(body).unwrap();
+            let mut v = file.lstm.w_hh.values.data.to_vec();
+            v[..2 * ncols_hh].fill(0);
+            v
+        };
+        let with_bias = |bias: i32, ih: &[u8]| {
+            let body = &f[..f.len() - CRC_LEN];
+            let file: ModelFile<'_> = postcard::from_bytes(body).unwrap();
+            let mut b = file.lstm.b.data.to_vec();
+            b[..4].copy_from_slice(&bias.to_le_bytes());
+            edited(&f, |m| {
+                m.lstm.w_ih.values.data = Vec::leak(ih.to_vec());
+                m.lstm.w_hh.values.data = Vec::leak(hh_zero.clone());
+                m.lstm.b.data = Vec::leak(b);
+            })
+        };
+        let at_bound = with_bias(-32767, &ih);
+        let model = Small::from_bytes(&at_bound).unwrap();
+        let mut state = model.new_state();
+        for k in 0..50 {
+            // Forcing far beyond the range: the scaled inputs sit at ±2¹⁵.
+            let s = if k % 2 == 0 { 1.0e12 } else { -1.0e12 };
+            let x = model.step(&mut state, &[s, -s]);
+            assert!(x.iter().all(|v| v.is_finite()));
+            assert!(state.latent().iter().all(|z| (-1.0..1.0).contains(z)));
+        }
+        assert_eq!(
+            Small::from_bytes(&with_bias(32768, &ih)).unwrap_err(),
+            Error::AccumulatorOverflow {
+                field: "gates",
+                row: 0
+            }
+        );
+        ih[4..6].copy_from_slice(&2i16.to_le_bytes());
+        assert_eq!(
+            Small::from_bytes(&with_bias(32767, &ih)).unwrap_err(),
+            Error::AccumulatorOverflow {
+                field: "gates",
+                row: 0
+            }
+        );
+    }
+
+    #[test]
+    fn a_version_1_file_loads_and_fixed_point_needs_version_2() {
+        // A version-1 file is a version-2 f32 file without the two trailing (empty) gain blobs.
+        let v2 = small_file(Precision::F32);
+        let body = &v2[..v2.len() - CRC_LEN];
+        let file: ModelFile<'_> = postcard::from_bytes(body).unwrap();
+        let v1 = write(&ModelFile { version: 1, ..file });
+        assert!(v1.len() < v2.len());
+        let (a, b) = (
+            Small::from_bytes(&v1).unwrap(),
+            Small::from_bytes(&v2).unwrap(),
+        );
+        let (mut sa, mut sb) = (a.new_state(), b.new_state());
+        for k in 0..20 {
+            let forcing = [k as f32 * 1.0e6, -3.0e7];
+            assert_eq!(a.step(&mut sa, &forcing), b.step(&mut sb, &forcing));
+        }
+        let q = small_file(Precision::Fixed16);
+        let body = &q[..q.len() - CRC_LEN];
+        let file: ModelFile<'_> = postcard::from_bytes(body).unwrap();
+        let old = write(&ModelFile { version: 1, ..file });
+        assert_eq!(
+            Small::from_bytes(&old).unwrap_err(),
+            Error::PrecisionNeedsVersion {
+                version: 1,
+                needs: 2
+            }
+        );
+    }
+
+    #[test]
+    fn fixed_point_exponents_and_gains_are_checked() {
+        let f = small_file(Precision::Fixed16);
+        let body = &f[..f.len() - CRC_LEN];
+        let file: ModelFile<'_> = postcard::from_bytes(body).unwrap();
+        let mut e = file.lstm.w_ih.row_scales.data.to_vec();
+        e[2] = 0; // gate rows need e ≤ −1 (a right shift into Q16)
+        let bad = edited(&f, |m| m.lstm.w_ih.row_scales.data = Vec::leak(e));
+        assert_eq!(
+            Small::from_bytes(&bad).unwrap_err(),
+            Error::OutOfRange {
+                field: "w_ih",
+                index: 2
+            }
+        );
+        let some = [1u8; 12];
+        let bad = edited(&f, |m| m.lstm.w_hh.row_scales.data = &some);
+        assert!(matches!(
+            Small::from_bytes(&bad).unwrap_err(),
+            Error::BadLength { field: "w_hh", .. }
+        ));
     }
 
     #[test]

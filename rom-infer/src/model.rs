@@ -93,12 +93,13 @@ impl<const LATENT: usize, const HIDDEN: usize, const OUTPUT: usize> State<LATENT
         &self.x
     }
 
-    /// LSTM hidden state `h`.
+    /// LSTM hidden state `h` (fixed-point models keep it as exact multiples of 2⁻¹⁵, their
+    /// Q15 integers).
     pub fn hidden(&self) -> &[f32; HIDDEN] {
         &self.h
     }
 
-    /// LSTM cell state `c`.
+    /// LSTM cell state `c` (fixed-point models: exact multiples of 2⁻¹⁵, |c| ≤ 256).
     pub fn cell(&self) -> &[f32; HIDDEN] {
         &self.c
     }
@@ -263,8 +264,10 @@ impl<
         &state.x
     }
 
-    /// The f32 engine (f32 and int8 files), docs/rom-math.md step by step.
-    #[inline(always)]
+    /// The f32 engine (f32 and int8 files), docs/rom-math.md step by step. Out of line, like
+    /// the integer engine, so that each gets its own stack frame (one shared frame would be
+    /// the larger of the two for both).
+    #[inline(never)]
     fn step_float(
         &self,
         w: &FloatWeights<'_>,

@@ -6,9 +6,12 @@
 //! - [`host`]: the second implementation every comparison is made against: a
 //!   [`rom_train::Rom`] (f64) built from a [`rom_infer::ModelSpec`], and runners that drive the
 //!   embedded engine ([`rom_infer::Model`], f32/int8) and the host model over the same forcing.
+//! - [`fixed_ref`]: a second implementation of rom-infer's fixed-point arithmetic (FORMAT.md),
+//!   integer for integer, for the bit-exact comparison.
 //! - [`check`]: the proptest configuration (fixed seed, case count from
 //!   `SSI_ROM_PROPTEST_CASES`), the shared strategies, and the error metrics and tolerances with
 //!   their derivations.
 
 pub mod check;
+pub mod fixed_ref;
 pub mod host;

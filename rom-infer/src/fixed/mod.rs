@@ -95,7 +95,7 @@ pub(crate) struct StateMut<'s, const LATENT: usize, const HIDDEN: usize, const O
 
 /// One step: `forcing` (physical) in, `state` advanced; `forcing_offset` and `output_offset`
 /// are the file's f32 vectors.
-#[inline(always)]
+#[inline(never)]
 pub(crate) fn step<
     const FORCING: usize,
     const LATENT: usize,

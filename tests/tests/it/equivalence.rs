@@ -43,8 +43,8 @@ fn engine_matches_host<
     let (weights, p) = decode(&file).map_err(|e| TestCaseError::fail(e.to_string()))?;
     prop_assert_eq!(p, precision);
     let expected = match precision {
-        Precision::F32 => spec.clone(),
         Precision::Int8 => spec.quantised(),
+        _ => spec.clone(),
     };
     prop_assert!(
         weights == expected,

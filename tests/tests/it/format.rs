@@ -71,8 +71,8 @@ fn export_round_trip<
         let (back, p) = decode(&file).map_err(|e| TestCaseError::fail(e.to_string()))?;
         prop_assert_eq!(p, precision);
         let expected = match precision {
-            Precision::F32 => spec.clone(),
             Precision::Int8 => spec.quantised(),
+            _ => spec.clone(),
         };
         prop_assert!(
             bits(&back) == bits(&expected),

@@ -1,9 +1,12 @@
 //! The cross-crate tests of ssi-rom, one integration binary (see `tests/README.md`).
 //!
 //! - `equivalence`: rom-infer (f32, int8) against the rom-train host model (f64).
+//! - `fixed`: rom-infer's fixed-point engine against a second integer implementation (bit for
+//!   bit) and against its f32 engine (within a derived decoder bound).
 //! - `format`: export round trips, corrupted files, arbitrary bytes.
 //! - `end_to_end`: dataset → training → export → prediction by both engines.
 
 mod end_to_end;
 mod equivalence;
+mod fixed;
 mod format;

@@ -1,0 +1,225 @@
+//! The fixed-point engine (rom-infer, Fixed16 and Fixed8 files).
+//!
+//! - Bit for bit against `fixed_ref`, a second implementation of FORMAT.md's integer
+//!   arithmetic (i64 sums checked against the i32 range): random models and forcing, and
+//!   adversarial ones (LSTM weights up to 20× their realistic range, forcing up to 50× its
+//!   range so the inputs sit at the i16 limits, narrow input ranges).
+//! - Against the f32 engine on the same spec: at every step and DOF, the decoder's difference
+//!   stays within a bound derived from the two latents, the row exponents and the table error
+//!   (no recursion in the decoder, so the bound is rigorous); the latents themselves agree within
+//!   a tolerance measured, not proven (the LSTM recursion has no a-priori bound).
+
+use proptest::prelude::*;
+use proptest::test_runner::TestCaseError;
+use rom_infer::{decode_fixed, encode, encode_with_forcing_range, Dims, Precision};
+use ssi_rom_tests::check::{self, Scenario};
+use ssi_rom_tests::fixed_ref::FixedReference;
+use ssi_rom_tests::host::run_engine;
+
+/// An engine run of `file` against the reference over `forcing`: every output and latent bit.
+fn bit_exact<
+    const FORCING: usize,
+    const LATENT: usize,
+    const HIDDEN: usize,
+    const DEC_HIDDEN: usize,
+    const OUTPUT: usize,
+>(
+    file: &[u8],
+    forcing: &[f32],
+) -> Result<(), TestCaseError> {
+    let run = run_engine::<FORCING, LATENT, HIDDEN, DEC_HIDDEN, OUTPUT>(file, forcing)
+        .map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let spec = decode_fixed(file).map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let mut reference = FixedReference::new(&spec);
+    for (k, fk) in forcing.chunks_exact(FORCING).enumerate() {
+        let (x, z) = reference.step(fk);
+        for (i, v) in x.iter().enumerate() {
+            let got = run.x[k * OUTPUT + i];
+            prop_assert_eq!(got, f64::from(*v), "step {} output {}", k, i);
+        }
+        for (j, v) in z.iter().enumerate() {
+            prop_assert_eq!(
+                run.z[k * LATENT + j],
+                f64::from(*v),
+                "step {} latent {}",
+                k,
+                j
+            );
+        }
+    }
+    prop_assert!(reference.max_acc <= i64::from(i32::MAX));
+    Ok(())
+}
+
+fn file_of(sc: &Scenario, dims: Dims, p: Precision, range: f32) -> Result<Vec<u8>, TestCaseError> {
+    let spec = sc.spec(dims);
+    let ranges = vec![range; dims.forcing as usize];
+    encode_with_forcing_range(&spec, p, &ranges).map_err(|e| TestCaseError::fail(e.to_string()))
+}
+
+const SMALL: Dims = Dims {
+    forcing: 3,
+    latent: 5,
+    hidden: 7,
+    dec_hidden: 9,
+    output: 11,
+};
+
+/// Adversarial scenarios: LSTM gains to 20 (saturated gates, large folded weights), forcing to
+/// 50× its range, input ranges from 0.25 (inputs saturate at ±2¹⁵) to 8.
+fn adversarial() -> impl Strategy<Value = (Scenario, f32)> {
+    (
+        any::<u64>(),
+        0.5f32..=20.0,
+        any::<u64>(),
+        0.1f32..=50.0,
+        16usize..=120,
+        0.25f32..=8.0,
+    )
+        .prop_map(
+            |(model_seed, lstm_gain, forcing_seed, forcing_gain, steps, range)| {
+                (
+                    Scenario {
+                        model_seed,
+                        lstm_gain,
+                        forcing_seed,
+                        forcing_gain,
+                        steps,
+                    },
+                    range,
+                )
+            },
+        )
+}
+
+proptest! {
+    #![proptest_config(check::config(16))]
+
+    #[test]
+    fn fixed16_study_equals_the_integer_reference(sc in check::scenario(200)) {
+        let spec = sc.spec(Dims::STUDY);
+        let file = encode(&spec, Precision::Fixed16).map_err(|e| TestCaseError::fail(e.to_string()))?;
+        bit_exact::<4, 4, 45, 62, 62>(&file, &sc.forcing(&spec))?;
+    }
+
+    #[test]
+    fn fixed8_study_equals_the_integer_reference(sc in check::scenario(200)) {
+        let spec = sc.spec(Dims::STUDY);
+        let file = encode(&spec, Precision::Fixed8).map_err(|e| TestCaseError::fail(e.to_string()))?;
+        bit_exact::<4, 4, 45, 62, 62>(&file, &sc.forcing(&spec))?;
+    }
+
+    #[test]
+    fn fixed_other_sizes_equal_the_integer_reference(sc in check::scenario(100), eight in any::<bool>()) {
+        let p = if eight { Precision::Fixed8 } else { Precision::Fixed16 };
+        let file = file_of(&sc, SMALL, p, 3.0)?;
+        bit_exact::<3, 5, 7, 9, 11>(&file, &sc.forcing(&sc.spec(SMALL)))?;
+        let one = Dims { forcing: 1, latent: 1, hidden: 1, dec_hidden: 1, output: 1 };
+        let file = file_of(&sc, one, p, 3.0)?;
+        bit_exact::<1, 1, 1, 1, 1>(&file, &sc.forcing(&sc.spec(one)))?;
+    }
+
+    #[test]
+    fn adversarial_weights_and_inputs_at_the_limits_stay_bit_exact((sc, range) in adversarial(), eight in any::<bool>()) {
+        let p = if eight { Precision::Fixed8 } else { Precision::Fixed16 };
+        let spec = sc.spec(Dims::STUDY);
+        let file = file_of(&sc, Dims::STUDY, p, range)?;
+        bit_exact::<4, 4, 45, 62, 62>(&file, &sc.forcing(&spec))?;
+    }
+
+    #[test]
+    fn fixed16_decoder_stays_within_its_derived_bound_of_f32(sc in check::scenario(300)) {
+        decoder_within_bound(&sc, Precision::Fixed16, Some(2e-2))?;
+    }
+
+    #[test]
+    fn fixed8_decoder_stays_within_its_derived_bound_of_f32(sc in check::scenario(300)) {
+        decoder_within_bound(&sc, Precision::Fixed8, None)?;
+    }
+}
+
+/// Unit roundoff of f32.
+const U: f64 = check::U32;
+
+/// Fixed point against f32 on the same spec and forcing. At step k, with `Δz` the difference of
+/// the two latents (each the exact value its decoder used), every output r obeys
+///
+/// |x_fix − x_f32| ≤ os_r · (Σ_k |w2_rk| · δd_k + D · 2^(e2_r − 1) + 2^(e2_r − 16)) + float_r
+///
+/// where `δd_k = Σ_j |w1_kj| |Δz_j| + Σ_j 2^(e1_k − 1) |z_j| + 2^(e1_k − 16) + 2⁻¹⁷ + t` bounds the
+/// decoder's hidden-layer difference (tanh is 1-Lipschitz): the latent difference, the weight and
+/// bias quantisation (half a step of `2^e` and of `2^(e − 15)`), the Q16 requantisation, and
+/// `t = 1.77 · 2⁻¹⁵ + 3e-7` the two tanh errors (table, f32 exponential); then `dec2`'s weight
+/// and bias quantisation with |d| ≤ 1. `float_r` covers the f32 engine's sums and both engines'
+/// final multiply-add: `(D + 6) · u · (os_r (Σ_k |w2_rk| + |b2_r|) + |oo_r|)`.
+///
+/// `latent_tol` (tanh units) bounds the latents' difference, measured, not proven: for fixed16
+/// the worst seen is 2.0e-3 (LSTM gain 1.58, step 65 of 196; 3e-4 at gain 1 over 5 000 steps,
+/// `examples/accuracy.rs`), and an arithmetic slip (gate order, a wrong fold) gives 0.1–1, so
+/// 2e-2 separates the two. fixed8's own drift reaches 5e-2, the order of a slip, so it gets no
+/// latent tolerance: its decoder bound still holds at every step.
+fn decoder_within_bound(
+    sc: &Scenario,
+    p: Precision,
+    latent_tol: Option<f64>,
+) -> Result<(), TestCaseError> {
+    let spec = sc.spec(Dims::STUDY);
+    let forcing = sc.forcing(&spec);
+    let f32_file = encode(&spec, Precision::F32).map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let q_file = encode(&spec, p).map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let ra = run_engine::<4, 4, 45, 62, 62>(&f32_file, &forcing)
+        .map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let rq = run_engine::<4, 4, 45, 62, 62>(&q_file, &forcing)
+        .map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let raw = decode_fixed(&q_file).map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let (l, d, o) = (4, 62, 62);
+    let g = |v: &[f32], i: usize| f64::from(v[i]);
+    let p2 = |e: i8| 2f64.powi(i32::from(e));
+    let t = 1.77 / 32768.0 + 3e-7;
+    for k in 0..ra.steps() {
+        let za = &ra.z[k * l..(k + 1) * l];
+        let zq = &rq.z[k * l..(k + 1) * l];
+        let dz: Vec<f64> = za.iter().zip(zq).map(|(a, b)| (a - b).abs()).collect();
+        let worst_dz = dz.iter().cloned().fold(0.0, f64::max);
+        if let Some(tol) = latent_tol {
+            prop_assert!(
+                worst_dz <= tol,
+                "step {}: latent difference {:e}",
+                k,
+                worst_dz
+            );
+        }
+        let dd: Vec<f64> = (0..d)
+            .map(|r| {
+                let e1 = p2(raw.e_dec1[r]);
+                (0..l)
+                    .map(|j| g(&spec.w_dec1, r * l + j).abs() * dz[j] + 0.5 * e1 * zq[j].abs())
+                    .sum::<f64>()
+                    + e1 / 65536.0
+                    + 2f64.powi(-17)
+                    + t
+            })
+            .collect();
+        for r in 0..o {
+            let e2 = p2(raw.e_dec2[r]);
+            let os = g(&spec.output_scale, r);
+            let w2: Vec<f64> = (0..d).map(|c| g(&spec.w_dec2, r * d + c).abs()).collect();
+            let prop: f64 = w2.iter().zip(&dd).map(|(w, dd)| w * dd).sum();
+            let quant = d as f64 * 0.5 * e2 + e2 / 65536.0;
+            let size = os * (w2.iter().sum::<f64>() + g(&spec.b_dec2, r).abs())
+                + g(&spec.output_offset, r).abs();
+            let bound = os * (prop + quant) + (d as f64 + 6.0) * U * size;
+            let diff = (ra.x[k * o + r] - rq.x[k * o + r]).abs();
+            prop_assert!(
+                diff <= bound,
+                "step {} DOF {}: |Δx| {:e} > bound {:e} (|Δz| {:e})",
+                k,
+                r,
+                diff,
+                bound,
+                worst_dz
+            );
+        }
+    }
+    Ok(())
+}
