@@ -37,7 +37,7 @@ pub enum Error {
         needs: u16,
     },
     /// A fixed-point row could overflow its i32 accumulator: `Σ_k |q[r][k]| · 2¹⁵ + |b[r]|`
-    /// exceeds 2³¹ − 1 (or, in the writer, no exponent in the allowed range avoids it).
+    /// exceeds 2³¹ − 1.
     AccumulatorOverflow {
         /// Layer (`gates`, `w_head`, `w_dec1`, `w_dec2`).
         field: &'static str,

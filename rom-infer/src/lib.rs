@@ -15,13 +15,15 @@
 //! - `tensor`: borrowed f32 / int8 views into the file and the matrix–vector kernels.
 //! - `load`: the validating parser, bytes → checked views ([`Model::from_bytes`] and `decode`).
 //! - `activation`: σ and tanh from one branch-free, bit-reproducible f32 exponential.
+//! - `fixed`: the integer engine of the fixed-point precisions (Q15 activations, i16/i8
+//!   weights, i32 accumulators, table σ/tanh) and its kernels.
 //! - [`model`]: [`Model`] (immutable, borrows the file), [`State`] (mutable, 640 B for the study),
 //!   `step`, and the study aliases [`StudyModel`] / [`StudyState`].
 //! - [`error`]: the one [`Error`] type.
 //! - `spec` (feature `std`): `ModelSpec`; its `writer` (`encode`), `reader` (`decode`) and
 //!   `random` generator (`ModelSpec::random`, `random_forcing`).
 //!
-//! Imports run one way: `format` → `tensor` → `load` → `model`, and `spec` → `load`.
+//! Imports run one way: `format` → `tensor`, `fixed` → `load` → `model`, and `spec` → `load`.
 //!
 //! ```
 //! # #[cfg(feature = "std")] {

@@ -345,6 +345,12 @@ mod tests {
         output: 2,
     };
     type Small<'a> = Model<'a, 2, 2, 3, 3, 2>;
+    const ALL: [Precision; 4] = [
+        Precision::F32,
+        Precision::Int8,
+        Precision::Fixed16,
+        Precision::Fixed8,
+    ];
 
     fn small_file(precision: Precision) -> Vec<u8> {
         encode(&ModelSpec::random(9, SMALL), precision).unwrap()
@@ -394,7 +400,7 @@ mod tests {
 
     #[test]
     fn every_truncation_is_rejected() {
-        for precision in [Precision::F32, Precision::Int8] {
+        for precision in ALL {
             let f = small_file(precision);
             assert!(Small::from_bytes(&f).is_ok());
             for len in 0..f.len() {
@@ -411,7 +417,7 @@ mod tests {
 
     #[test]
     fn every_single_bit_flip_is_rejected() {
-        for precision in [Precision::F32, Precision::Int8] {
+        for precision in ALL {
             let f = small_file(precision);
             for byte in 0..f.len() {
                 for bit in 0..8 {
@@ -850,10 +856,10 @@ mod tests {
 
         #[test]
         fn mutated_valid_files_never_panic_and_keep_the_latent_clamped(
-            int8 in any::<bool>(),
+            which in 0usize..4,
             edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..4),
         ) {
-            let precision = if int8 { Precision::Int8 } else { Precision::F32 };
+            let precision = ALL[which];
             let mut bytes = small_file(precision);
             let body_len = bytes.len() - CRC_LEN;
             for (at, value) in edits {
