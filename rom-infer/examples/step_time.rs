@@ -14,16 +14,21 @@ use rom_infer::{encode, random_forcing, Dims, ModelSpec, Precision, StudyModel};
 fn main() -> Result<(), rom_infer::Error> {
     let spec = ModelSpec::random(2026, Dims::STUDY);
     let forcing = random_forcing(7, &spec, 100);
-    for precision in [Precision::F32, Precision::Int8] {
+    for precision in [
+        Precision::F32,
+        Precision::Int8,
+        Precision::Fixed16,
+        Precision::Fixed8,
+    ] {
         let file = encode(&spec, precision)?;
         let model = StudyModel::from_bytes(&file)?;
         let mut state = model.new_state();
         let mut per_step: Vec<f64> = (0..300)
             .map(|_| {
                 let t = Instant::now();
-                for u in forcing.chunks_exact(4) {
-                    let u: &[f32; 4] = u.try_into().expect("chunks of 4");
-                    black_box(model.step(&mut state, black_box(u)));
+                for fk in forcing.chunks_exact(4) {
+                    let fk: &[f32; 4] = fk.try_into().expect("chunks of 4");
+                    black_box(model.step(&mut state, black_box(fk)));
                 }
                 t.elapsed().as_secs_f64() / 100.0
             })

@@ -8,8 +8,9 @@
 //! every IEEE target, host and microcontroller; it is accurate to a few ulp, far below the
 //! model's own error.
 //!
-//! The host model's f64 counterparts, used in training and evaluation, are in
-//! `rom-train/src/model/activation.rs`.
+//! The trainer's f64 counterparts, built the same way (Cody–Waite reduction, polynomial, 2^k from
+//! the exponent bits), are in `rom-train/src/model/activation.rs`; both compute the σ and tanh of
+//! `docs/rom-math.md`.
 
 /// log₂ e.
 const LOG2_E: f32 = core::f32::consts::LOG2_E;

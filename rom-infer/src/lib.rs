@@ -10,14 +10,20 @@
 //! firmware embeds the file, loads it with [`Model::from_bytes`] and calls [`Model::step`] once
 //! per sample period.
 //!
-//! - [`format`](mod@format): the file's wire types, [`Precision`], [`Dims`], [`crc32`], the validator.
+//! - [`format`](mod@format): the file's wire types, [`Precision`], [`Dims`], [`crc32`], the checks
+//!   of a single wire array.
 //! - `tensor`: borrowed f32 / int8 views into the file and the matrix–vector kernels.
+//! - `load`: the validating parser, bytes → checked views ([`Model::from_bytes`] and `decode`).
 //! - `activation`: σ and tanh from one branch-free, bit-reproducible f32 exponential.
+//! - `fixed`: the integer engine of the fixed-point precisions (Q15 activations, i16/i8
+//!   weights, i32 accumulators, table σ/tanh) and its kernels.
 //! - [`model`]: [`Model`] (immutable, borrows the file), [`State`] (mutable, 640 B for the study),
 //!   `step`, and the study aliases [`StudyModel`] / [`StudyState`].
 //! - [`error`]: the one [`Error`] type.
-//! - `spec` (feature `std`): `ModelSpec`, `encode`, `decode`, `ModelSpec::random`,
-//!   `random_forcing`.
+//! - `spec` (feature `std`): `ModelSpec`; its `writer` (`encode`), `reader` (`decode`) and
+//!   `random` generator (`ModelSpec::random`, `random_forcing`).
+//!
+//! Imports run one way: `format` → `tensor`, `fixed` → `load` → `model`, and `spec` → `load`.
 //!
 //! ```
 //! # #[cfg(feature = "std")] {
@@ -57,7 +63,9 @@ compile_error!("rom-infer reads little-endian model files in place: little-endia
 
 mod activation;
 pub mod error;
+mod fixed;
 pub mod format;
+mod load;
 pub mod model;
 #[cfg(any(test, feature = "std"))]
 mod spec;
@@ -65,7 +73,10 @@ mod tensor;
 
 pub use error::Error;
 pub use format::Aligned;
-pub use format::{crc32, Activation, Dims, Precision, FORMAT_VERSION, MAGIC};
+pub use format::{crc32, Activation, Dims, Precision, FORMAT_VERSION, MAGIC, OLDEST_VERSION};
 pub use model::{Model, State, StudyModel, StudyState};
 #[cfg(any(test, feature = "std"))]
-pub use spec::{decode, encode, random_forcing, study_dof_names, ModelSpec};
+pub use spec::{
+    decode, decode_fixed, encode, encode_with_forcing_range, random_forcing, study_dof_names,
+    FixedSpec, ModelSpec, DEFAULT_FORCING_RANGE,
+};

@@ -3,7 +3,9 @@
 
 use crate::activation::{sigmoid, tanh};
 use crate::error::Error;
-use crate::format::{parse, Dims, Parsed, Precision};
+use crate::fixed::{self, StateMut};
+use crate::format::{Dims, Precision};
+use crate::load::{parse, FloatWeights, Parsed, Weights};
 
 /// A loaded, validated ROM whose weights stay in the byte string it was loaded from.
 ///
@@ -91,12 +93,13 @@ impl<const LATENT: usize, const HIDDEN: usize, const OUTPUT: usize> State<LATENT
         &self.x
     }
 
-    /// LSTM hidden state `h`.
+    /// LSTM hidden state `h` (fixed-point models keep it as exact multiples of 2⁻¹⁵, their
+    /// Q15 integers).
     pub fn hidden(&self) -> &[f32; HIDDEN] {
         &self.h
     }
 
-    /// LSTM cell state `c`.
+    /// LSTM cell state `c` (fixed-point models: exact multiples of 2⁻¹⁵, |c| ≤ 256).
     pub fn cell(&self) -> &[f32; HIDDEN] {
         &self.c
     }
@@ -185,11 +188,19 @@ impl<
 
     /// Puts `state` at rest: `h = c = 0`, latent `z_init`, fed-back latent
     /// `(z_init − latent_offset) / latent_scale`, output zeros.
+    ///
+    /// For a fixed-point file the latent is `z_init` rounded to Q15 (the engine's latent
+    /// format, within 2⁻¹⁶ of `z_init`).
     pub fn reset(&self, state: &mut State<LATENT, HIDDEN, OUTPUT>) {
         state.h = [0.0; HIDDEN];
         state.c = [0.0; HIDDEN];
         state.x = [0.0; OUTPUT];
         copy(&mut state.z, self.p.z_init);
+        if let Weights::Fixed(_) = self.p.weights {
+            for z in state.z.iter_mut() {
+                *z = f32::from(fixed::to_q15(*z)) / fixed::ONE_Q15;
+            }
+        }
         self.feed_back(state);
     }
 
@@ -231,23 +242,55 @@ impl<
         state: &'s mut State<LATENT, HIDDEN, OUTPUT>,
         forcing: &[f32; FORCING],
     ) -> &'s [f32; OUTPUT] {
+        match &self.p.weights {
+            Weights::Float(w) => self.step_float(w, state, forcing),
+            Weights::Fixed(w) => {
+                let st = StateMut {
+                    h: &mut state.h,
+                    c: &mut state.c,
+                    z: &mut state.z,
+                    x: &mut state.x,
+                };
+                fixed::step::<FORCING, LATENT, HIDDEN, DEC_HIDDEN, OUTPUT>(
+                    w,
+                    self.p.forcing_offset,
+                    self.p.output_offset,
+                    st,
+                    forcing,
+                );
+                self.feed_back(state);
+            }
+        }
+        &state.x
+    }
+
+    /// The f32 engine (f32 and int8 files), docs/rom-math.md step by step. Out of line, like
+    /// the integer engine, so that each gets its own stack frame (one shared frame would be
+    /// the larger of the two for both).
+    #[inline(never)]
+    fn step_float(
+        &self,
+        w: &FloatWeights<'_>,
+        state: &mut State<LATENT, HIDDEN, OUTPUT>,
+        forcing: &[f32; FORCING],
+    ) {
         let p = &self.p;
 
         // 1. Scaled forcing s; the fed-back latent is state.z_fed.
         let mut s = [0.0f32; FORCING];
         let fscale = p.forcing_offset.iter().zip(p.forcing_scale);
-        for ((sv, &u), (&off, &scale)) in s.iter_mut().zip(forcing).zip(fscale) {
-            *sv = (u - off) / scale;
+        for ((sv, &fv), (&off, &scale)) in s.iter_mut().zip(forcing).zip(fscale) {
+            *sv = (fv - off) / scale;
         }
 
         // 2. Gate pre-activations a = b + w_ih[:, ..FORCING]·s + w_ih[:, FORCING..]·ẑ_prev + w_hh·h,
         //    summed in that order, rows in blocks i, f, g, o.
         let mut gates = [[0.0f32; HIDDEN]; 4];
         let a = gates.as_flattened_mut();
-        copy(a, p.b);
-        p.w_ih.mul_acc(a, FORCING + LATENT, 0, &s);
-        p.w_ih.mul_acc(a, FORCING + LATENT, FORCING, &state.z_fed);
-        p.w_hh.mul_acc(a, HIDDEN, 0, &state.h);
+        copy(a, w.b);
+        w.w_ih.mul_acc(a, FORCING + LATENT, 0, &s);
+        w.w_ih.mul_acc(a, FORCING + LATENT, FORCING, &state.z_fed);
+        w.w_hh.mul_acc(a, HIDDEN, 0, &state.h);
 
         // 3. Gate activations, then the cell update, elementwise (separate simple loops so the
         //    host compiler vectorises them; the order of operations per element is the same).
@@ -273,8 +316,8 @@ impl<
 
         // 4. Linear head ẑ_k = b_head + w_head·h.
         let mut z_hat = [0.0f32; LATENT];
-        copy(&mut z_hat, p.b_head);
-        p.w_head.mul_acc(&mut z_hat, HIDDEN, 0, &state.h);
+        copy(&mut z_hat, w.b_head);
+        w.w_head.mul_acc(&mut z_hat, HIDDEN, 0, &state.h);
 
         // 5. Bottleneck range, then feed back the clamped value.
         let lat = p.latent_offset.iter().zip(p.latent_scale);
@@ -286,20 +329,19 @@ impl<
 
         // 6. Decoder d = tanh(b_dec1 + w_dec1·z), x̂ = b_dec2 + w_dec2·d.
         let mut d = [0.0f32; DEC_HIDDEN];
-        copy(&mut d, p.b_dec1);
-        p.w_dec1.mul_acc(&mut d, LATENT, 0, &state.z);
+        copy(&mut d, w.b_dec1);
+        w.w_dec1.mul_acc(&mut d, LATENT, 0, &state.z);
         for v in d.iter_mut() {
             *v = tanh(*v);
         }
-        copy(&mut state.x, p.b_dec2);
-        p.w_dec2.mul_acc(&mut state.x, DEC_HIDDEN, 0, &d);
+        copy(&mut state.x, w.b_dec2);
+        w.w_dec2.mul_acc(&mut state.x, DEC_HIDDEN, 0, &d);
 
         // 7. Physical output x = x̂ · output_scale + output_offset.
         let oscale = p.output_scale.iter().zip(p.output_offset);
         for (x, (&scale, &off)) in state.x.iter_mut().zip(oscale) {
             *x = *x * scale + off;
         }
-        &state.x
     }
 }
 
@@ -355,7 +397,7 @@ mod tests {
             }
         }
 
-        fn step(&mut self, u: &[f32]) -> Vec<f64> {
+        fn step(&mut self, forcing: &[f32]) -> Vec<f64> {
             let m = &self.m;
             let g = |v: &[f32], i: usize| f64::from(v[i]);
             let (nf, nl, nh, nd, no) = (
@@ -367,7 +409,7 @@ mod tests {
             );
             let mut v = vec![0.0; nf + nl];
             for i in 0..nf {
-                v[i] = (f64::from(u[i]) - g(&m.forcing_offset, i)) / g(&m.forcing_scale, i);
+                v[i] = (f64::from(forcing[i]) - g(&m.forcing_offset, i)) / g(&m.forcing_scale, i);
             }
             for j in 0..nl {
                 v[nf + j] = self.z_prev[j];
@@ -427,17 +469,17 @@ mod tests {
         let file = encode(spec, precision).unwrap();
         let model = StudyModel::from_bytes(&file).unwrap();
         let reference_spec = match precision {
-            Precision::F32 => spec.clone(),
             Precision::Int8 => spec.quantised(),
+            _ => spec.clone(),
         };
         let mut reference = Reference::new(&reference_spec);
         let mut state = model.new_state();
-        let u = random_forcing(seed, spec, steps);
+        let forcing = random_forcing(seed, spec, steps);
         let (mut worst_x, mut worst_z) = (0.0f64, 0.0f64);
-        for uk in u.chunks_exact(4) {
-            let forcing: [f32; 4] = uk.try_into().unwrap();
-            let x = *model.step(&mut state, &forcing);
-            let xr = reference.step(uk);
+        for fk in forcing.chunks_exact(4) {
+            let fa: [f32; 4] = fk.try_into().unwrap();
+            let x = *model.step(&mut state, &fa);
+            let xr = reference.step(fk);
             for ((a, b), s) in x.iter().zip(&xr).zip(&spec.output_scale) {
                 worst_x = worst_x.max((f64::from(*a) - b).abs() / f64::from(*s));
             }
@@ -491,9 +533,9 @@ mod tests {
             );
             let (mut fs, mut qs) = (f.new_state(), q.new_state());
             let (mut lo, mut hi, mut worst) = ([f32::MAX; 62], [f32::MIN; 62], [0.0f32; 62]);
-            for uk in random_forcing(1000 + seed, &spec, 2000).chunks_exact(4) {
-                let uk: &[f32; 4] = uk.try_into().unwrap();
-                let (xf, xq) = (*f.step(&mut fs, uk), *q.step(&mut qs, uk));
+            for fk in random_forcing(1000 + seed, &spec, 2000).chunks_exact(4) {
+                let fk: &[f32; 4] = fk.try_into().unwrap();
+                let (xf, xq) = (*f.step(&mut fs, fk), *q.step(&mut qs, fk));
                 for i in 0..62 {
                     lo[i] = lo[i].min(xf[i]);
                     hi[i] = hi[i].max(xf[i]);
@@ -517,8 +559,8 @@ mod tests {
         let file = encode(&spec, Precision::F32).unwrap();
         let model = StudyModel::from_bytes(&file).unwrap();
         let mut state = model.new_state();
-        for uk in random_forcing(3, &spec, 50).chunks_exact(4) {
-            model.step(&mut state, uk.try_into().unwrap());
+        for fk in random_forcing(3, &spec, 50).chunks_exact(4) {
+            model.step(&mut state, fk.try_into().unwrap());
             assert_eq!(state.latent(), &[1.0, -1.0, 1.0, -1.0]);
             for j in 0..4 {
                 let expected = (state.latent()[j] - spec.latent_offset[j]) / spec.latent_scale[j];
@@ -536,10 +578,11 @@ mod tests {
         let model = StudyModel::from_bytes(&file).unwrap();
         let fresh = model.new_state();
         assert_eq!(fresh.latent().as_slice(), spec.z_init.as_slice());
-        let u = random_forcing(8, &spec, 300);
+        let forcing = random_forcing(8, &spec, 300);
         let run = |state: &mut StudyState| -> Vec<[f32; 62]> {
-            u.chunks_exact(4)
-                .map(|uk| *model.step(state, uk.try_into().unwrap()))
+            forcing
+                .chunks_exact(4)
+                .map(|fk| *model.step(state, fk.try_into().unwrap()))
                 .collect()
         };
         let mut state = model.new_state();

@@ -1,4 +1,4 @@
-//! Item 3 of issue 6: the model file as rom-train exports it and rom-infer loads it.
+//! The model file as rom-train exports it and rom-infer loads it.
 //!
 //! References: the host model's own weights (export must write them bit for bit), the file's
 //! own bytes (re-encoding a decoded file must reproduce it), and for corrupted files the
@@ -71,8 +71,8 @@ fn export_round_trip<
         let (back, p) = decode(&file).map_err(|e| TestCaseError::fail(e.to_string()))?;
         prop_assert_eq!(p, precision);
         let expected = match precision {
-            Precision::F32 => spec.clone(),
             Precision::Int8 => spec.quantised(),
+            _ => spec.clone(),
         };
         prop_assert!(
             bits(&back) == bits(&expected),
