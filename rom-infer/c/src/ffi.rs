@@ -1,0 +1,392 @@
+//! The `extern "C"` functions: the only place in the workspace with `unsafe`, all of it at
+//! this boundary (raw pointers from C become references once they are checked).
+//!
+//! Every function checks its pointers before use: NULL, alignment for the pointee's type, and
+//! overlap between arguments that Rust would otherwise see as aliasing references. A model or
+//! state is recognised by a marker word written on success, so zero-filled storage (a C
+//! `static`) reads as "not initialised" / "not reset" instead of being used. What cannot be
+//! checked is left to the caller and stated on each function: that pointers point to memory of
+//! the documented size, and that the model file outlives the model and stays unchanged.
+#![allow(unsafe_code)]
+
+use core::ffi::c_char;
+use core::mem::{align_of, size_of};
+use core::ptr;
+
+use rom_infer::{StudyModel, StudyState};
+
+use crate::status::{text_of_code, RomPrecision, RomStatus};
+use crate::{RomModel, RomState, ROM_FILE_ALIGN, ROM_FORCING, ROM_LATENT, ROM_OUTPUTS};
+
+/// Marker of an initialised [`ModelSlot`] ("ROMm").
+const MODEL_MARK: u32 = 0x526f_4d6d;
+/// Marker of a reset [`StateSlot`] ("ROMs").
+const STATE_MARK: u32 = 0x526f_4d73;
+
+/// What a [`RomModel`] holds after a successful `rom_model_init`.
+#[repr(C)]
+pub(crate) struct ModelSlot {
+    mark: u32,
+    model: StudyModel<'static>,
+}
+
+/// What a [`RomState`] holds after `rom_state_reset`.
+#[repr(C)]
+pub(crate) struct StateSlot {
+    mark: u32,
+    state: StudyState,
+}
+
+/// `p` is 4-byte aligned for `T` when `align_of::<T>()` divides its address.
+fn aligned<T>(p: *const T) -> bool {
+    (p as usize) % align_of::<T>() == 0
+}
+
+/// The half-open address ranges `[a, a + a_len)` and `[b, b + b_len)` share a byte.
+fn overlap(a: *const u8, a_len: usize, b: *const u8, b_len: usize) -> bool {
+    let (a, b) = (a as usize, b as usize);
+    a < b.saturating_add(b_len) && b < a.saturating_add(a_len)
+}
+
+/// The model in `model`, or why there is none.
+///
+/// # Safety
+/// `model`, if non-NULL and aligned, points to `ROM_MODEL_BYTES` readable bytes.
+unsafe fn model_ref<'m>(model: *const RomModel) -> Result<&'m StudyModel<'static>, RomStatus> {
+    if model.is_null() {
+        return Err(RomStatus::NullArgument);
+    }
+    let slot = model.cast::<ModelSlot>();
+    if !aligned(slot) {
+        return Err(RomStatus::MisalignedArgument);
+    }
+    // SAFETY: non-NULL, aligned for ModelSlot (checked above), and the caller guarantees
+    // ROM_MODEL_BYTES >= size_of::<ModelSlot>() readable bytes; the marker is a plain u32, valid
+    // for any bit pattern.
+    let mark = unsafe { ptr::addr_of!((*slot).mark).read() };
+    if mark != MODEL_MARK {
+        return Err(RomStatus::NotInitialised);
+    }
+    // SAFETY: the marker is written only by `rom_model_init`, after a complete, valid ModelSlot
+    // (whose file the caller keeps alive and unchanged); nothing in this API mutates it
+    // afterwards, so a shared reference is sound.
+    Ok(unsafe { &(*slot).model })
+}
+
+/// Loads a model from a model file (format of rom-infer's FORMAT.md) into `model`.
+///
+/// The file is validated as rom-infer's `Model::from_bytes` does: magic, format version,
+/// CRC-32, 4-byte alignment of the file and of every array, the dimensions against the study's
+/// (`ROM_FORCING`, `ROM_LATENT`, `ROM_HIDDEN`, `ROM_DEC_HIDDEN`, `ROM_OUTPUTS`), activations,
+/// DOF names, every array length, finite values, positive scales, `z_init` in [-1, 1]. The
+/// weights are not copied: `model` refers to `file` in place.
+///
+/// Returns `ROM_STATUS_OK`, or an argument status (`NULL_ARGUMENT`, `MISALIGNED_ARGUMENT` for
+/// `model`, `FILE_MISALIGNED`, `FILE_TOO_LARGE`, `OVERLAP` when `model` lies inside the file)
+/// or a `ROM_STATUS_FILE_*` code naming the first check that failed. On any failure `model`
+/// (when it is a valid pointer) is marked "not initialised".
+///
+/// # Safety
+/// `file` points to `len` readable bytes that stay in place and unchanged for as long as
+/// `model` is used (flash, or a buffer that outlives the model); `model` points to writable
+/// storage of `ROM_MODEL_BYTES` bytes.
+#[no_mangle]
+pub unsafe extern "C" fn rom_model_init(
+    file: *const u8,
+    len: usize,
+    model: *mut RomModel,
+) -> RomStatus {
+    if model.is_null() {
+        return RomStatus::NullArgument;
+    }
+    let slot = model.cast::<ModelSlot>();
+    if !aligned(slot) {
+        return RomStatus::MisalignedArgument;
+    }
+    // Invalidate first: a failed init must not leave an older model usable.
+    // SAFETY: `slot` is non-NULL and aligned (checked above) and the caller guarantees
+    // ROM_MODEL_BYTES writable bytes; writing the u32 marker creates no reference.
+    unsafe { ptr::addr_of_mut!((*slot).mark).write(0) };
+    if file.is_null() {
+        return RomStatus::NullArgument;
+    }
+    if len > isize::MAX as usize || (file as usize).checked_add(len).is_none() {
+        return RomStatus::FileTooLarge;
+    }
+    if (file as usize) % ROM_FILE_ALIGN != 0 {
+        return RomStatus::FileMisaligned;
+    }
+    if overlap(file, len, model.cast::<u8>(), size_of::<RomModel>()) {
+        return RomStatus::Overlap;
+    }
+    // SAFETY: non-NULL, `len` readable bytes (caller), len <= isize::MAX and no wrap (checked),
+    // and, as the caller guarantees, not mutated while the model lives, which is what the
+    // 'static lifetime stands for here.
+    let bytes: &'static [u8] = unsafe { core::slice::from_raw_parts(file, len) };
+    match StudyModel::from_bytes(bytes) {
+        Ok(m) => {
+            // SAFETY: `slot` is aligned and points to ROM_MODEL_BYTES >= size_of::<ModelSlot>()
+            // writable bytes that do not overlap the file (checked); `write` does not read or
+            // drop the old contents.
+            unsafe {
+                slot.write(ModelSlot {
+                    mark: MODEL_MARK,
+                    model: m,
+                })
+            };
+            RomStatus::Ok
+        }
+        Err(e) => RomStatus::from_error(&e),
+    }
+}
+
+/// Puts `state` at rest for `model`: LSTM hidden and cell state zero, latent at the model's
+/// `z_init`, output zeros. Call it before the first `rom_step` and whenever the history should
+/// be forgotten (after a sensor outage, say).
+///
+/// Returns `ROM_STATUS_OK`, `NULL_ARGUMENT`, `MISALIGNED_ARGUMENT`, `NOT_INITIALISED` (model)
+/// or `OVERLAP` (state inside the model storage).
+///
+/// # Safety
+/// `model` points to `ROM_MODEL_BYTES` readable bytes, `state` to `ROM_STATE_BYTES` writable
+/// bytes.
+#[no_mangle]
+pub unsafe extern "C" fn rom_state_reset(
+    model: *const RomModel,
+    state: *mut RomState,
+) -> RomStatus {
+    if state.is_null() {
+        return RomStatus::NullArgument;
+    }
+    let slot = state.cast::<StateSlot>();
+    if !aligned(slot) {
+        return RomStatus::MisalignedArgument;
+    }
+    if overlap(
+        state.cast::<u8>(),
+        size_of::<RomState>(),
+        model.cast::<u8>(),
+        size_of::<RomModel>(),
+    ) {
+        return RomStatus::Overlap;
+    }
+    // SAFETY: model_ref checks NULL, alignment and the marker; the caller guarantees the size.
+    let m = match unsafe { model_ref(model) } {
+        Ok(m) => m,
+        Err(s) => return s,
+    };
+    // SAFETY: `slot` is non-NULL and aligned (checked), points to ROM_STATE_BYTES >=
+    // size_of::<StateSlot>() writable bytes (caller) that do not overlap the model storage
+    // (checked); `write` neither reads nor drops the old, possibly uninitialised, contents.
+    unsafe {
+        slot.write(StateSlot {
+            mark: STATE_MARK,
+            state: m.new_state(),
+        })
+    };
+    RomStatus::Ok
+}
+
+/// Advances `state` by one sample: `forcing` (`ROM_FORCING` floats: fx, fy in N, mx, my in
+/// N·m) in, `out` (`ROM_OUTPUTS` floats: displacements in m, x1..x31 then y1..y31) out.
+///
+/// Bit for bit the computation of rom-infer's `Model::step`. Call it once per
+/// `rom_model_dt_s` seconds. Returns `ROM_STATUS_OK`, `NULL_ARGUMENT`, `MISALIGNED_ARGUMENT`
+/// (storage or a float array), `OVERLAP` (state or `out` overlapping the model storage, `out`
+/// overlapping the state), `NOT_INITIALISED`, `STATE_NOT_RESET`, or `NON_FINITE_FORCING`
+/// (a NaN or infinite load: the state and `out` are left unchanged, so one bad sample does
+/// not poison the history). On any failure `out` is not written.
+///
+/// # Safety
+/// `model` points to `ROM_MODEL_BYTES` readable bytes, `state` to `ROM_STATE_BYTES` writable
+/// bytes, `forcing` to `ROM_FORCING` readable floats and `out` to `ROM_OUTPUTS` writable
+/// floats.
+#[no_mangle]
+pub unsafe extern "C" fn rom_step(
+    model: *const RomModel,
+    state: *mut RomState,
+    forcing: *const f32,
+    out: *mut f32,
+) -> RomStatus {
+    if state.is_null() || forcing.is_null() || out.is_null() {
+        return RomStatus::NullArgument;
+    }
+    let slot = state.cast::<StateSlot>();
+    if !aligned(slot) || !aligned(forcing) || !aligned(out) {
+        return RomStatus::MisalignedArgument;
+    }
+    let model_bytes = (model.cast::<u8>(), size_of::<RomModel>());
+    let state_bytes = (state.cast::<u8>().cast_const(), size_of::<RomState>());
+    let out_bytes = (
+        out.cast::<u8>().cast_const(),
+        ROM_OUTPUTS * size_of::<f32>(),
+    );
+    if overlap(state_bytes.0, state_bytes.1, model_bytes.0, model_bytes.1)
+        || overlap(out_bytes.0, out_bytes.1, model_bytes.0, model_bytes.1)
+        || overlap(out_bytes.0, out_bytes.1, state_bytes.0, state_bytes.1)
+    {
+        return RomStatus::Overlap;
+    }
+    // SAFETY: model_ref checks NULL, alignment and the marker; the caller guarantees the size.
+    let m = match unsafe { model_ref(model) } {
+        Ok(m) => m,
+        Err(s) => return s,
+    };
+    // Copied before the state is borrowed mutably, so `forcing` may point anywhere, even into
+    // the state.
+    // SAFETY: non-NULL and aligned (checked), ROM_FORCING readable floats (caller); any bit
+    // pattern is a valid f32.
+    let u: [f32; ROM_FORCING] = unsafe { forcing.cast::<[f32; ROM_FORCING]>().read() };
+    if !u.iter().all(|v| v.is_finite()) {
+        return RomStatus::NonFiniteForcing;
+    }
+    // SAFETY: `slot` is non-NULL and aligned (checked) with ROM_STATE_BYTES (caller); the
+    // marker is a plain u32.
+    let mark = unsafe { ptr::addr_of!((*slot).mark).read() };
+    if mark != STATE_MARK {
+        return RomStatus::StateNotReset;
+    }
+    // SAFETY: the marker is written only by `rom_state_reset` together with a complete state
+    // (every bit pattern of its f32 arrays is valid anyway); the storage overlaps neither the
+    // model nor `out` (checked), so this is the only reference to it.
+    let s = unsafe { &mut (*slot).state };
+    let x = m.step(s, &u);
+    // SAFETY: `out` is non-NULL, aligned, ROM_OUTPUTS writable floats (caller), and overlaps
+    // neither the state `x` lives in nor the model (checked).
+    unsafe { out.cast::<[f32; ROM_OUTPUTS]>().write(*x) };
+    RomStatus::Ok
+}
+
+/// Copies the latent of the last step (bottleneck units, in [-1, 1]; after a reset the
+/// model's `z_init`) into `latent` (`ROM_LATENT` floats): the ROM's 4-number summary of the
+/// pile's deformed shape, useful for logging and for the bit-for-bit checks.
+///
+/// Returns `ROM_STATUS_OK`, `NULL_ARGUMENT`, `MISALIGNED_ARGUMENT`, `STATE_NOT_RESET` or
+/// `OVERLAP` (`latent` inside the state).
+///
+/// # Safety
+/// `state` points to `ROM_STATE_BYTES` readable bytes, `latent` to `ROM_LATENT` writable
+/// floats.
+#[no_mangle]
+pub unsafe extern "C" fn rom_state_latent(state: *const RomState, latent: *mut f32) -> RomStatus {
+    if state.is_null() || latent.is_null() {
+        return RomStatus::NullArgument;
+    }
+    let slot = state.cast::<StateSlot>();
+    if !aligned(slot) || !aligned(latent) {
+        return RomStatus::MisalignedArgument;
+    }
+    if overlap(
+        latent.cast::<u8>().cast_const(),
+        ROM_LATENT * size_of::<f32>(),
+        state.cast::<u8>(),
+        size_of::<RomState>(),
+    ) {
+        return RomStatus::Overlap;
+    }
+    // SAFETY: non-NULL and aligned (checked) with ROM_STATE_BYTES (caller); a plain u32.
+    let mark = unsafe { ptr::addr_of!((*slot).mark).read() };
+    if mark != STATE_MARK {
+        return RomStatus::StateNotReset;
+    }
+    // SAFETY: a reset state (marker) is fully written; the copy ends the shared borrow
+    // before `latent` is written.
+    let z = *unsafe { &(*slot).state }.latent();
+    // SAFETY: non-NULL, aligned, ROM_LATENT writable floats (caller), outside the state
+    // (checked).
+    unsafe { latent.cast::<[f32; ROM_LATENT]>().write(z) };
+    RomStatus::Ok
+}
+
+/// Sample period the model was trained for, in seconds (> 0): call `rom_step` at this rate.
+/// Returns 0 when `model` is NULL, misaligned or not initialised.
+///
+/// # Safety
+/// `model`, if non-NULL, points to `ROM_MODEL_BYTES` readable bytes.
+#[no_mangle]
+pub unsafe extern "C" fn rom_model_dt_s(model: *const RomModel) -> f32 {
+    // SAFETY: model_ref checks NULL, alignment and the marker; the caller guarantees the size.
+    match unsafe { model_ref(model) } {
+        Ok(m) => m.dt_s(),
+        Err(_) => 0.0,
+    }
+}
+
+/// Weight precision of the model (`ROM_PRECISION_F32` or `ROM_PRECISION_INT8`;
+/// `ROM_PRECISION_NONE` when `model` is NULL, misaligned or not initialised).
+///
+/// # Safety
+/// `model`, if non-NULL, points to `ROM_MODEL_BYTES` readable bytes.
+#[no_mangle]
+pub unsafe extern "C" fn rom_model_precision(model: *const RomModel) -> RomPrecision {
+    // SAFETY: model_ref checks NULL, alignment and the marker; the caller guarantees the size.
+    match unsafe { model_ref(model) } {
+        Ok(m) => RomPrecision::from_precision(m.precision()),
+        Err(_) => RomPrecision::None,
+    }
+}
+
+/// Writes the name of output `index` (`x1`..`x31`, `y1`..`y31` for the study; index 0 is the
+/// first element of `rom_step`'s `out`) into `buf` as a NUL-terminated string.
+///
+/// Returns `ROM_STATUS_OK`, `NULL_ARGUMENT`, `MISALIGNED_ARGUMENT`, `NOT_INITIALISED`,
+/// `INDEX_OUT_OF_RANGE` (`index >= ROM_OUTPUTS`), `OVERLAP` (`buf` inside the model storage)
+/// or `BUFFER_TOO_SHORT` (`buf_len` < name length + 1). On failure `buf` holds an empty string
+/// when `buf_len > 0`.
+///
+/// # Safety
+/// `model` points to `ROM_MODEL_BYTES` readable bytes, `buf` to `buf_len` writable bytes.
+#[no_mangle]
+pub unsafe extern "C" fn rom_dof_name(
+    model: *const RomModel,
+    index: usize,
+    buf: *mut c_char,
+    buf_len: usize,
+) -> RomStatus {
+    if buf.is_null() {
+        return RomStatus::NullArgument;
+    }
+    if buf_len > isize::MAX as usize || (buf as usize).checked_add(buf_len).is_none() {
+        return RomStatus::BufferTooShort;
+    }
+    if overlap(
+        buf.cast::<u8>().cast_const(),
+        buf_len,
+        model.cast::<u8>(),
+        size_of::<RomModel>(),
+    ) {
+        return RomStatus::Overlap;
+    }
+    // SAFETY: non-NULL, `buf_len` writable bytes (caller), at most isize::MAX without wrap
+    // (checked), outside the model storage (checked); u8 has no invalid bit patterns and no
+    // alignment.
+    let dst: &mut [u8] = unsafe { core::slice::from_raw_parts_mut(buf.cast::<u8>(), buf_len) };
+    if let Some(first) = dst.first_mut() {
+        *first = 0;
+    }
+    // SAFETY: model_ref checks NULL, alignment and the marker; the caller guarantees the size.
+    let m = match unsafe { model_ref(model) } {
+        Ok(m) => m,
+        Err(s) => return s,
+    };
+    let name = match m.dof_name(index) {
+        Some(n) => n.as_bytes(),
+        None => return RomStatus::IndexOutOfRange,
+    };
+    match dst.get_mut(..name.len() + 1) {
+        Some(d) => {
+            let (text, nul) = d.split_at_mut(name.len());
+            text.copy_from_slice(name);
+            nul.fill(0);
+            RomStatus::Ok
+        }
+        None => RomStatus::BufferTooShort,
+    }
+}
+
+/// A constant, NUL-terminated, one-line description of `status` (any `rom_status_t` value; a
+/// value that is not a status gives "unknown status code"). Never NULL.
+#[no_mangle]
+pub extern "C" fn rom_status_str(status: i32) -> *const c_char {
+    text_of_code(status)
+}
