@@ -81,10 +81,13 @@ else
 fi
 
 step "C firmware: staticlib for $TARGET (opt-level 3, LTO, one codegen unit: the Rust firmware's profile)"
+# `cargo rustc --crate-type staticlib`: cargo applies LTO only when the library is built without
+# its rlib crate type.
 (cd "$ROOT" && CARGO_PROFILE_RELEASE_OPT_LEVEL=3 CARGO_PROFILE_RELEASE_LTO=true \
     CARGO_PROFILE_RELEASE_CODEGEN_UNITS=1 CARGO_PROFILE_RELEASE_DEBUG=true \
     CARGO_PROFILE_RELEASE_PANIC=abort \
-    cargo build --quiet --locked --release -p rom-infer-c --target "$TARGET" --target-dir "$C/target")
+    cargo rustc --quiet --locked --release -p rom-infer-c --lib --crate-type staticlib \
+    --target "$TARGET" --target-dir "$C/target")
 ARM_LIB="$C/target/$TARGET/release/librom_infer_c.a"
 ARM_FLAGS=(-mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16)
 
