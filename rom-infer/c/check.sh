@@ -128,6 +128,12 @@ for precision in f32 int8; do
         bad "C firmware ($precision): QEMU output differs from host rom-infer:"
         diff "$OUT/c_steps_$precision.txt" "$OUT/models/expected_$precision.txt" | head -n 6 | cut -c1-160
     fi
+    want_dofs="DOFS$(for axis in x y; do for i in $(seq 1 31); do printf ' %s%d' "$axis" "$i"; done; done)"
+    if grep -qx "$want_dofs" "$run"; then
+        ok "C firmware ($precision): rom_dof_name gives x1..x31, y1..y31"
+    else
+        bad "C firmware ($precision): DOF names differ from x1..x31, y1..y31"
+    fi
     # The panic handler is in the staticlib; the linker keeps it only if some code can reach it.
     if arm-none-eabi-nm "$elf" | grep -q 'rust_begin_unwind'; then
         bad "C firmware ($precision): a panic handler is linked (some code path can panic)"

@@ -387,14 +387,17 @@ rom_precision rom_model_precision(const rom_model_t *model);
  * first element of `rom_step`'s `out`) into `buf` as a NUL-terminated string.
  *
  * Returns `ROM_STATUS_OK`, `NULL_ARGUMENT`, `MISALIGNED_ARGUMENT`, `NOT_INITIALISED`,
- * `INDEX_OUT_OF_RANGE` (`index >= ROM_OUTPUTS`), `OVERLAP` (`buf` inside the model storage)
- * or `BUFFER_TOO_SHORT` (`buf_len` < name length + 1). On failure `buf` holds an empty string
+ * `INDEX_OUT_OF_RANGE` (`index >= ROM_OUTPUTS`), `OVERLAP` (`buf` inside the model storage
+ * or over the name in the file) or `BUFFER_TOO_SHORT` (`buf_len` < name length + 1). On failure `buf` holds an empty string
  * when `buf_len > 0`.
  *
  * # Safety
  * `model` points to `ROM_MODEL_BYTES` readable bytes, `buf` to `buf_len` writable bytes.
  */
-rom_status rom_dof_name(const rom_model_t *model, size_t index, char *buf, size_t buf_len);
+rom_status rom_dof_name(const rom_model_t *model,
+                        size_t index,
+                        char *buf,
+                        size_t buf_len);
 
 /**
  * A constant, NUL-terminated, one-line description of `status` (any `rom_status_t` value; a

@@ -37,7 +37,7 @@ pub(crate) struct StateSlot {
     state: StudyState,
 }
 
-/// `p` is 4-byte aligned for `T` when `align_of::<T>()` divides its address.
+/// `p` is aligned for `T`: `align_of::<T>()` divides its address.
 fn aligned<T>(p: *const T) -> bool {
     (p as usize) % align_of::<T>() == 0
 }
@@ -330,8 +330,8 @@ pub unsafe extern "C" fn rom_model_precision(model: *const RomModel) -> RomPreci
 /// first element of `rom_step`'s `out`) into `buf` as a NUL-terminated string.
 ///
 /// Returns `ROM_STATUS_OK`, `NULL_ARGUMENT`, `MISALIGNED_ARGUMENT`, `NOT_INITIALISED`,
-/// `INDEX_OUT_OF_RANGE` (`index >= ROM_OUTPUTS`), `OVERLAP` (`buf` inside the model storage)
-/// or `BUFFER_TOO_SHORT` (`buf_len` < name length + 1). On failure `buf` holds an empty string
+/// `INDEX_OUT_OF_RANGE` (`index >= ROM_OUTPUTS`), `OVERLAP` (`buf` inside the model storage
+/// or over the name in the file) or `BUFFER_TOO_SHORT` (`buf_len` < name length + 1). On failure `buf` holds an empty string
 /// when `buf_len > 0`.
 ///
 /// # Safety
@@ -346,23 +346,18 @@ pub unsafe extern "C" fn rom_dof_name(
     if buf.is_null() {
         return RomStatus::NullArgument;
     }
-    if buf_len > isize::MAX as usize || (buf as usize).checked_add(buf_len).is_none() {
-        return RomStatus::BufferTooShort;
-    }
-    if overlap(
-        buf.cast::<u8>().cast_const(),
-        buf_len,
-        model.cast::<u8>(),
-        size_of::<RomModel>(),
-    ) {
+    // Only the bytes actually written are ever touched (at most the name and its NUL), so a
+    // generous `buf_len` is harmless.
+    let buf = buf.cast::<u8>();
+    let model_bytes = (model.cast::<u8>(), size_of::<RomModel>());
+    let in_model = |n: usize| overlap(buf.cast_const(), n, model_bytes.0, model_bytes.1);
+    if in_model(buf_len.min(1)) {
         return RomStatus::Overlap;
     }
-    // SAFETY: non-NULL, `buf_len` writable bytes (caller), at most isize::MAX without wrap
-    // (checked), outside the model storage (checked); u8 has no invalid bit patterns and no
-    // alignment.
-    let dst: &mut [u8] = unsafe { core::slice::from_raw_parts_mut(buf.cast::<u8>(), buf_len) };
-    if let Some(first) = dst.first_mut() {
-        *first = 0;
+    if buf_len > 0 {
+        // SAFETY: non-NULL with at least one writable byte (caller), outside the model storage
+        // (checked); u8 has no alignment.
+        unsafe { buf.write(0) };
     }
     // SAFETY: model_ref checks NULL, alignment and the marker; the caller guarantees the size.
     let m = match unsafe { model_ref(model) } {
@@ -373,15 +368,21 @@ pub unsafe extern "C" fn rom_dof_name(
         Some(n) => n.as_bytes(),
         None => return RomStatus::IndexOutOfRange,
     };
-    match dst.get_mut(..name.len() + 1) {
-        Some(d) => {
-            let (text, nul) = d.split_at_mut(name.len());
-            text.copy_from_slice(name);
-            nul.fill(0);
-            RomStatus::Ok
-        }
-        None => RomStatus::BufferTooShort,
+    let needed = name.len() + 1;
+    if buf_len < needed {
+        return RomStatus::BufferTooShort;
     }
+    if in_model(needed) || overlap(buf.cast_const(), needed, name.as_ptr(), name.len()) {
+        return RomStatus::Overlap;
+    }
+    // SAFETY: `needed` <= `buf_len` writable bytes (caller), outside the model storage and the
+    // name's bytes in the file (both checked); u8 has no alignment.
+    let dst: &mut [u8] = unsafe { core::slice::from_raw_parts_mut(buf, needed) };
+    if let Some((text, nul)) = dst.split_at_mut_checked(name.len()) {
+        text.copy_from_slice(name);
+        nul.fill(0);
+    }
+    RomStatus::Ok
 }
 
 /// A constant, NUL-terminated, one-line description of `status` (any `rom_status_t` value; a
@@ -389,4 +390,162 @@ pub unsafe extern "C" fn rom_dof_name(
 #[no_mangle]
 pub extern "C" fn rom_status_str(status: i32) -> *const c_char {
     text_of_code(status)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rom_infer::{encode, random_forcing, Dims, ModelSpec, Precision};
+    use std::vec;
+    use std::vec::Vec;
+
+    /// A model file in 4-byte-aligned storage, as firmware would place it.
+    struct File {
+        words: Vec<u32>,
+        len: usize,
+    }
+
+    impl File {
+        fn new(bytes: &[u8]) -> File {
+            let mut words = vec![0u32; bytes.len().div_ceil(4)];
+            for (w, chunk) in words.iter_mut().zip(bytes.chunks(4)) {
+                let mut b = [0u8; 4];
+                b[..chunk.len()].copy_from_slice(chunk);
+                *w = u32::from_le_bytes(b);
+            }
+            File {
+                words,
+                len: bytes.len(),
+            }
+        }
+
+        fn ptr(&self) -> *const u8 {
+            self.words.as_ptr().cast()
+        }
+    }
+
+    const ZERO_MODEL: RomModel = RomModel {
+        bytes: [0; crate::ROM_MODEL_BYTES],
+    };
+    const ZERO_STATE: RomState = RomState {
+        bytes: [0; crate::ROM_STATE_BYTES],
+    };
+
+    #[test]
+    fn the_c_calls_compute_the_bits_of_model_step() {
+        let spec = ModelSpec::random(11, Dims::STUDY);
+        let forcing = random_forcing(12, &spec, 300);
+        for (precision, c_precision) in [
+            (Precision::F32, RomPrecision::F32),
+            (Precision::Int8, RomPrecision::Int8),
+        ] {
+            let bytes = encode(&spec, precision).unwrap();
+            let file = File::new(&bytes);
+            let reference = StudyModel::from_bytes(&bytes).unwrap();
+            let mut want = reference.new_state();
+            let mut model = ZERO_MODEL;
+            let mut state = ZERO_STATE;
+            // SAFETY: every pointer is to a live, aligned local of the documented
+            // size; the file outlives the model.
+            unsafe {
+                assert_eq!(
+                    rom_model_init(file.ptr(), file.len, &mut model),
+                    RomStatus::Ok
+                );
+                assert_eq!(rom_model_precision(&model), c_precision);
+                assert_eq!(rom_model_dt_s(&model), reference.dt_s());
+                assert_eq!(rom_state_reset(&model, &mut state), RomStatus::Ok);
+                for u in forcing.chunks_exact(ROM_FORCING) {
+                    let mut x = [0.0f32; ROM_OUTPUTS];
+                    let mut z = [0.0f32; ROM_LATENT];
+                    let st = rom_step(&model, &mut state, u.as_ptr(), x.as_mut_ptr());
+                    assert_eq!(st, RomStatus::Ok);
+                    assert_eq!(rom_state_latent(&state, z.as_mut_ptr()), RomStatus::Ok);
+                    let u: [f32; ROM_FORCING] = u.try_into().unwrap();
+                    let x_ref = *reference.step(&mut want, &u);
+                    assert_eq!(x.map(f32::to_bits), x_ref.map(f32::to_bits));
+                    assert_eq!(z.map(f32::to_bits), want.latent().map(f32::to_bits));
+                }
+                let mut name = [0 as c_char; 8];
+                for i in 0..ROM_OUTPUTS {
+                    let st = rom_dof_name(&model, i, name.as_mut_ptr(), name.len());
+                    assert_eq!(st, RomStatus::Ok);
+                    let got = core::ffi::CStr::from_ptr(name.as_ptr()).to_str().unwrap();
+                    assert_eq!(Some(got), reference.dof_name(i));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn misuse_gives_its_status_and_changes_nothing() {
+        let bytes = encode(&ModelSpec::random(3, Dims::STUDY), Precision::F32).unwrap();
+        let file = File::new(&bytes);
+        let mut model = ZERO_MODEL;
+        let mut state = ZERO_STATE;
+        let u = [1.0e6f32, -2.0e6, 3.0e7, -4.0e7];
+        let mut x = [0.0f32; ROM_OUTPUTS];
+        // SAFETY: pointers are NULL, or to live locals of the documented size
+        // (misaligned ones inside larger locals), as each case states.
+        unsafe {
+            let zero = ZERO_MODEL;
+            assert_eq!(
+                rom_state_reset(&zero, &mut state),
+                RomStatus::NotInitialised
+            );
+            assert_eq!(rom_model_dt_s(&zero), 0.0);
+            assert_eq!(rom_model_precision(ptr::null()), RomPrecision::None);
+            assert_eq!(
+                rom_model_init(ptr::null(), file.len, &mut model),
+                RomStatus::NullArgument
+            );
+            assert_eq!(
+                rom_model_init(file.ptr().add(1), file.len - 1, &mut model),
+                RomStatus::FileMisaligned
+            );
+            assert_eq!(
+                rom_model_init(file.ptr(), 7, &mut model),
+                RomStatus::FileTruncated
+            );
+            assert_eq!(
+                rom_model_init(file.ptr(), usize::MAX, &mut model),
+                RomStatus::FileTooLarge
+            );
+            assert_eq!(
+                rom_model_init(file.ptr(), file.len, &mut model),
+                RomStatus::Ok
+            );
+            let st = rom_step(&model, &mut state, u.as_ptr(), x.as_mut_ptr());
+            assert_eq!(st, RomStatus::StateNotReset);
+            assert_eq!(rom_state_reset(&model, &mut state), RomStatus::Ok);
+            let misaligned = x.as_mut_ptr().cast::<u8>().add(2).cast::<f32>();
+            let st = rom_step(&model, &mut state, u.as_ptr(), misaligned);
+            assert_eq!(st, RomStatus::MisalignedArgument);
+            let inside_state = ptr::addr_of_mut!(state).cast::<f32>();
+            let st = rom_step(&model, &mut state, u.as_ptr(), inside_state);
+            assert_eq!(st, RomStatus::Overlap);
+
+            let before = state.bytes;
+            let nan = [0.0f32, f32::NAN, 0.0, 0.0];
+            let st = rom_step(&model, &mut state, nan.as_ptr(), x.as_mut_ptr());
+            assert_eq!(st, RomStatus::NonFiniteForcing);
+            assert_eq!(state.bytes, before);
+            assert!(x.iter().all(|v| *v == 0.0), "a refused step wrote out");
+
+            let mut short = [0x23 as c_char; 3];
+            let st = rom_dof_name(&model, 9, short.as_mut_ptr(), 3); // "x10" needs 4
+            assert_eq!(st, RomStatus::BufferTooShort);
+            assert_eq!(short, [0, 0x23, 0x23]);
+            let st = rom_dof_name(&model, ROM_OUTPUTS, short.as_mut_ptr(), 3);
+            assert_eq!(st, RomStatus::IndexOutOfRange);
+
+            // A failed re-init leaves no model behind.
+            assert_eq!(
+                rom_model_init(file.ptr(), 8, &mut model),
+                RomStatus::FileTruncated
+            );
+            let st = rom_step(&model, &mut state, u.as_ptr(), x.as_mut_ptr());
+            assert_eq!(st, RomStatus::NotInitialised);
+        }
+    }
 }
