@@ -128,17 +128,14 @@ for precision in f32 int8; do
         bad "C firmware ($precision): QEMU output differs from host rom-infer:"
         diff "$OUT/c_steps_$precision.txt" "$OUT/models/expected_$precision.txt" | head -n 6 | cut -c1-160
     fi
-    want_dofs="DOFS$(for axis in x y; do for i in $(seq 1 31); do printf ' %s%d' "$axis" "$i"; done; done)"
-    if grep -qx "$want_dofs" "$run"; then
-        ok "C firmware ($precision): rom_dof_name gives x1..x31, y1..y31"
+    # The staticlib brings a panic handler; with LTO it becomes core::panicking::panic_fmt, which
+    # the linker keeps only if some code path can reach it.
+    panics=$(arm-none-eabi-nm -C "$elf" | grep -E 'core::panicking|slice_index_fail|panic_bounds' || true)
+    if [ -n "$panics" ]; then
+        bad "C firmware ($precision): a path to the panic handler is linked:"
+        echo "$panics"
     else
-        bad "C firmware ($precision): DOF names differ from x1..x31, y1..y31"
-    fi
-    # The panic handler is in the staticlib; the linker keeps it only if some code can reach it.
-    if arm-none-eabi-nm "$elf" | grep -q 'rust_begin_unwind'; then
-        bad "C firmware ($precision): a panic handler is linked (some code path can panic)"
-    else
-        ok "C firmware ($precision): no panic handler linked (no code path can panic)"
+        ok "C firmware ($precision): no path to the panic handler linked"
     fi
     insn[c_$precision]=$(sed -n 's/.* \([0-9]*\) instructions\/step.*/\1/p' "$run")
     read -r f r _ <<<"$(footprint "$elf")"

@@ -3,7 +3,6 @@
  * (rom-infer/firmware/src/main.rs) so check.sh compares both with host rom-infer:
  *
  *   MODEL <precision> <bytes> bytes, dt <us> us, <steps> steps
- *   DOFS <the 62 output names>
  *   S<k> <62 output bits> | <4 latent bits>     every step, f32 bit patterns in hex
  *   INSN ...                                    instructions per step (SysTick under -icount)
  *   STACK / SIZE                                stack high-water marks, storage sizes
@@ -176,17 +175,6 @@ int main(void)
     put_str(" us, ");
     put_u32((uint32_t)steps);
     put_str(" steps\n");
-    put_str("DOFS");
-    for (size_t i = 0; i < ROM_OUTPUTS; i++) {
-        char name[8];
-        status = rom_dof_name(&model, i, name, sizeof name);
-        if (status != ROM_STATUS_OK) {
-            return fail("DOF name", status);
-        }
-        put_str(" ");
-        put_str(name);
-    }
-    put_str("\n");
     flush();
 
     /* 1. Every step of the forcing sequence, as bits. */

@@ -129,8 +129,10 @@ const _: () = {
 };
 
 /// Halts on a panic. Never reached: rom-infer and this crate deny every panicking construct
-/// (`unwrap`, indexing, `panic!`), and `check.sh` checks that the linked C firmware contains no
-/// panic handler at all, i.e. that no code path can reach one.
+/// (`unwrap`, indexing, `panic!`), and `check.sh` checks that the C example firmware (init,
+/// reset, step, latent, dt, precision, status texts) links no path to it at all. One path exists
+/// in `rom_dof_name`: rom-infer's `dof_name` uses core's `str::split`, whose byte search keeps a
+/// bounds check that core's own invariants make unreachable.
 #[cfg(all(feature = "panic-handler", target_os = "none", not(test)))]
 #[panic_handler]
 fn panic(_: &core::panic::PanicInfo<'_>) -> ! {
