@@ -55,9 +55,9 @@ fn window_bound(
 ) -> WindowNmse {
     let [s, t, o] = windows(cfg, truth.cols(), dt);
     WindowNmse {
-        steady: decoder_bound(rom, truth, starts, s.0, s.1),
-        transient: decoder_bound(rom, truth, starts, t.0, t.1),
-        after_onset: decoder_bound(rom, truth, starts, o.0, o.1),
+        steady: decoder_bound(rom, truth, starts, s.start, s.end),
+        transient: decoder_bound(rom, truth, starts, t.start, t.end),
+        after_onset: decoder_bound(rom, truth, starts, o.start, o.end),
     }
 }
 

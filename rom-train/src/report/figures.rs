@@ -279,16 +279,17 @@ pub fn write_figures(
     out: &Path,
 ) -> Vec<Figure> {
     let n = test.steps();
-    let (s0, _) = window_steps(n, test.dt, cfg.eval.steady_from_s, f64::INFINITY);
+    let s0 = window_steps(n, test.dt, cfg.eval.steady_from_s, f64::INFINITY).start;
     let s0 = s0.min(n.saturating_sub(2));
-    let (_, s1) = window_steps(
+    let s1 = window_steps(
         n,
         test.dt,
         0.0,
         cfg.eval.steady_from_s + cfg.eval.plot_window_s,
-    );
+    )
+    .end;
     let steady_view = (s0, s1.max(s0 + 2).min(n));
-    let (_, t1) = window_steps(n, test.dt, 0.0, cfg.eval.transient_to_s);
+    let t1 = window_steps(n, test.dt, 0.0, cfg.eval.transient_to_s).end;
     let transient = (0, t1.max(2).min(n));
     let mut done = Vec::new();
     // (file, title, model output, legend, time-series window, spectrum window)
