@@ -36,6 +36,7 @@
 //! ```
 
 pub mod autoencoder;
+pub mod baseline;
 pub mod bound;
 pub mod checkpoint;
 pub mod config;
