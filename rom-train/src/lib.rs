@@ -39,6 +39,7 @@
 //! # Ok::<(), rom_train::Error>(())
 //! ```
 
+pub mod baseline;
 pub mod config;
 pub mod data;
 pub mod error;
