@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use fom_sim::loads::openfast::{OpenFastImport, Sign};
-use fom_sim::loads::{self, CaseParams, Mode};
+use fom_sim::loads::{self, CaseParams, LoadKind, Mode};
 
 /// Arguments of `fom-sim loads`.
 #[derive(Debug, clap::Args)]
@@ -30,6 +30,11 @@ pub struct Args {
     /// (as is); default by name: React* channels are reactions.
     #[arg(long, requires = "from", value_parser = ["reaction", "load"])]
     sign: Option<String>,
+    /// Family of the history: `physical` (wind, waves, turbine), `excite` (the training
+    /// recipe) or an out-of-distribution family (`sweep`, `steps`, `rotate`, `bimodal`,
+    /// `pink`); see LOADS.md. Presets `gen-NNN` and `ood-…` set it already.
+    #[arg(long, value_parser = ["physical", "excite", "sweep", "steps", "rotate", "bimodal", "pink"])]
+    kind: Option<String>,
     /// `production` or `idle`.
     #[arg(long, value_parser = ["production", "idle"])]
     mode: Option<String>,
@@ -71,6 +76,7 @@ pub struct Args {
 impl Args {
     fn has_generation_flags(&self) -> bool {
         self.mode.is_some()
+            || self.kind.is_some()
             || self.wind_speed.is_some()
             || self.turbulence_intensity.is_some()
             || self.wave_height.is_some()
@@ -93,6 +99,9 @@ impl Args {
         } else {
             CaseParams::default()
         };
+        if let Some(k) = &self.kind {
+            p.kind = toml::Value::String(k.clone()).try_into::<LoadKind>()?;
+        }
         if let Some(m) = &self.mode {
             p.mode = if m == "idle" {
                 Mode::Idle

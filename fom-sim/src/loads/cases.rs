@@ -126,11 +126,21 @@ pub fn presets() -> CaseTable {
     CaseTable { cases }
 }
 
-/// The preset called `name`, or an error listing the valid names.
+/// The preset called `name` (one of the twelve, an out-of-distribution case `ood-…` of
+/// [`super::ood_cases`], or a generated case `gen-NNN` of [`super::find_generated`]), or an
+/// error listing the valid names.
 pub fn find_preset(name: &str) -> Result<CaseSpec> {
+    if let Some(spec) = super::find_ood(name).or_else(|| super::find_generated(name)) {
+        return Ok(spec);
+    }
     let table = presets();
     let names: Vec<&str> = table.cases.iter().map(|c| c.name.as_str()).collect();
     let list = names.join(", ");
+    let ood = super::ood_cases()
+        .into_iter()
+        .map(|c| c.name)
+        .collect::<Vec<_>>()
+        .join(", ");
     table
         .cases
         .into_iter()
@@ -138,7 +148,10 @@ pub fn find_preset(name: &str) -> Result<CaseSpec> {
         .ok_or_else(|| {
             Error::invalid(
                 "case",
-                format!("unknown case `{name}`; presets are: {list}"),
+                format!(
+                    "unknown case `{name}`; presets are: {list}; out-of-distribution cases: \
+                     {ood}; generated cases: gen-001, gen-002, …"
+                ),
             )
         })
 }
@@ -281,9 +294,10 @@ impl CaseTable {
             s.push_str(&format!(
                 "{:<12} {:<10} {:>6.1} {:>6.3} {:>6.1} {:>6.1} {:>5.2} {:>6.0} {:>6.0} {:>5.0} {:>5} {}\n",
                 c.name,
-                match p.mode {
-                    Mode::Production => "production",
-                    Mode::Idle => "idle",
+                match (p.kind.is_physical(), p.mode) {
+                    (false, _) => p.kind.name(),
+                    (true, Mode::Production) => "production",
+                    (true, Mode::Idle) => "idle",
                 },
                 p.wind_speed,
                 p.turbulence_intensity(),

@@ -14,6 +14,9 @@
 //! and −mx. Directions are in degrees from +x towards +y, the direction the wind blows *to*.
 
 pub mod cases;
+pub mod coverage;
+pub mod excite;
+pub mod ood;
 pub mod openfast;
 pub mod quad;
 pub mod synth;
@@ -32,6 +35,8 @@ use crate::error::{Error, Result};
 use crate::io::LoadHistory;
 
 pub use cases::{find_preset, presets, CaseSpec, CaseTable};
+pub use excite::{find_generated, generated_cases, LoadKind};
+pub use ood::{find_ood, ood_cases};
 pub use openfast::{read_openfast, OpenFastImport};
 pub use turbine::{Mode, Turbine};
 
@@ -140,6 +145,14 @@ impl Site {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CaseParams {
+    /// Which family makes the history: `"physical"` (default: the wind, waves and turbine of
+    /// the keys below), `"excite"` (the training recipe of [`excite`]) or an
+    /// out-of-distribution family of [`ood`] (`"sweep"`, `"steps"`, `"rotate"`, `"bimodal"`,
+    /// `"pink"`). The synthetic kinds use `duration`, `dt`, `seed` and `ramp`; `excite` also
+    /// `[turbine]` and `[site]` for its physical segments; the other keys do not apply.
+    /// Omitted from files when physical, so physical cases read and write as before.
+    #[serde(skip_serializing_if = "LoadKind::is_physical")]
+    pub kind: LoadKind,
     /// `"production"` or `"idle"`.
     pub mode: Mode,
     /// Hub-height 10-minute mean wind speed (m/s).
@@ -175,6 +188,7 @@ pub struct CaseParams {
 impl Default for CaseParams {
     fn default() -> Self {
         CaseParams {
+            kind: LoadKind::Physical,
             mode: Mode::Production,
             wind_speed: 11.0,
             turbulence_intensity: None,
@@ -367,6 +381,9 @@ impl CaseParams {
                 format!("{} s is not in [0, duration]", self.ramp),
             ));
         }
+        if !self.kind.is_physical() {
+            excite::validate_synthetic(self)?;
+        }
         Ok(())
     }
 }
@@ -406,6 +423,11 @@ pub struct LoadParts {
 /// assert!(h.my[0] > 0.0); // thrust along +x bends the pile about +y
 /// ```
 pub fn generate(params: &CaseParams) -> Result<LoadHistory> {
+    match params.kind {
+        LoadKind::Physical => {}
+        LoadKind::Excite => return params.validate().and_then(|()| excite::generate(params)),
+        _ => return params.validate().and_then(|()| ood::generate(params)),
+    }
     let parts = generate_parts(params)?;
     let n = params.period_samples();
     let theta = params.wind_direction.to_radians();
@@ -439,6 +461,15 @@ fn rng(seed: u64, stream: u64) -> ChaCha20Rng {
 /// Computes every part of a case (see [`LoadParts`]).
 pub fn generate_parts(params: &CaseParams) -> Result<LoadParts> {
     params.validate()?;
+    if !params.kind.is_physical() {
+        return Err(Error::invalid(
+            "kind",
+            format!(
+                "`{}` histories have no wind, wave and turbine parts",
+                params.kind.name()
+            ),
+        ));
+    }
     let (t, site) = (&params.turbine, &params.site);
     let n = params.period_samples();
     let dt = params.dt;
