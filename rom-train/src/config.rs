@@ -1,5 +1,5 @@
 //! The run configuration, read from TOML: one struct per section (`[autoencoder]`, `[lstm]`,
-//! `[eval]`) and the whole run. Every field has a documented default, so an empty file (or
+//! `[eval]`, `[baselines]`) and the whole run. Every field has a documented default, so an empty file (or
 //! none) is the study's setup plus this crate's free-run improvements.
 //!
 //! ```
@@ -13,6 +13,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::baseline::BaselineConfig;
 use crate::error::Error;
 
 /// Autoencoder hyperparameters (TOML section `[autoencoder]`).
@@ -207,6 +208,8 @@ pub struct Config {
     pub lstm: LstmConfig,
     /// Evaluation.
     pub eval: EvalConfig,
+    /// The baselines fitted beside the ROM on the same training cases.
+    pub baselines: BaselineConfig,
 }
 
 impl Default for Config {
@@ -216,6 +219,7 @@ impl Default for Config {
             autoencoder: AeConfig::default(),
             lstm: LstmConfig::default(),
             eval: EvalConfig::default(),
+            baselines: BaselineConfig::default(),
         }
     }
 }
@@ -234,6 +238,7 @@ impl Config {
     pub fn validate(&self) -> Result<(), Error> {
         self.autoencoder.validate()?;
         self.lstm.validate()?;
+        self.baselines.poly.validate()?;
         if !(self.eval.steady_from_s >= 0.0 && self.eval.transient_to_s > 0.0) {
             return Err(Error::Config("eval: windows must be non-negative".into()));
         }

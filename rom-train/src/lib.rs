@@ -9,10 +9,11 @@
 //!
 //! | stage | holds |
 //! |---|---|
-//! | [`data`] | cases as tensors, dataset directories (through [`fom_sim::dataset`]), data sources, scalings, the synthetic test system |
+//! | [`data`] | cases as tensors, dataset directories (through [`fom_sim::dataset`]), data sources, the FOM suites, scalings, the synthetic test system |
 //! | [`model`] | layers, [`Autoencoder`], [`LatentLstm`], the host model [`Rom`]: architecture, forward and backward only |
 //! | [`train`] | the training loops, Adam, schedules, training state, checkpoints, progress, the ablation variants |
 //! | [`evaluate`] | NMSE, the evaluation windows, the decoder bound, scoring any [`Predictor`] |
+//! | [`baseline`] | what the ROM must beat: the static cubic map of the loads and ARX, fitted on the same cases; leave-one-out |
 //! | [`export`] | rom-infer's model file, and rom-infer's engine as a predictor |
 //! | [`report`] | the `metrics.json` schema, Markdown, tables and figures |
 //! | [`pipeline`] | the main job wiring the stages together |

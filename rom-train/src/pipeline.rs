@@ -2,6 +2,9 @@
 //! case → model files, `metrics.json`, `report.md` with figures, and a headline.
 //!
 //! Each step is a stage's function; this file only wires them and names the output files.
+//! The baselines ([`crate::baseline::fit_all`]) are fitted on the same training cases and
+//! scored beside the ROM on every held-out case (the first is the headline case, the others
+//! are the out-of-distribution set when the dataset has one).
 //! The held-out case is scored for the host model in full ([`evaluate::score::evaluate`]) and
 //! for rom-infer's engine on each exported file as a plain predictor
 //! ([`evaluate::score::score`]), then for the LSTM variants of the free-run ablation.
@@ -11,16 +14,19 @@ use std::time::Instant;
 
 use rom_infer::Precision;
 
+use crate::baseline::fit_all;
 use crate::config::Config;
 use crate::data::dataset::Dataset;
 use crate::error::Error;
 use crate::evaluate;
+use crate::evaluate::predictor::Predictor;
 use crate::evaluate::windows::{check_windows, window_nmse};
 use crate::export::{self, Embedded};
 use crate::io::write_atomic;
 use crate::report::figures::write_figures;
 use crate::report::markdown::markdown;
 use crate::report::metrics::{EmbeddedResult, Metrics, VariantResult};
+use crate::timing::Stopwatch;
 use crate::train::ablation::ablation_variants;
 use crate::train::fit::{assemble, fit, fit_lstm, Checkpoints};
 use crate::train::progress::Progress;
@@ -39,6 +45,9 @@ pub mod files {
     pub const REPORT: &str = "report.md";
     /// Checkpoints of every training stage (a rerun resumes from them).
     pub const CHECKPOINTS: &str = "checkpoints";
+    /// The baselines, one JSON file each ([`crate::baseline::Baseline::save`]), named by
+    /// [`crate::baseline::Baseline::file_name`].
+    pub const BASELINES: [&str; 2] = ["baseline-static.json", "baseline-arx.json"];
 }
 
 /// Pipeline options.
@@ -60,7 +69,9 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
     ds.validate()?;
     let test = &ds.test[0];
     // Before any training, so a too-short held-out case costs nothing.
-    check_windows(test, &cfg.eval)?;
+    for c in &ds.test {
+        check_windows(c, &cfg.eval)?;
+    }
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     let ckpt_dir = out.join(files::CHECKPOINTS);
     let fitted = fit(
@@ -71,8 +82,19 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
     )?;
     let rom = &fitted.rom;
     rom.save(&out.join(files::HOST))?;
-    let held_out = evaluate::score::evaluate(rom, test, &cfg.eval);
+    let t_baselines = Stopwatch::start();
+    let baselines = fit_all(&ds.train, &cfg.baselines)?;
+    let baselines_seconds = t_baselines.elapsed().wall_s;
+    for b in &baselines {
+        b.save(&out.join(b.file_name()))?;
+    }
+    let refs: Vec<&dyn Predictor> = baselines.iter().map(|b| b as &dyn Predictor).collect();
+    let held_out = evaluate::score::evaluate(rom, &refs, test, &cfg.eval)?;
     let preds = &held_out.predictions;
+    let other_held_out = ds.test[1..]
+        .iter()
+        .map(|c| Ok(evaluate::score::evaluate(rom, &refs, c, &cfg.eval)?.scores))
+        .collect::<Result<Vec<_>, Error>>()?;
 
     let mut embedded = Vec::new();
     let study = export::spec(rom).dims == rom_infer::Dims::STUDY;
@@ -154,6 +176,8 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
         data_source: opts.data_source.clone(),
         train_cases: ds.train.iter().map(|c| c.name.clone()).collect(),
         held_out: held_out.scores,
+        other_held_out,
+        baselines_seconds,
         embedded,
         training: fitted.summary,
         ablation,

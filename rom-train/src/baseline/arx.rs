@@ -18,12 +18,13 @@
 use faer::{Mat, Side};
 use serde::{Deserialize, Serialize};
 
+use super::check_cases;
 use super::lstsq::Lstsq;
-use super::{check_cases, Predictor};
-use crate::data::Case;
-use crate::scaling::Scaling;
+use crate::data::case::Case;
+use crate::data::scaling::Scaling;
+use crate::error::Error;
+use crate::evaluate::predictor::Predictor;
 use crate::tensor::Tensor;
-use crate::Error;
 
 /// Hyperparameters of the ARX baseline (TOML section `[arx]`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -287,23 +288,15 @@ fn principal_directions(xs: &[Tensor], r: usize) -> Result<(Tensor, Vec<f64>), E
 }
 
 impl Predictor for Arx {
-    fn name(&self) -> String {
+    fn label(&self) -> String {
         format!(
             "ARX({}, {}) on {} principal components",
             self.config.output_lags, self.config.input_lags, self.config.components
         )
     }
 
-    fn dt_s(&self) -> f64 {
-        self.dt_s
-    }
-
-    fn dof_names(&self) -> &[String] {
-        &self.dof_names
-    }
-
-    fn predict(&self, loads: &Tensor) -> Tensor {
-        Arx::predict(self, loads)
+    fn predict(&self, loads: &Tensor) -> Result<Tensor, Error> {
+        Ok(Arx::predict(self, loads))
     }
 }
 
@@ -485,7 +478,7 @@ mod tests {
             .fold(0.0, f64::max);
         let got = m.spectral_radius().unwrap();
         assert!((got - want).abs() < 1e-9, "{got} vs {want}");
-        assert_eq!(m.name(), "ARX(2, 2) on 2 principal components");
+        assert_eq!(m.label(), "ARX(2, 2) on 2 principal components");
     }
 
     #[test]

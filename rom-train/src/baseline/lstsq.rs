@@ -15,8 +15,8 @@ use faer::linalg::qr::no_pivoting::factor::{qr_in_place, qr_in_place_scratch};
 use faer::linalg::triangular_solve::solve_upper_triangular_in_place;
 use faer::{Mat, Par};
 
+use crate::error::Error;
 use crate::tensor::Tensor;
-use crate::Error;
 
 /// Rows appended per factorisation: large enough that the QR works on blocks, small enough
 /// that the block (`ROWS × (p + m)`) stays in cache-friendly megabytes.

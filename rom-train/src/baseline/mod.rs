@@ -1,5 +1,5 @@
 //! Baselines the ROM must beat, fitted on the same training cases and scored on the same
-//! windows by [`crate::eval::nmse`]:
+//! windows by [`crate::evaluate::nmse`]:
 //!
 //! - [`StaticPoly`] — a polynomial of the current loads (degree 3: 35 terms for 4 channels),
 //!   without memory; optionally with [`play`]-operator inputs, a rate-independent hysteretic
@@ -8,27 +8,30 @@
 //!   displacements, free-running from rest.
 //!
 //! Both are linear least-squares fits ([`lstsq`], QR on faer) and predict displacements from
-//! loads with the shapes and units of [`Rom::predict`]; the [`Predictor`] trait lets an
-//! evaluation treat ROM and baselines alike, and [`Baseline`] is the serialisable union that
-//! [`Baseline::save`] / [`Baseline::load`] write and read as JSON.
+//! loads with the shapes and units of [`crate::Rom::predict`]; both implement the evaluation's
+//! [`Predictor`], so an evaluation treats ROM and baselines alike, and [`Baseline`] is the serialisable union that
+//! [`Baseline::save`] / [`Baseline::load`] write and read as JSON; [`loo`] refits them
+//! leaving one preset out at a time.
 //!
 //! ```
-//! use rom_train::baseline::{Baseline, PolyConfig, Predictor, StaticPoly};
-//! use rom_train::synthetic::{dataset, SyntheticSpec};
+//! use rom_train::baseline::{Baseline, PolyConfig, StaticPoly};
+//! use rom_train::data::synthetic::{dataset, SyntheticSpec};
+//! use rom_train::Predictor;
 //!
 //! let spec = SyntheticSpec { nodes: 4, cases: 3, duration_s: 20.0, dt_s: 0.02 };
 //! let ds = dataset(&spec, 1);
 //! let poly = StaticPoly::fit(&ds.train, &PolyConfig::default())?;
-//! let x = poly.predict(&ds.test[0].loads); // metres, dofs × steps
+//! let x = Predictor::predict(&poly, &ds.test[0].loads)?; // metres, dofs × steps
 //! assert_eq!((x.rows(), x.cols()), (8, ds.test[0].steps()));
 //! let n = rom_train::nmse(&ds.test[0].response, &x, 0, x.cols());
 //! assert!(n.mean_percent.is_finite());
 //! let as_any = Baseline::StaticPoly(poly);
-//! assert_eq!(as_any.name(), "static cubic");
+//! assert_eq!(as_any.label(), "static cubic");
 //! # Ok::<(), rom_train::Error>(())
 //! ```
 
 pub mod arx;
+pub mod loo;
 pub mod lstsq;
 pub mod play;
 pub mod poly;
@@ -41,39 +44,32 @@ pub use arx::{Arx, ArxConfig};
 pub use play::PlayBank;
 pub use poly::{PlayConfig, PolyConfig, StaticPoly};
 
-use crate::data::Case;
-use crate::rom::Rom;
+use crate::data::case::Case;
+use crate::error::Error;
+use crate::evaluate::predictor::Predictor;
+use crate::io::write_atomic;
 use crate::tensor::Tensor;
-use crate::Error;
 
-/// A model that maps a load history to a displacement history, as the ROM does.
-pub trait Predictor {
-    /// A short label for tables ("ROM", "static cubic", …).
-    fn name(&self) -> String;
-    /// Sample period the model expects its loads at (s).
-    fn dt_s(&self) -> f64;
-    /// Output DOF names (`x1..xN, y1..yN`).
-    fn dof_names(&self) -> &[String];
-    /// Displacements (`dofs × steps`, m) for loads (`4 × steps`, N and N·m), from rest.
-    fn predict(&self, loads: &Tensor) -> Tensor;
+/// Hyperparameters of the baselines (TOML section `[baselines]`, with `[baselines.poly]` and
+/// `[baselines.arx]`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BaselineConfig {
+    /// The static polynomial map (default: cubic, no play inputs).
+    pub poly: PolyConfig,
+    /// The ARX model (default: 8 principal components, 2 output and 2 input lags).
+    pub arx: ArxConfig,
 }
 
-impl Predictor for Rom {
-    fn name(&self) -> String {
-        "ROM".into()
-    }
-
-    fn dt_s(&self) -> f64 {
-        self.dt_s
-    }
-
-    fn dof_names(&self) -> &[String] {
-        &self.dof_names
-    }
-
-    fn predict(&self, loads: &Tensor) -> Tensor {
-        Rom::predict(self, loads)
-    }
+/// Fits every baseline of `config` on `cases`: the static map first, then the ARX model.
+///
+/// # Errors
+/// As [`StaticPoly::fit`] and [`Arx::fit`].
+pub fn fit_all(cases: &[Case], config: &BaselineConfig) -> Result<Vec<Baseline>, Error> {
+    Ok(vec![
+        Baseline::StaticPoly(StaticPoly::fit(cases, &config.poly)?),
+        Baseline::Arx(Arx::fit(cases, &config.arx)?),
+    ])
 }
 
 /// File format tag of a saved baseline (JSON).
@@ -105,7 +101,7 @@ impl Baseline {
             model: self.clone(),
         };
         let text = serde_json::to_string(&file).map_err(|e| Error::Model(e.to_string()))?;
-        crate::checkpoint::write_atomic(path, text.as_bytes())
+        write_atomic(path, text.as_bytes())
     }
 
     /// Reads a model written by [`Baseline::save`]; fails naming the file on anything else.
@@ -123,6 +119,31 @@ impl Baseline {
         Ok(file.model)
     }
 
+    /// The file name the pipeline saves this baseline under (`baseline-static.json`,
+    /// `baseline-arx.json`).
+    pub fn file_name(&self) -> &'static str {
+        match self {
+            Baseline::StaticPoly(_) => "baseline-static.json",
+            Baseline::Arx(_) => "baseline-arx.json",
+        }
+    }
+
+    /// Sample period the model expects its loads at (s).
+    pub fn dt_s(&self) -> f64 {
+        match self {
+            Baseline::StaticPoly(m) => m.dt_s,
+            Baseline::Arx(m) => m.dt_s,
+        }
+    }
+
+    /// Output DOF names (`x1..xN, y1..yN`).
+    pub fn dof_names(&self) -> &[String] {
+        match self {
+            Baseline::StaticPoly(m) => &m.dof_names,
+            Baseline::Arx(m) => &m.dof_names,
+        }
+    }
+
     fn inner(&self) -> &dyn Predictor {
         match self {
             Baseline::StaticPoly(m) => m,
@@ -132,19 +153,11 @@ impl Baseline {
 }
 
 impl Predictor for Baseline {
-    fn name(&self) -> String {
-        self.inner().name()
+    fn label(&self) -> String {
+        self.inner().label()
     }
 
-    fn dt_s(&self) -> f64 {
-        self.inner().dt_s()
-    }
-
-    fn dof_names(&self) -> &[String] {
-        self.inner().dof_names()
-    }
-
-    fn predict(&self, loads: &Tensor) -> Tensor {
+    fn predict(&self, loads: &Tensor) -> Result<Tensor, Error> {
         self.inner().predict(loads)
     }
 }
@@ -179,7 +192,7 @@ fn check_cases(cases: &[Case]) -> Result<(Vec<String>, f64), Error> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::synthetic::{dataset, SyntheticSpec};
+    use crate::data::synthetic::{dataset, SyntheticSpec};
 
     #[test]
     fn save_load_round_trip_and_refusals() {
@@ -211,7 +224,7 @@ mod tests {
             assert_eq!(&back, m);
             // Bit-identical predictions after the round trip (serde_json float_roundtrip).
             let l = &ds.test[0].loads;
-            assert_eq!(back.predict(l), m.predict(l));
+            assert_eq!(back.predict(l).unwrap(), m.predict(l).unwrap());
             assert_eq!(back.dof_names(), ds.test[0].dof_names.as_slice());
             assert_eq!(back.dt_s(), 0.02);
         }

@@ -23,8 +23,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::error::Error;
 use crate::tensor::Tensor;
-use crate::Error;
 
 /// One step of a play operator of threshold `r`: the new state (= output) from the previous
 /// state `y_prev` and the input `u`.

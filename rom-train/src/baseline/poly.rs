@@ -7,13 +7,14 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::check_cases;
 use super::lstsq::Lstsq;
 use super::play::PlayBank;
-use super::{check_cases, Predictor};
-use crate::data::Case;
-use crate::scaling::Scaling;
+use crate::data::case::Case;
+use crate::data::scaling::Scaling;
+use crate::error::Error;
+use crate::evaluate::predictor::Predictor;
 use crate::tensor::{gemm, Tensor};
-use crate::Error;
 
 /// Play-operator inputs of the polynomial map (TOML section `[poly.play]`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -269,7 +270,7 @@ impl StaticPoly {
 }
 
 impl Predictor for StaticPoly {
-    fn name(&self) -> String {
+    fn label(&self) -> String {
         let degree = match self.config.degree {
             1 => "linear".to_string(),
             2 => "quadratic".to_string(),
@@ -282,16 +283,8 @@ impl Predictor for StaticPoly {
         }
     }
 
-    fn dt_s(&self) -> f64 {
-        self.dt_s
-    }
-
-    fn dof_names(&self) -> &[String] {
-        &self.dof_names
-    }
-
-    fn predict(&self, loads: &Tensor) -> Tensor {
-        StaticPoly::predict(self, loads)
+    fn predict(&self, loads: &Tensor) -> Result<Tensor, Error> {
+        Ok(StaticPoly::predict(self, loads))
     }
 }
 
@@ -381,7 +374,7 @@ mod tests {
             ..PolyConfig::default()
         };
         let m = StaticPoly::fit(&cases, &cfg).unwrap();
-        assert_eq!((m.terms(), m.name().as_str()), (35, "static cubic"));
+        assert_eq!((m.terms(), m.label().as_str()), (35, "static cubic"));
         // The fit acts on standardised outputs: undo that to compare with the truth.
         for t in 0..35 {
             for j in 0..3 {
@@ -450,7 +443,7 @@ mod tests {
             },
         )
         .unwrap();
-        assert_eq!((lin.terms(), lin.name().as_str()), (5, "static linear"));
+        assert_eq!((lin.terms(), lin.label().as_str()), (5, "static linear"));
         assert!(
             lin.train_rms_m.iter().all(|r| *r > 0.1),
             "{:?}",
@@ -466,7 +459,7 @@ mod tests {
         .unwrap();
         // 4 loads × 4 thresholds = 16 plays entering linearly times loads up to degree 2.
         assert_eq!(hyst.terms(), 35 + 16 * 15);
-        assert_eq!(hyst.name(), "static cubic + 16 play operators");
+        assert_eq!(hyst.label(), "static cubic + 16 play operators");
         assert_eq!(hyst.predict(&cases[0].loads).rows(), 2);
     }
 

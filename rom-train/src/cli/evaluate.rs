@@ -1,12 +1,16 @@
-//! `rom-train evaluate`: score a trained model on the cases of a dataset directory.
+//! `rom-train evaluate`: score a trained model and its baselines on the cases of a dataset
+//! directory, optionally with leave-one-out over the presets for the baselines.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
+use rom_train::baseline::loo::leave_one_out;
+use rom_train::baseline::Baseline;
 use rom_train::evaluate::score::evaluate_cases;
 use rom_train::io::write_atomic;
-use rom_train::report::table::table;
-use rom_train::{Case, Dataset, Rom};
+use rom_train::pipeline::files;
+use rom_train::report::table::{loo_table, table};
+use rom_train::{Case, Dataset, Predictor, Rom};
 
 /// Arguments of `rom-train evaluate`.
 #[derive(clap::Args)]
@@ -29,6 +33,19 @@ pub struct Args {
     /// Also write the full results (per-DOF NMSE included) to this JSON file.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Directory of the baselines fitted with the model (`baseline-static.json`,
+    /// `baseline-arx.json`, written by `pipeline` and `train`). Default: the model's directory.
+    #[arg(long, conflicts_with = "no_baselines")]
+    baselines: Option<PathBuf>,
+    /// Score the ROM alone (for a model trained without baselines).
+    #[arg(long)]
+    no_baselines: bool,
+    /// Also run leave-one-out over the twelve fom-sim presets found in the dataset, for the
+    /// baselines only: each preset in turn is left out, the static map and the ARX model are
+    /// refitted (with `[baselines]` of `--config`) on every other training case and scored on
+    /// it. The ROM is not retrained per fold.
+    #[arg(long)]
+    leave_one_out: bool,
 }
 
 /// Prints the table (and writes the JSON).
@@ -39,7 +56,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .with_context(|| format!("reading dataset {}", args.data.display()))?;
     let every: Vec<&Case> = ds.train.iter().chain(&ds.test).collect();
     let cases: Vec<&Case> = if args.all {
-        every
+        every.clone()
     } else if args.case.is_empty() {
         ds.test.iter().collect()
     } else {
@@ -61,13 +78,86 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             })
             .collect::<anyhow::Result<_>>()?
     };
-    let evals = evaluate_cases(&rom, &cases, &cfg.eval)
+    let baselines = if args.no_baselines {
+        Vec::new()
+    } else {
+        let dir = match &args.baselines {
+            Some(d) => d.clone(),
+            None => args
+                .model
+                .parent()
+                .map_or_else(|| PathBuf::from("."), Path::to_path_buf),
+        };
+        load_baselines(&dir, &rom)?
+    };
+    let refs: Vec<&dyn Predictor> = baselines.iter().map(|b| b as &dyn Predictor).collect();
+    let evals = evaluate_cases(&rom, &refs, &cases, &cfg.eval)
         .with_context(|| format!("evaluating {}", args.model.display()))?;
+    let folds = if args.leave_one_out {
+        let presets = fom_sim::loads::presets();
+        let names: Vec<&str> = presets
+            .cases
+            .iter()
+            .map(|c| c.name.as_str())
+            .filter(|n| every.iter().any(|c| c.name == *n))
+            .collect();
+        if names.is_empty() {
+            anyhow::bail!(
+                "{}: --leave-one-out needs fom-sim's presets (prod-05 … storm-50y); the dataset has none",
+                args.data.display()
+            );
+        }
+        leave_one_out(&ds, &names, &cfg.baselines, &cfg.eval)
+            .with_context(|| format!("leave-one-out on {}", args.data.display()))?
+    } else {
+        Vec::new()
+    };
     print!("{}", table(&evals, &cfg.eval));
+    if !folds.is_empty() {
+        print!("{}", loo_table(&folds));
+    }
     if let Some(path) = args.json {
-        let text = serde_json::to_string_pretty(&evals)?;
+        let text = if args.leave_one_out {
+            serde_json::to_string_pretty(&serde_json::json!({
+                "cases": evals,
+                "leave_one_out_baselines": folds,
+            }))?
+        } else {
+            serde_json::to_string_pretty(&evals)?
+        };
         write_atomic(&path, text.as_bytes())?;
         println!("results: {}", path.display());
     }
     Ok(())
+}
+
+/// The baselines saved in `dir`, each checked against the model's DOFs and time step.
+fn load_baselines(dir: &Path, rom: &Rom) -> anyhow::Result<Vec<Baseline>> {
+    files::BASELINES
+        .iter()
+        .map(|name| {
+            let path = dir.join(name);
+            if !path.exists() {
+                anyhow::bail!(
+                    "{}: no such baseline (written by `rom-train pipeline` and `train` next to the \
+                     model; pass --baselines DIR, or --no-baselines to score the ROM alone)",
+                    path.display()
+                );
+            }
+            let b = Baseline::load(&path)?;
+            if b.dof_names() != rom.dof_names.as_slice()
+                || (b.dt_s() - rom.dt_s).abs() > 1e-6 * rom.dt_s
+            {
+                anyhow::bail!(
+                    "{}: {} DOFs at dt = {} s, the model has {} DOFs at dt = {} s",
+                    path.display(),
+                    b.dof_names().len(),
+                    b.dt_s(),
+                    rom.dof_names.len(),
+                    rom.dt_s
+                );
+            }
+            Ok(b)
+        })
+        .collect()
 }

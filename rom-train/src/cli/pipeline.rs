@@ -3,7 +3,9 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
+use fom_sim::loads::excite::MIN_DURATION_S;
 use rom_train::data::source::{self, Source};
+use rom_train::data::suite::{Suite, SuiteSpec, DEFAULT_GENERATED, DEFAULT_GENERATED_DURATION_S};
 use rom_train::data::synthetic::SyntheticSpec;
 use rom_train::pipeline::{self, files};
 use rom_train::report::markdown::headline;
@@ -16,10 +18,25 @@ pub struct Args {
     #[arg(long)]
     out: PathBuf,
     /// Existing dataset directory (fom-sim layout with manifest.json), read as it is.
-    /// Default: build fom-sim's 12 preset cases (default model) into OUT/dataset; cases
-    /// already complete there are reused, an interrupted build resumes.
+    /// Default: build the suite's FOM dataset (fom-sim's 12 presets, `prod-13` held out, plus
+    /// the generated training histories and the held-out `ood-*` presets) into OUT/dataset;
+    /// cases already complete there are reused, an interrupted build resumes.
     #[arg(long, conflicts_with = "synthetic")]
     data: Option<PathBuf>,
+    /// FOM suite: `study` (the default model) or `hysteretic` (Masing unloading, presets
+    /// ramped in over 20 s).
+    #[arg(long, value_enum, default_value = "study", conflicts_with_all = ["data", "synthetic"])]
+    suite: Suite,
+    /// Generated training histories (fom-sim's `excite` kind, gen-001 …) added to the 11
+    /// training presets; 0 trains on the study's cases alone.
+    #[arg(long, default_value_t = DEFAULT_GENERATED, conflicts_with_all = ["data", "synthetic"])]
+    generated: usize,
+    /// Duration of each generated history (s).
+    #[arg(long, default_value_t = DEFAULT_GENERATED_DURATION_S, conflicts_with_all = ["data", "synthetic"])]
+    generated_duration: f64,
+    /// Leave out the five out-of-distribution test presets (`ood-*`).
+    #[arg(long, conflicts_with_all = ["data", "synthetic"])]
+    no_ood: bool,
     /// Threads for building the FOM dataset (default: one per core).
     #[arg(long, conflicts_with_all = ["data", "synthetic"])]
     jobs: Option<usize>,
@@ -40,22 +57,41 @@ pub struct Args {
 /// Runs the pipeline and prints its headline.
 pub fn run(args: Args, progress: Progress) -> anyhow::Result<()> {
     let cfg = super::load_config(args.config.as_deref())?;
+    let mut suite = None;
     let source = match (args.data, args.synthetic) {
         (Some(dir), _) => Source::Dir(dir),
         (None, true) => Source::Synthetic(SyntheticSpec {
             duration_s: args.synthetic_duration,
             ..SyntheticSpec::default()
         }),
-        (None, false) => Source::Fom(Box::new(fom_sim::DatasetOptions {
-            jobs: args.jobs,
-            progress: match progress {
-                Progress::Hide => fom_sim::dataset::Progress::Hidden,
-                Progress::Show => fom_sim::dataset::Progress::Bar,
-            },
-            ..fom_sim::DatasetOptions::new(args.out.join("dataset"))
-        })),
+        (None, false) => {
+            if !(args.generated_duration.is_finite() && args.generated_duration >= MIN_DURATION_S) {
+                anyhow::bail!(
+                    "--generated-duration {} s: must be at least {MIN_DURATION_S} s",
+                    args.generated_duration
+                );
+            }
+            let spec = SuiteSpec {
+                suite: args.suite,
+                generated: args.generated,
+                generated_duration_s: args.generated_duration,
+                ood: !args.no_ood,
+            };
+            suite = Some(spec.describe());
+            Source::Fom(Box::new(fom_sim::DatasetOptions {
+                jobs: args.jobs,
+                progress: match progress {
+                    Progress::Hide => fom_sim::dataset::Progress::Hidden,
+                    Progress::Show => fom_sim::dataset::Progress::Bar,
+                },
+                ..spec.dataset_options(args.out.join("dataset"))
+            }))
+        }
     };
-    let loaded = source::load(&source, cfg.seed).context("building or loading the dataset")?;
+    let mut loaded = source::load(&source, cfg.seed).context("building or loading the dataset")?;
+    if let Some(s) = suite {
+        loaded.description = format!("{s}; {}", loaded.description);
+    }
     let opts = pipeline::Options {
         ablation: !args.no_ablation,
         progress,

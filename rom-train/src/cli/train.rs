@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use rom_infer::Precision;
+use rom_train::baseline::fit_all;
 use rom_train::pipeline::files;
 use rom_train::{export, fit, Checkpoints, Dataset, Progress};
 
@@ -21,7 +22,8 @@ pub struct Args {
     config: Option<PathBuf>,
 }
 
-/// Trains and writes `model-host.json`, `model-f32.rom` and `model-int8.rom`.
+/// Trains and writes `model-host.json`, `model-f32.rom` and `model-int8.rom`, and fits the
+/// baselines on the same training cases (`baseline-static.json`, `baseline-arx.json`).
 pub fn run(args: Args, progress: Progress) -> anyhow::Result<()> {
     let cfg = super::load_config(args.config.as_deref())?;
     let ds = Dataset::read_dir(&args.data)
@@ -31,6 +33,9 @@ pub fn run(args: Args, progress: Progress) -> anyhow::Result<()> {
     fitted.rom.save(&args.out.join(files::HOST))?;
     export::write(&fitted.rom, Precision::F32, &args.out.join(files::F32))?;
     export::write(&fitted.rom, Precision::Int8, &args.out.join(files::INT8))?;
+    for b in fit_all(&ds.train, &cfg.baselines).context("fitting the baselines")? {
+        b.save(&args.out.join(b.file_name()))?;
+    }
     println!(
         "trained: autoencoder {:.1} s, LSTM {:.1} s; models in {}",
         fitted.summary.ae_seconds,

@@ -34,6 +34,33 @@ pub struct CaseEval {
     pub predict_cpu_seconds: f64,
     /// Simulated duration of the case (s).
     pub duration_s: f64,
+    /// The baselines' free runs on the same case and windows (empty when none were given).
+    #[serde(default)]
+    pub baselines: Vec<ModelScore>,
+}
+
+/// A named model's NMSE on a case.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelScore {
+    /// The model's label ([`Predictor::label`]).
+    pub model: String,
+    /// Its free-run NMSE in the three windows.
+    pub nmse: WindowNmse,
+}
+
+impl CaseEval {
+    /// The model with the lowest steady-state NMSE among the free-running ROM (labelled
+    /// `ROM`) and the baselines, and that NMSE (%). A NaN score never wins.
+    pub fn winner(&self) -> (&str, f64) {
+        let mut best = ("ROM", self.rom.steady.mean_percent);
+        for b in &self.baselines {
+            let v = b.nmse.steady.mean_percent;
+            if v < best.1 || best.1.is_nan() {
+                best = (b.model.as_str(), v);
+            }
+        }
+        best
+    }
 }
 
 /// Predictions kept for plotting (`dofs × steps`, m).
@@ -93,9 +120,18 @@ pub struct Evaluation {
     pub predictions: Predictions,
 }
 
-/// Runs the ROM (free run from rest) and the autoencoder on `case`, and searches the decoder
-/// bound from both their latents. See [`check_case`] for what the case must satisfy.
-pub fn evaluate(rom: &Rom, case: &Case, cfg: &EvalConfig) -> Evaluation {
+/// Runs the ROM (free run from rest) and the autoencoder on `case`, searches the decoder
+/// bound from both their latents, and scores each of `baselines` ([`score`]) on the same
+/// windows. See [`check_case`] for what the case must satisfy.
+///
+/// # Errors
+/// A baseline's, as [`score`].
+pub fn evaluate(
+    rom: &Rom,
+    baselines: &[&dyn Predictor],
+    case: &Case,
+    cfg: &EvalConfig,
+) -> Result<Evaluation, Error> {
     let t = Stopwatch::start();
     let z_rom = rom.predict_latent(&case.loads);
     let pred = rom.decode(&z_rom);
@@ -114,14 +150,23 @@ pub fn evaluate(rom: &Rom, case: &Case, cfg: &EvalConfig) -> Evaluation {
         predict_seconds,
         predict_cpu_seconds,
         duration_s: case.duration_s(),
+        baselines: baselines
+            .iter()
+            .map(|b| {
+                Ok(ModelScore {
+                    model: b.label(),
+                    nmse: score(*b, case, cfg)?.nmse,
+                })
+            })
+            .collect::<Result<_, Error>>()?,
     };
-    Evaluation {
+    Ok(Evaluation {
         scores: eval,
         predictions: Predictions {
             rom: pred,
             autoencoder: ae,
         },
-    }
+    })
 }
 
 /// One predictor's free run on a case.
@@ -163,17 +208,21 @@ pub fn score(predictor: &dyn Predictor, case: &Case, cfg: &EvalConfig) -> Result
     })
 }
 
-/// [`evaluate`] on each of `cases`, after checking all of them first ([`check_case`]), so a
+/// [`evaluate`] (with `baselines`) on each of `cases`, after checking all of them first ([`check_case`]), so a
 /// bad case fails before any work.
 pub fn evaluate_cases(
     rom: &Rom,
+    baselines: &[&dyn Predictor],
     cases: &[&Case],
     cfg: &EvalConfig,
 ) -> Result<Vec<CaseEval>, Error> {
     for c in cases {
         check_case(rom, c, cfg)?;
     }
-    Ok(cases.iter().map(|c| evaluate(rom, c, cfg).scores).collect())
+    cases
+        .iter()
+        .map(|c| Ok(evaluate(rom, baselines, c, cfg)?.scores))
+        .collect()
 }
 
 #[cfg(test)]
@@ -200,9 +249,9 @@ mod tests {
             plot_window_s: 5.0,
         };
         let good = &ds.test[0];
-        let evals = evaluate_cases(&rom, &[good, &ds.train[0]], &cfg).unwrap();
+        let evals = evaluate_cases(&rom, &[], &[good, &ds.train[0]], &cfg).unwrap();
         assert_eq!(evals.len(), 2);
-        let direct = evaluate(&rom, good, &cfg).scores;
+        let direct = evaluate(&rom, &[], good, &cfg).unwrap().scores;
         assert_eq!(
             (
                 &evals[0].rom,
@@ -215,10 +264,25 @@ mod tests {
         let plain = score(&rom, good, &cfg).unwrap();
         assert_eq!(plain.nmse, direct.rom);
         assert_eq!(plain.prediction, rom.predict(&good.loads));
+        // Given as a baseline, the same model gets the same row, and ties go to the ROM.
+        let with = evaluate(&rom, &[&rom as &dyn Predictor], good, &cfg)
+            .unwrap()
+            .scores;
+        assert_eq!(with.baselines.len(), 1);
+        assert_eq!(
+            (with.baselines[0].model.as_str(), &with.baselines[0].nmse),
+            ("ROM, host f64", &direct.rom)
+        );
+        assert_eq!(with.winner(), ("ROM", direct.rom.steady.mean_percent));
+        let mut better = with.clone();
+        better.baselines[0].nmse.steady.mean_percent = 0.5 * direct.rom.steady.mean_percent;
+        assert_eq!(better.winner().0, "ROM, host f64");
+        better.rom.steady.mean_percent = f64::NAN;
+        assert_eq!(better.winner().0, "ROM, host f64");
 
         let mut slow = good.clone();
         slow.dt = 0.01;
-        let e = evaluate_cases(&rom, &[good, &slow], &cfg).unwrap_err();
+        let e = evaluate_cases(&rom, &[], &[good, &slow], &cfg).unwrap_err();
         assert!(e.to_string().contains("dt = 0.01 s"), "{e}");
         let mut other = good.clone();
         other.dof_names[0] = "q1".into();

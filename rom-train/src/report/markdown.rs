@@ -65,10 +65,63 @@ pub fn markdown(m: &Metrics, figures: &[Figure]) -> String {
             &e.rom,
         );
     }
+    for b in &h.baselines {
+        row(
+            &format!("baseline: {} (same training cases)", b.model),
+            &b.nmse,
+        );
+    }
+    let (best, best_v) = h.winner();
+    let _ = writeln!(
+        s,
+        "\nLowest steady-state NMSE among the ROM (host f64) and the baselines: **{best}** ({}).",
+        pct(best_v)
+    );
     let _ = writeln!(
         s,
         "\nStudy (Keras, its own data): 1.87 % steady state. Target here: ≤ 0.5 %.\n"
     );
+    if !m.other_held_out.is_empty() {
+        let _ = writeln!(
+            s,
+            "## Generalisation: other held-out cases (never trained on)\n"
+        );
+        let _ = writeln!(
+            s,
+            "Free-run NMSE, steady state (t ≥ {} s) / after the onset ({} ≤ t < {} s), of every \
+             model on the held-out cases besides `{}`: for a fom-sim suite, the \
+             out-of-distribution presets `ood-*`, from load generators never used for training \
+             (fom-sim/LOADS.md).\n",
+            ev.steady_from_s, ev.onset_s, ev.transient_to_s, h.case
+        );
+        let mut header = "| case | ROM | autoencoder alone |".to_string();
+        let mut rule = "|---|---|---|".to_string();
+        for b in &h.baselines {
+            header += &format!(" {} |", b.model);
+            rule += "---|";
+        }
+        let _ = writeln!(s, "{header} lowest steady |\n{rule}---|");
+        for c in &m.other_held_out {
+            let both = |w: &WindowNmse| {
+                format!(
+                    "{} / {}",
+                    pct(w.steady.mean_percent),
+                    pct(w.after_onset.mean_percent)
+                )
+            };
+            let mut line = format!(
+                "| {} | {} | {} |",
+                c.case,
+                both(&c.rom),
+                both(&c.autoencoder)
+            );
+            for b in &c.baselines {
+                line += &format!(" {} |", both(&b.nmse));
+            }
+            let _ = writeln!(s, "{line} {} |", c.winner().0);
+        }
+        let _ = writeln!(s);
+    }
     let _ = writeln!(s, "## Cost\n");
     let _ = writeln!(
         s,
@@ -132,6 +185,14 @@ pub fn markdown(m: &Metrics, figures: &[Figure]) -> String {
     }
     if let Some(f) = m.fom_seconds {
         let _ = writeln!(s, "| FOM (fom-sim), {:.0} s | {:.1} s | |", h.duration_s, f);
+    }
+    if !h.baselines.is_empty() {
+        let _ = writeln!(
+            s,
+            "| fitting the {} baselines | {:.1} s | |",
+            h.baselines.len(),
+            m.baselines_seconds
+        );
     }
     let _ = writeln!(s, "| whole pipeline | {:.1} s | |", m.pipeline_seconds);
     for e in &m.embedded {
@@ -214,6 +275,42 @@ pub fn headline(m: &Metrics) -> String {
     }
     if let Some(f) = m.fom_seconds {
         let _ = write!(s, "; FOM {f:.1} s");
+    }
+    if !h.baselines.is_empty() {
+        let _ = write!(s, "; baselines steady:");
+        for b in &h.baselines {
+            let _ = write!(s, " {} {:.4} %,", b.model, b.nmse.steady.mean_percent);
+        }
+        let (best, v) = h.winner();
+        let _ = write!(s, " best on `{}`: {best} ({v:.4} %)", h.case);
+    }
+    if !m.other_held_out.is_empty() {
+        let rom_wins = m
+            .other_held_out
+            .iter()
+            .filter(|c| c.winner().0 == "ROM")
+            .count();
+        let worst = m.other_held_out.iter().max_by(|a, b| {
+            a.rom
+                .steady
+                .mean_percent
+                .total_cmp(&b.rom.steady.mean_percent)
+        });
+        let _ = write!(
+            s,
+            "; other held-out cases: ROM best on {rom_wins} of {}",
+            m.other_held_out.len()
+        );
+        if let Some(w) = worst {
+            let _ = write!(
+                s,
+                ", ROM worst steady {:.4} % (`{}`, {} there: {:.4} %)",
+                w.rom.steady.mean_percent,
+                w.case,
+                w.winner().0,
+                w.winner().1
+            );
+        }
     }
     s
 }

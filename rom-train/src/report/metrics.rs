@@ -50,8 +50,15 @@ pub struct Metrics {
     pub data_source: String,
     /// Training case names.
     pub train_cases: Vec<String>,
-    /// The main model on the held-out case (host, f64).
+    /// The main model on the held-out case (host, f64), with the baselines beside it.
     pub held_out: CaseEval,
+    /// The other held-out cases (the out-of-distribution presets when the dataset has them),
+    /// scored like [`Metrics::held_out`].
+    #[serde(default)]
+    pub other_held_out: Vec<CaseEval>,
+    /// Wall time of fitting every baseline on the training cases (s).
+    #[serde(default)]
+    pub baselines_seconds: f64,
     /// The exported model files run by rom-infer.
     pub embedded: Vec<EmbeddedResult>,
     /// Training histories and times.

@@ -1,35 +1,67 @@
-//! The plain-text table of `rom-train evaluate`: one row per case, NMSE in percent.
+//! The plain-text table of `rom-train evaluate`: per case one row per model, NMSE in percent.
 
+use crate::baseline::loo::Fold;
 use crate::config::EvalConfig;
 use crate::evaluate::score::CaseEval;
+use crate::evaluate::windows::WindowNmse;
 
-/// A plain-text table of evaluations, one row per case (percent, the mean over DOFs).
+/// A plain-text table of evaluations: per case a row for the free-running ROM, the
+/// autoencoder alone, the decoder bound and each baseline (percent, the mean over DOFs), then
+/// the model with the lowest steady-state NMSE among the ROM and the baselines.
 pub fn table(evals: &[CaseEval], cfg: &EvalConfig) -> String {
     let mut s = format!(
         "NMSE, mean over DOFs (%): steady t >= {} s, transient t < {} s, after onset {} <= t < {} s\n",
         cfg.steady_from_s, cfg.transient_to_s, cfg.onset_s, cfg.transient_to_s
     );
     s += &format!(
-        "{:<16} {:>12} {:>12} {:>12} {:>14} {:>14} {:>14}\n",
-        "case",
-        "ROM steady",
-        "AE steady",
-        "bound steady",
-        "ROM transient",
-        "AE transient",
-        "ROM after onset"
+        "{:<16} {:<36} {:>12} {:>12} {:>12}\n",
+        "case", "model", "steady", "transient", "after onset"
     );
     for e in evals {
-        s += &format!(
-            "{:<16} {:>12.5} {:>12.5} {:>12.6} {:>14.4} {:>14.4} {:>14.5}\n",
-            e.case,
-            e.rom.steady.mean_percent,
-            e.autoencoder.steady.mean_percent,
-            e.decoder_bound.steady.mean_percent,
-            e.rom.transient.mean_percent,
-            e.autoencoder.transient.mean_percent,
-            e.rom.after_onset.mean_percent
-        );
+        let mut row = |model: &str, w: &WindowNmse| {
+            s += &format!(
+                "{:<16} {:<36} {:>12.6} {:>12.4} {:>12.6}\n",
+                e.case,
+                model,
+                w.steady.mean_percent,
+                w.transient.mean_percent,
+                w.after_onset.mean_percent
+            );
+        };
+        row("ROM (free run)", &e.rom);
+        row("autoencoder alone", &e.autoencoder);
+        row("decoder bound", &e.decoder_bound);
+        for b in &e.baselines {
+            row(&b.model, &b.nmse);
+        }
+        let (best, v) = e.winner();
+        s += &format!("{:<16} best steady: {best} ({v:.6} %)\n", e.case);
+    }
+    s
+}
+
+/// The leave-one-out table: per fold the left-out case and each baseline's NMSE on it, with
+/// a line saying what was refitted.
+pub fn loo_table(folds: &[Fold]) -> String {
+    let mut s = String::from(
+        "\nleave-one-out, baselines only (refitted per fold without the case; the ROM is not \
+         retrained per fold):\n",
+    );
+    s += &format!(
+        "{:<16} {:<36} {:>12} {:>12} {:>12}\n",
+        "left out", "model", "steady", "transient", "after onset"
+    );
+    for f in folds {
+        for b in &f.baselines {
+            s += &format!(
+                "{:<16} {:<36} {:>12.6} {:>12.4} {:>12.6}\n",
+                f.case,
+                b.model,
+                b.nmse.steady.mean_percent,
+                b.nmse.transient.mean_percent,
+                b.nmse.after_onset.mean_percent
+            );
+        }
     }
     s
 }
@@ -38,10 +70,10 @@ pub fn table(evals: &[CaseEval], cfg: &EvalConfig) -> String {
 mod tests {
     use super::*;
     use crate::evaluate::nmse::Nmse;
-    use crate::evaluate::windows::WindowNmse;
+    use crate::evaluate::score::ModelScore;
 
     #[test]
-    fn one_row_per_case_with_its_figures() {
+    fn one_row_per_model_and_the_winner_per_case() {
         let w = |v: f64| Nmse {
             mean_percent: v,
             per_dof_percent: vec![Some(v)],
@@ -61,25 +93,38 @@ mod tests {
             predict_seconds: 0.1,
             predict_cpu_seconds: 0.1,
             duration_s: 500.0,
-        };
-        let t = table(
-            &[
-                e.clone(),
-                CaseEval {
-                    case: "prod-11".into(),
-                    ..e
+            baselines: vec![
+                ModelScore {
+                    model: "static cubic".into(),
+                    nmse: windows(0.0027),
+                },
+                ModelScore {
+                    model: "ARX".into(),
+                    nmse: windows(0.5),
                 },
             ],
-            &EvalConfig::default(),
-        );
+        };
+        let rom_wins = CaseEval {
+            case: "prod-11".into(),
+            rom: windows(0.001),
+            ..e.clone()
+        };
+        let t = table(&[e, rom_wins], &EvalConfig::default());
         let lines: Vec<&str> = t.lines().collect();
-        assert_eq!(lines.len(), 4, "{t}");
+        assert_eq!(lines.len(), 2 + 2 * 6, "{t}");
         assert!(lines[0].contains("steady t >= 100 s"), "{t}");
-        let row: Vec<&str> = lines[2].split_whitespace().collect();
         assert_eq!(
-            row,
-            ["prod-13", "0.03600", "0.03400", "0.000200", "0.3600", "0.3400", "0.07200"]
+            lines[5].split_whitespace().collect::<Vec<_>>(),
+            ["prod-13", "static", "cubic", "0.002700", "0.0270", "0.005400"]
         );
-        assert!(lines[3].starts_with("prod-11"), "{t}");
+        assert!(
+            lines[2].starts_with("prod-13") && lines[2].contains("0.036000"),
+            "{t}"
+        );
+        assert!(
+            lines[7].ends_with("best steady: static cubic (0.002700 %)"),
+            "{t}"
+        );
+        assert!(lines[13].ends_with("best steady: ROM (0.001000 %)"), "{t}");
     }
 }

@@ -101,6 +101,6 @@ fn end_to_end_on_a_synthetic_system() {
     }
     // The host model file reloads to the same predictions.
     let rom = Rom::load(&dir.path().join(files::HOST)).unwrap();
-    let again = evaluate(&rom, &ds.test[0], &cfg.eval).scores;
+    let again = evaluate(&rom, &[], &ds.test[0], &cfg.eval).unwrap().scores;
     assert_eq!(again.rom, h.rom);
 }

@@ -2,10 +2,12 @@
 //! the whole job on small synthetic and fom-sim data. One integration binary; each file is
 //! one kind of check.
 
+mod baselines;
 mod datasets;
 mod end_to_end;
 mod training;
 
+use rom_train::baseline::BaselineConfig;
 use rom_train::data::synthetic::{self, SyntheticSpec};
 use rom_train::pipeline::Options;
 use rom_train::{AeConfig, Config, Dataset, EvalConfig, LstmConfig, Progress};
@@ -46,6 +48,7 @@ pub fn small_with(spec: SyntheticSpec, ae_hidden: usize, lstm_hidden: usize) -> 
             onset_s: 1.0,
             plot_window_s: 10.0,
         },
+        baselines: BaselineConfig::default(),
     };
     (synthetic::dataset(&spec, 11), cfg)
 }
