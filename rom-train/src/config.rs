@@ -261,6 +261,21 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_shipped_study_configuration_is_the_ablations_teacher_forcing() {
+        let cfg: Config = toml::from_str(include_str!("../configs/study.toml")).unwrap();
+        cfg.validate().unwrap();
+        let teacher = crate::train::ablation::ablation_variants(&LstmConfig::default())
+            .into_iter()
+            .find(|v| v.name == "teacher-forcing")
+            .unwrap();
+        assert_eq!(cfg.lstm, teacher.lstm);
+        assert_eq!(
+            (cfg.autoencoder, cfg.eval, cfg.seed),
+            (AeConfig::default(), EvalConfig::default(), 1)
+        );
+    }
+
+    #[test]
     fn onset_must_lie_inside_the_transient() {
         let mut cfg = Config::default();
         cfg.eval.onset_s = cfg.eval.transient_to_s;

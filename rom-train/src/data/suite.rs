@@ -34,7 +34,7 @@ pub const HYSTERETIC_RAMP_S: f64 = 20.0;
 pub const DEFAULT_GENERATED: usize = 12;
 
 /// Default duration of each generated history (s).
-pub const DEFAULT_GENERATED_DURATION_S: f64 = 500.0;
+pub const DEFAULT_GENERATED_DURATION_S: f64 = 250.0;
 
 /// The FOM model and preset variant of a suite.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
