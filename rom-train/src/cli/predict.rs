@@ -47,9 +47,9 @@ pub struct Args {
 /// The model, parsed once.
 enum Model<'a> {
     /// The f64 host model.
-    Host(Rom),
+    Host(Box<Rom>),
     /// rom-infer's engine on a model file.
-    Embedded(Embedded<'a>),
+    Embedded(Box<Embedded<'a>>),
 }
 
 impl Model<'_> {
@@ -69,8 +69,8 @@ impl Model<'_> {
 
     fn predictor(&self) -> &dyn Predictor {
         match self {
-            Model::Host(rom) => rom,
-            Model::Embedded(e) => e,
+            Model::Host(rom) => rom.as_ref(),
+            Model::Embedded(e) => e.as_ref(),
         }
     }
 }
@@ -99,11 +99,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         _ => bytes,
     };
     let model = match (host, engine) {
-        (Some(rom), Engine::Host) => Model::Host(rom),
+        (Some(rom), Engine::Host) => Model::Host(Box::new(rom)),
         _ => {
             let e = Embedded::parse(&file).with_context(|| path.display().to_string())?;
             eprintln!("rom-infer model, {} weights", precision_name(e.precision()));
-            Model::Embedded(e)
+            Model::Embedded(Box::new(e))
         }
     };
     // The model first: its sample period decides whether the loads fit (or how to resample).
