@@ -26,6 +26,14 @@ use crate::tensor::Tensor;
 use crate::Error;
 
 /// Hyperparameters of the ARX baseline (TOML section `[arx]`).
+///
+/// The defaults (8 components, 2 output and 2 input lags) were chosen on fom-sim's twelve
+/// presets (fits on the 11 training cases, free run of `prod-13`; and fits leaving out
+/// `storm-50y` or `prod-05`): every stable order scores about the same steady-state NMSE there
+/// (2.8–3.0 % on `prod-13`, the linear static map's 2.86 %: what a linear model can do on the
+/// nonlinear soil), 8 components against 4 roughly halve the transient error (9.4 % against
+/// 15.6 %), 16 or 62 components bring the free run's pole radius to 0.995 without a steadier
+/// result, and 4 lags make the equation-error fit's free run unstable (radius > 1).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ArxConfig {
