@@ -20,7 +20,16 @@ use crate::Error;
 #[serde(default, deny_unknown_fields)]
 pub struct PlayConfig {
     /// Thresholds of the operators on each scaled load channel, as fractions of half that
-    /// channel's range over the training loads (default 0.05, 0.1, 0.2, 0.4).
+    /// channel's range over the training loads (default eight, log-spaced from 0.01 to 1:
+    /// `0.01 · 100^(i/7)`, i = 0…7).
+    ///
+    /// Measured on the hysteretic presets (Masing unloading, loads ramped over 20 s; fit on
+    /// the 11 training cases, steady-state NMSE of `prod-13`): 4 thresholds (0.05–0.4) 45.6 %,
+    /// 6 (0.02–0.8) 7.2 %, these 8 0.62 %, against 172 % without play inputs. A Masing soil
+    /// is a continuum of such dead bands (an Iwan model), so the map needs thresholds from
+    /// the smallest load reversals to the whole swing. On the elastic presets, where there is
+    /// no hysteresis, the extra terms cost little (these 8 thresholds 0.0065 %, against
+    /// 0.0027 % for the plain cubic).
     pub fractions: Vec<f64>,
     /// Largest total degree of the play outputs within one monomial (default 1: the play
     /// outputs enter linearly and times polynomials of the loads up to `degree − 1`).
@@ -30,7 +39,9 @@ pub struct PlayConfig {
 impl Default for PlayConfig {
     fn default() -> Self {
         Self {
-            fractions: vec![0.05, 0.1, 0.2, 0.4],
+            fractions: (0..8)
+                .map(|i| 0.01 * 100f64.powf(f64::from(i) / 7.0))
+                .collect(),
             degree: 1,
         }
     }
@@ -438,7 +449,7 @@ mod tests {
     fn a_degree_below_the_truth_leaves_a_residual_and_play_adds_terms() {
         let mut rng = ChaCha8Rng::seed_from_u64(13);
         let coef = Tensor::from_fn(35, 2, |_, _| rng.random_range(-1.0..1.0));
-        let l = random_loads(&mut rng, 600);
+        let l = random_loads(&mut rng, 1200);
         let sc = Scaling::fit(&[&l]);
         let r = cubic_truth(&coef, &l, &sc);
         let cases = vec![case(0, l, r)];
@@ -464,9 +475,9 @@ mod tests {
             },
         )
         .unwrap();
-        // 4 loads × 4 thresholds = 16 plays entering linearly times loads up to degree 2.
-        assert_eq!(hyst.terms(), 35 + 16 * 15);
-        assert_eq!(hyst.name(), "static cubic + 16 play operators");
+        // 4 loads × 8 thresholds = 32 plays entering linearly times loads up to degree 2.
+        assert_eq!(hyst.terms(), 35 + 32 * 15);
+        assert_eq!(hyst.name(), "static cubic + 32 play operators");
         assert_eq!(hyst.predict(&cases[0].loads).rows(), 2);
     }
 
