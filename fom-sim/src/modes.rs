@@ -14,8 +14,8 @@
 use crate::assembly::{System, PSI, W};
 use crate::error::{Error, Result};
 
-/// The largest element count for which modes are computed (dense O(n³) work per plane:
-/// about a second at this size).
+/// The largest element count for which modes are computed (the work per plane is dense,
+/// O(n³) in its 2·(elements + 1) unknowns).
 pub const MAX_ELEMENTS: usize = 400;
 
 /// One natural mode of one bending plane.
