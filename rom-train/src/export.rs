@@ -139,11 +139,15 @@ impl Predictor for Embedded<'_> {
     }
 }
 
-/// `f32` or `int8`, as the report and `metrics.json` name a precision.
+/// The precision's name as the report and `metrics.json` write it (`f32`, `int8`, `fixed16`,
+/// `fixed8`; `unknown` for a precision newer than this build names).
 pub fn precision_name(p: Precision) -> &'static str {
     match p {
         Precision::F32 => "f32",
         Precision::Int8 => "int8",
+        Precision::Fixed16 => "fixed16",
+        Precision::Fixed8 => "fixed8",
+        _ => "unknown",
     }
 }
 
