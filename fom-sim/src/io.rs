@@ -4,7 +4,8 @@
 //!   sampling, strictly increasing time. The solver interpolates linearly to its own step.
 //! - Responses: CSV with header `time,x1,...,xN,y1,...,yN` (m), optionally followed by more
 //!   column groups (rotations, spring forces), or `.npy`: a C-order `float64` array of shape
-//!   `(rows, columns)` with the same columns in the same order and no header.
+//!   `(rows, 1 + columns)`, the time first and then the CSV's columns in the same order, no
+//!   header.
 //!
 //! Every writer goes through [`atomic_write`], so an interrupted run never leaves a half file.
 
@@ -129,28 +130,42 @@ impl LoadHistory {
     /// Checks equal column lengths, at least two samples, finite values and strictly
     /// increasing time.
     pub fn validate(&self) -> Result<()> {
+        self.defect()
+            .map_or(Ok(()), |d| Err(Error::invalid(d.field, d.requirement)))
+    }
+
+    /// The first defect [`validate`](Self::validate) reports, with the sample it sits at, so
+    /// a reader can name the file's line without parsing the message.
+    fn defect(&self) -> Option<Defect> {
         let n = self.time.len();
         for (name, col) in LOAD_CHANNELS.iter().zip(self.channels()) {
             if col.len() != n {
-                return Err(Error::invalid(
+                return Some(Defect::new(
                     *name,
+                    None,
                     format!("{} samples but `time` has {n}", col.len()),
                 ));
             }
         }
         if n < 2 {
-            return Err(Error::invalid(
+            return Some(Defect::new(
                 "time",
+                None,
                 format!("{n} samples; at least 2 needed"),
             ));
         }
         for i in 0..n {
             if !self.time[i].is_finite() {
-                return Err(Error::invalid("time", format!("sample {i} is not finite")));
+                return Some(Defect::new(
+                    "time",
+                    Some(i),
+                    format!("sample {i} is not finite"),
+                ));
             }
             if i > 0 && self.time[i] <= self.time[i - 1] {
-                return Err(Error::invalid(
+                return Some(Defect::new(
                     "time",
+                    Some(i),
                     format!(
                         "not strictly increasing at sample {i} ({} after {})",
                         self.time[i],
@@ -160,11 +175,15 @@ impl LoadHistory {
             }
             for (name, col) in LOAD_CHANNELS.iter().zip(self.channels()) {
                 if !col[i].is_finite() {
-                    return Err(Error::invalid(*name, format!("sample {i} is not finite")));
+                    return Some(Defect::new(
+                        *name,
+                        Some(i),
+                        format!("sample {i} is not finite"),
+                    ));
                 }
             }
         }
-        Ok(())
+        None
     }
 
     /// The loads at time `t` by linear interpolation; before the first sample the first
@@ -241,20 +260,18 @@ impl LoadHistory {
             mx,
             my,
         };
-        h.validate().map_err(|e| match e {
-            Error::Invalid {
-                field,
-                requirement: message,
-                ..
-            } => {
-                // Name the line: sample i sits on data line i.
-                let line = sample_index_in(&message)
-                    .and_then(|i| table.lines.get(i).copied())
-                    .unwrap_or(0);
-                Error::parse(path, line, format!("`{field}`: {message}"))
-            }
-            other => other,
-        })?;
+        if let Some(d) = h.defect() {
+            // Name the line: sample i sits on data line i.
+            let line = d
+                .sample
+                .and_then(|i| table.lines.get(i).copied())
+                .unwrap_or(0);
+            return Err(Error::parse(
+                path,
+                line,
+                format!("`{}`: {}", d.field, d.requirement),
+            ));
+        }
         Ok(h)
     }
 
@@ -274,11 +291,22 @@ impl LoadHistory {
     }
 }
 
-/// Extracts `N` from a message containing "sample N".
-fn sample_index_in(message: &str) -> Option<usize> {
-    let rest = message.split("sample ").nth(1)?;
-    let digits: String = rest.chars().take_while(|c| c.is_ascii_digit()).collect();
-    digits.parse().ok()
+/// What is wrong with a load history: the channel, the sample (when one sample is at fault)
+/// and the requirement it breaks.
+struct Defect {
+    field: &'static str,
+    sample: Option<usize>,
+    requirement: String,
+}
+
+impl Defect {
+    fn new(field: &'static str, sample: Option<usize>, requirement: String) -> Self {
+        Self {
+            field,
+            sample,
+            requirement,
+        }
+    }
 }
 
 /// A nodal response history: one row per output time, named columns.

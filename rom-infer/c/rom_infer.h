@@ -232,6 +232,15 @@ typedef enum {
      * The model file was rejected for a reason this version of the C API does not name.
      */
     ROM_STATUS_FILE_OTHER = 36,
+    /**
+     * The model file's format version predates its precision (a fixed-point precision in a
+     * version-1 file).
+     */
+    ROM_STATUS_FILE_PRECISION_NEEDS_VERSION = 37,
+    /**
+     * A fixed-point row of the model file could overflow its 32-bit accumulator.
+     */
+    ROM_STATUS_FILE_ACCUMULATOR_OVERFLOW = 38,
 } rom_status;
 
 /**
@@ -250,6 +259,14 @@ typedef enum {
      * int8 weights with one f32 scale per row.
      */
     ROM_PRECISION_INT8 = 2,
+    /**
+     * Fixed point: i16 weights with one power-of-two exponent per row, i16 activations.
+     */
+    ROM_PRECISION_FIXED16 = 3,
+    /**
+     * Fixed point with i8 weights, otherwise as `Fixed16`.
+     */
+    ROM_PRECISION_FIXED8 = 4,
     /**
      * A weight precision this version of the C API does not name.
      */

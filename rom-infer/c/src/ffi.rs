@@ -438,6 +438,8 @@ mod tests {
         for (precision, c_precision) in [
             (Precision::F32, RomPrecision::F32),
             (Precision::Int8, RomPrecision::Int8),
+            (Precision::Fixed16, RomPrecision::Fixed16),
+            (Precision::Fixed8, RomPrecision::Fixed8),
         ] {
             let bytes = encode(&spec, precision).unwrap();
             let file = File::new(&bytes);

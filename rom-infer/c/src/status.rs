@@ -78,11 +78,16 @@ pub enum RomStatus {
     FileEncode = 35,
     /// The model file was rejected for a reason this version of the C API does not name.
     FileOther = 36,
+    /// The model file's format version predates its precision (a fixed-point precision in a
+    /// version-1 file).
+    FilePrecisionNeedsVersion = 37,
+    /// A fixed-point row of the model file could overflow its 32-bit accumulator.
+    FileAccumulatorOverflow = 38,
 }
 
 impl RomStatus {
     /// Every status, in code order.
-    pub(crate) const ALL: [RomStatus; 28] = [
+    pub(crate) const ALL: [RomStatus; 30] = [
         RomStatus::Ok,
         RomStatus::NullArgument,
         RomStatus::MisalignedArgument,
@@ -111,6 +116,8 @@ impl RomStatus {
         RomStatus::FileBadDofNames,
         RomStatus::FileEncode,
         RomStatus::FileOther,
+        RomStatus::FilePrecisionNeedsVersion,
+        RomStatus::FileAccumulatorOverflow,
     ];
 
     /// The status of a rejected model file. `Error` is non-exhaustive: a variant added to
@@ -136,6 +143,8 @@ impl RomStatus {
             Error::UnsupportedActivation { .. } => RomStatus::FileUnsupportedActivation,
             Error::BadDofNames { .. } => RomStatus::FileBadDofNames,
             Error::Encode(_) => RomStatus::FileEncode,
+            Error::PrecisionNeedsVersion { .. } => RomStatus::FilePrecisionNeedsVersion,
+            Error::AccumulatorOverflow { .. } => RomStatus::FileAccumulatorOverflow,
             _ => RomStatus::FileOther,
         }
     }
@@ -184,6 +193,12 @@ impl RomStatus {
             RomStatus::FileBadDofNames => c"model file DOF names are malformed",
             RomStatus::FileEncode => c"model file could not be encoded",
             RomStatus::FileOther => c"model file rejected (reason unknown to this C API version)",
+            RomStatus::FilePrecisionNeedsVersion => {
+                c"model file names a precision its format version does not have"
+            }
+            RomStatus::FileAccumulatorOverflow => {
+                c"a fixed-point row in the model file could overflow its accumulator"
+            }
         }
     }
 }
@@ -208,6 +223,10 @@ pub enum RomPrecision {
     F32 = 1,
     /// int8 weights with one f32 scale per row.
     Int8 = 2,
+    /// Fixed point: i16 weights with one power-of-two exponent per row, i16 activations.
+    Fixed16 = 3,
+    /// Fixed point with i8 weights, otherwise as `Fixed16`.
+    Fixed8 = 4,
     /// A weight precision this version of the C API does not name.
     Other = 255,
 }
@@ -216,12 +235,11 @@ impl RomPrecision {
     /// The C value of a rom-infer precision. `Precision` may gain variants: those map to
     /// [`RomPrecision::Other`].
     pub fn from_precision(p: Precision) -> RomPrecision {
-        // The wildcard keeps this compiling when rom-infer adds a precision; until then it is
-        // unreachable.
-        #[allow(unreachable_patterns)]
         match p {
             Precision::F32 => RomPrecision::F32,
             Precision::Int8 => RomPrecision::Int8,
+            Precision::Fixed16 => RomPrecision::Fixed16,
+            Precision::Fixed8 => RomPrecision::Fixed8,
             _ => RomPrecision::Other,
         }
     }
@@ -281,6 +299,14 @@ mod tests {
                 reason: "empty name",
             },
             Error::Encode("buffer full"),
+            Error::PrecisionNeedsVersion {
+                version: 1,
+                needs: 2,
+            },
+            Error::AccumulatorOverflow {
+                field: "gates",
+                row: 0,
+            },
         ]
     }
 
@@ -314,10 +340,10 @@ mod tests {
             assert_eq!(RomStatus::from_code(s as i32), Some(s));
             assert_eq!(text_of_code(s as i32), s.text().as_ptr());
         }
-        // The codes are 0..=10 and 20..=36 without gaps, so ALL cannot miss a variant.
-        let expected: HashSet<i32> = (0..=10).chain(20..=36).collect();
+        // The codes are 0..=10 and 20..=38 without gaps, so ALL cannot miss a variant.
+        let expected: HashSet<i32> = (0..=10).chain(20..=38).collect();
         assert_eq!(codes, expected);
-        for code in [-1, 11, 19, 37, 255, i32::MIN, i32::MAX] {
+        for code in [-1, 11, 19, 39, 255, i32::MIN, i32::MAX] {
             assert_eq!(RomStatus::from_code(code), None, "{code}");
             assert_eq!(text_of_code(code), UNKNOWN.as_ptr());
         }
