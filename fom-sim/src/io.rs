@@ -141,7 +141,7 @@ impl LoadHistory {
         for (name, col) in LOAD_CHANNELS.iter().zip(self.channels()) {
             if col.len() != n {
                 return Some(Defect::new(
-                    *name,
+                    name,
                     None,
                     format!("{} samples but `time` has {n}", col.len()),
                 ));
@@ -176,7 +176,7 @@ impl LoadHistory {
             for (name, col) in LOAD_CHANNELS.iter().zip(self.channels()) {
                 if !col[i].is_finite() {
                     return Some(Defect::new(
-                        *name,
+                        name,
                         Some(i),
                         format!("sample {i} is not finite"),
                     ));
