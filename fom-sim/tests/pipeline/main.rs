@@ -2,4 +2,5 @@
 //! command line. One integration binary; each file is one kind of check.
 
 mod cli;
+mod generated;
 mod shards;
