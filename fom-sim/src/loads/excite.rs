@@ -852,8 +852,8 @@ mod tests {
             assert!((m - mean[i]).abs() < 1e-12, "mean {i}");
             let want: f64 = mix[i].iter().map(|v| v * v).sum::<f64>().sqrt();
             assert!((s / want - 1.0).abs() < 0.08, "std {i}: {s} vs {want}");
-            // Band: the PSD 1/(1+(f/0.5)^4) puts 1 − ∫₀^{2}/∫₀^∞ = 0.4 % of the variance
-            // above 2 Hz (closed form of the integral ≈ 0.0040); allow 1 %.
+            // Band: the PSD 1/(1+(f/0.5)^4) puts ∫₄^∞ dx/(1+x⁴) / (π/2√2) ≈ 0.47 % of the
+            // variance above 2 Hz (x = f/0.5; the tail integral ≈ 1/(3·4³)); allow 1 %.
             let p = periodogram(&x[i]);
             let df = 1.0 / (n as f64 * dt);
             let total: f64 = p.iter().sum();

@@ -6,7 +6,9 @@
 //! [`wind`] (Kaimal, rotor averaging), [`waves`] (JONSWAP, dispersion, Morison),
 //! [`turbine`] (thrust curve, rotor speed, drag, tower mode), [`synth`] (random-phase
 //! synthesis). [`cases`] holds the twelve presets and the `cases.toml` format, [`openfast`]
-//! the `.out` reader.
+//! the `.out` reader. Beyond the physical model: [`excite`], the seeded training recipe that
+//! fills the 4-D load space (`kind = "excite"`, cases `gen-NNN`); [`ood`], the
+//! out-of-distribution test families (`ood-*`); [`coverage`], the statistics that compare them.
 //!
 //! Axes and signs (fom-sim's convention): z up, node 1 at the mudline; a force along the unit
 //! horizontal direction `e` at height `z` above the mudline contributes `F e` to `(fx, fy)`
