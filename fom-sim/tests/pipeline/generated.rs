@@ -55,7 +55,16 @@ fn generated_and_ood_cases_build_resume_and_shard_like_presets() {
     assert_eq!(r.computed.len(), 4);
     let m = r.manifest.expect("an unsharded run writes the manifest");
     m.verify(one.path()).unwrap();
-    let kinds: Vec<LoadKind> = m.cases.iter().map(|c| c.params.kind).collect();
+    let kinds: Vec<LoadKind> = m
+        .cases
+        .iter()
+        .map(|c| {
+            c.params
+                .as_ref()
+                .expect("fom-sim records every case's parameters")
+                .kind
+        })
+        .collect();
     assert_eq!(
         kinds,
         [
@@ -73,7 +82,11 @@ fn generated_and_ood_cases_build_resume_and_shard_like_presets() {
     // moves, and the response has one row per load sample.
     for c in &m.cases {
         let (l, resp) = c.read(one.path()).unwrap();
-        let want = loads::generate(&c.params).unwrap();
+        let params = c
+            .params
+            .as_ref()
+            .expect("fom-sim records every case's parameters");
+        let want = loads::generate(params).unwrap();
         assert_eq!(l.len(), want.len(), "{}", c.name);
         for j in (0..l.len()).step_by(97) {
             let (a, b) = (l.sample(j), want.sample(j));
