@@ -216,14 +216,15 @@ pub(crate) struct Extension<'a> {
     pub output_gain: WireBlob<'a>,
 }
 
-/// A validated f32 array borrowed from a model file.
-pub(crate) fn f32s<'a>(
+/// A length-checked, aligned array of little-endian `T` borrowed from a file: `len` values,
+/// so exactly `len · size_of::<T>()` bytes.
+fn array<'a, T: bytemuck::Pod>(
     field: &'static str,
     bytes: &'a [u8],
     len: usize,
-) -> Result<&'a [f32], Error> {
+) -> Result<&'a [T], Error> {
     let expected = len
-        .checked_mul(4)
+        .checked_mul(core::mem::size_of::<T>())
         .ok_or(Error::InvalidDimension { field, value: len })?;
     if bytes.len() != expected {
         return Err(Error::BadLength {
@@ -232,7 +233,16 @@ pub(crate) fn f32s<'a>(
             found: bytes.len(),
         });
     }
-    let v: &[f32] = bytemuck::try_cast_slice(bytes).map_err(|_| Error::Misaligned { field })?;
+    bytemuck::try_cast_slice(bytes).map_err(|_| Error::Misaligned { field })
+}
+
+/// A validated f32 array borrowed from a model file: [`array`] and every value finite.
+pub(crate) fn f32s<'a>(
+    field: &'static str,
+    bytes: &'a [u8],
+    len: usize,
+) -> Result<&'a [f32], Error> {
+    let v: &[f32] = array(field, bytes, len)?;
     match v.iter().position(|x| !x.is_finite()) {
         Some(index) => Err(Error::NonFinite { field, index }),
         None => Ok(v),
@@ -245,17 +255,7 @@ pub(crate) fn i32s<'a>(
     bytes: &'a [u8],
     len: usize,
 ) -> Result<&'a [i32], Error> {
-    let expected = len
-        .checked_mul(4)
-        .ok_or(Error::InvalidDimension { field, value: len })?;
-    if bytes.len() != expected {
-        return Err(Error::BadLength {
-            field,
-            expected,
-            found: bytes.len(),
-        });
-    }
-    bytemuck::try_cast_slice(bytes).map_err(|_| Error::Misaligned { field })
+    array(field, bytes, len)
 }
 
 /// A length-checked, aligned array of 2-byte little-endian i16 borrowed from a file.
@@ -264,29 +264,12 @@ pub(crate) fn i16s<'a>(
     bytes: &'a [u8],
     len: usize,
 ) -> Result<&'a [i16], Error> {
-    let expected = len
-        .checked_mul(2)
-        .ok_or(Error::InvalidDimension { field, value: len })?;
-    if bytes.len() != expected {
-        return Err(Error::BadLength {
-            field,
-            expected,
-            found: bytes.len(),
-        });
-    }
-    bytemuck::try_cast_slice(bytes).map_err(|_| Error::Misaligned { field })
+    array(field, bytes, len)
 }
 
 /// A length-checked array of i8 borrowed from a file.
 pub(crate) fn i8s<'a>(field: &'static str, bytes: &'a [u8], len: usize) -> Result<&'a [i8], Error> {
-    if bytes.len() != len {
-        return Err(Error::BadLength {
-            field,
-            expected: len,
-            found: bytes.len(),
-        });
-    }
-    Ok(bytemuck::cast_slice(bytes))
+    array(field, bytes, len)
 }
 
 /// Fails with [`Error::NonPositiveScale`] unless every entry is > 0.
