@@ -1,8 +1,9 @@
 //! Generated training cases (`kind = "excite"`) and the out-of-distribution kinds go through
 //! the dataset pipeline like the presets: real FOM, manifest, resume, shards, and the CLI.
 
-use std::collections::BTreeMap;
 use std::path::Path;
+
+use crate::tree;
 use std::process::Command;
 
 use fom_sim::dataset::{self, DatasetOptions, Progress, Shard};
@@ -29,23 +30,6 @@ fn opts(dir: &Path, shard: Shard) -> DatasetOptions {
         progress: Progress::Hidden,
         ..DatasetOptions::new(dir)
     }
-}
-
-fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                let rel = p.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
-                out.insert(rel, std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    out
 }
 
 #[test]

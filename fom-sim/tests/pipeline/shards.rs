@@ -1,7 +1,8 @@
 //! Sharded dataset runs with the real FOM reproduce one unsharded run bit for bit.
 
-use std::collections::BTreeMap;
 use std::path::Path;
+
+use crate::tree;
 
 use fom_sim::dataset::{self, DatasetOptions, Manifest, Progress, Shard};
 use fom_sim::loads;
@@ -26,23 +27,6 @@ fn opts(dir: &Path, shard: Shard, jobs: usize) -> DatasetOptions {
         progress: Progress::Hidden,
         ..DatasetOptions::new(dir)
     }
-}
-
-fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                let rel = p.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
-                out.insert(rel, std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    out
 }
 
 #[test]
