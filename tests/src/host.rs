@@ -74,6 +74,8 @@ pub fn rom_from_spec(spec: &ModelSpec, encoder_seed: u64) -> Rom {
             latent_scaling: scaling(&spec.latent_offset, &spec.latent_scale),
         },
         z_init: f64s(&spec.z_init),
+        play: None,
+        envelope: None,
     }
 }
 

@@ -2,7 +2,7 @@
 //! windows by [`crate::evaluate::nmse`]:
 //!
 //! - [`StaticPoly`] — a polynomial of the current loads (degree 3: 35 terms for 4 channels),
-//!   without memory; optionally with [`play`]-operator inputs, a rate-independent hysteretic
+//!   without memory; optionally with [`play`](crate::model::play)-operator inputs, a rate-independent hysteretic
 //!   map;
 //! - [`Arx`] — a linear dynamic model on the leading principal components of the
 //!   displacements, free-running from rest.
@@ -33,15 +33,14 @@
 pub mod arx;
 pub mod loo;
 pub mod lstsq;
-pub mod play;
 pub mod poly;
 
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::model::play::{self, PlayBank};
 pub use arx::{Arx, ArxConfig};
-pub use play::PlayBank;
 pub use poly::{PlayConfig, PolyConfig, StaticPoly};
 
 use crate::data::case::Case;

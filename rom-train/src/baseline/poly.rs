@@ -9,11 +9,11 @@ use serde::{Deserialize, Serialize};
 
 use super::check_cases;
 use super::lstsq::Lstsq;
-use super::play::PlayBank;
 use crate::data::case::Case;
 use crate::data::scaling::Scaling;
 use crate::error::Error;
 use crate::evaluate::predictor::Predictor;
+use crate::model::play::PlayBank;
 use crate::tensor::{gemm, Tensor};
 
 /// Play-operator inputs of the polynomial map (TOML section `[poly.play]`).

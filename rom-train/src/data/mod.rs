@@ -4,10 +4,11 @@
 //!
 //! [`case`] (one case, its checks, conversion from and to fom-sim's load and response types)
 //! → [`dataset`] (training and held-out cases; directories through [`fom_sim::dataset`]) →
-//! [`source`] (FOM build of a [`suite`], directory or [`synthetic`] system) → [`scaling`].
+//! [`source`] (FOM build of a [`suite`], directory or [`synthetic`] system) → [`scaling`]; [`envelope`] is where in load space the training loads lie.
 
 pub mod case;
 pub mod dataset;
+pub mod envelope;
 pub mod scaling;
 pub mod source;
 pub mod suite;

@@ -15,4 +15,5 @@ pub(crate) mod gradient_check;
 pub mod latent_lstm;
 pub mod lstm_cell;
 pub mod params;
+pub mod play;
 pub mod rom;

@@ -8,17 +8,20 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::data::envelope::Envelope;
 use crate::data::scaling::Scaling;
 use crate::error::Error;
 use crate::io::write_atomic;
 use crate::model::autoencoder::Autoencoder;
 use crate::model::latent_lstm::LatentLstm;
+use crate::model::play::PlayBank;
 use crate::tensor::Tensor;
 
 /// File format tag of a host model (JSON).
 pub const HOST_FORMAT: &str = "ssi-rom-host-model";
 
-/// Everything the ROM is: scalings, autoencoder, LSTM, rest latent.
+/// Everything the ROM is: scalings, autoencoder, LSTM, rest latent, and optionally play
+/// operators on the scaled loads and the training envelope of the loads.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Rom {
     /// Always [`HOST_FORMAT`].
@@ -38,6 +41,15 @@ pub struct Rom {
     pub lstm: LatentLstm,
     /// Latent of the structure at rest (raw bottleneck units, in (−1, 1)).
     pub z_init: Vec<f64>,
+    /// Play operators on the *scaled* loads (thresholds and rest inputs in scaled units, the
+    /// same number of thresholds on every channel); their outputs, channel-major, follow the
+    /// scaled loads in the LSTM's forcing input ([`Rom::lstm_forcing`]). `None`: the study's
+    /// LSTM, whose forcing is the scaled loads alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub play: Option<PlayBank>,
+    /// Where the training loads lie, in scaled units; `None` for a model trained without it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub envelope: Option<Envelope>,
 }
 
 impl Rom {
@@ -72,9 +84,36 @@ impl Rom {
             .denormalise(&self.autoencoder.reconstruct(&self.output.normalise(x)))
     }
 
+    /// The LSTM's forcing input for *scaled* loads (`load channels × steps`): the scaled
+    /// loads, followed (without [`Rom::play`], nothing follows) by the play operators'
+    /// outputs from rest, channel-major; `(load channels + operators) × steps`.
+    pub fn lstm_forcing(&self, scaled: &Tensor) -> Tensor {
+        match &self.play {
+            None => scaled.clone(),
+            Some(bank) => {
+                let p = bank.transform(scaled);
+                let (nf, np) = (scaled.rows(), p.rows());
+                Tensor::from_fn(nf + np, scaled.cols(), |r, k| {
+                    if r < nf {
+                        scaled.col(k)[r]
+                    } else {
+                        p.col(k)[r - nf]
+                    }
+                })
+            }
+        }
+    }
+
+    /// Fraction of the samples of `loads` (`load channels × steps`, SI) outside the training
+    /// envelope, or `None` if the model has none.
+    pub fn outside_envelope(&self, loads: &Tensor) -> Option<f64> {
+        let env = self.envelope.as_ref()?;
+        Some(env.outside_fraction(&self.load_scaling.normalise(loads)))
+    }
+
     /// Free-run latents `z_k` (`latent × steps`) for loads (`load channels × steps`, SI).
     pub fn predict_latent(&self, loads: &Tensor) -> Tensor {
-        let s = self.load_scaling.normalise(loads);
+        let s = self.lstm_forcing(&self.load_scaling.normalise(loads));
         let z = self.lstm.free_run(s.data(), 1, &self.z0());
         let nl = self.lstm.latent();
         Tensor::from_fn(nl, loads.cols(), |l, k| z[k * nl + l])
@@ -143,6 +182,8 @@ pub(crate) mod tests {
             autoencoder: Autoencoder::new(dofs, 6, latent, &mut rng),
             lstm: LatentLstm::new(load_channels, scaling(latent), hidden, &mut rng),
             z_init: vec![0.0; latent],
+            play: None,
+            envelope: None,
         }
     }
 

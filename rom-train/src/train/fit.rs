@@ -272,6 +272,8 @@ pub fn assemble(
         autoencoder: ae,
         lstm,
         z_init: data.z_init.clone(),
+        play: None,
+        envelope: None,
     }
 }
 

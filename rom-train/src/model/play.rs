@@ -15,7 +15,7 @@
 //! return to a past extremum erases every smaller reversal since (wiping out): the memory a
 //! Masing-type soil has of its load reversals. A weighted sum of play operators is a
 //! Prandtl–Ishlinskii model; here their outputs are inputs of a model (the static polynomial
-//! map in [`super::StaticPoly`], or the LSTM's forcing).
+//! map in [`crate::baseline::StaticPoly`], or the LSTM's forcing).
 //!
 //! A [`PlayBank`] holds a few thresholds per channel. Every operator starts at rest: its state
 //! is the channel's rest input (the loads of the structure at rest), which is a valid state
@@ -30,7 +30,7 @@ use crate::tensor::Tensor;
 /// state `y_prev` and the input `u`.
 ///
 /// ```
-/// use rom_train::baseline::play::play;
+/// use rom_train::model::play::play;
 /// assert_eq!(play(0.0, 0.5, 1.0), 0.0); // inside the dead band: no motion
 /// assert_eq!(play(0.0, 1.5, 1.0), 0.5); // pushed from below: y = u − r
 /// assert_eq!(play(0.0, -3.0, 1.0), -2.0); // pushed from above: y = u + r
