@@ -480,10 +480,9 @@ fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
 /// Writes `DIR/manifest.json` for `cases` (in that order) and the FOM `model` they were
 /// computed with (`None` when they were not; see the module docs); returns the manifest.
 ///
-/// Several shards may do this at the same moment on a shared filesystem, and all pods of a
-/// Kubernetes job can have the same PID (1), so the temporary file is named by host, PID and
-/// time rather than by PID alone (as `atomic_write` does); every writer renames a complete
-/// file with the same bytes over the target.
+/// Several shards may do this at the same moment on a shared filesystem: [`atomic_write`]'s
+/// temporary names are unique across hosts, PIDs and calls, and every writer renames a
+/// complete file with the same bytes over the target.
 pub fn write_manifest(
     dir: &Path,
     model: Option<serde_json::Value>,
@@ -498,38 +497,143 @@ pub fn write_manifest(
     let mut bytes =
         serde_json::to_vec_pretty(&m).map_err(|e| Error::invalid("json", e.to_string()))?;
     bytes.push(b'\n');
-    let path = dir.join(MANIFEST);
-    let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
-        .or_else(|_| std::env::var("HOSTNAME"))
-        .unwrap_or_default();
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos())
-        .unwrap_or(0);
-    static SEQ: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    let seq = SEQ.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let tag: String = format!("{}-{}-{nanos}-{seq}", host.trim(), std::process::id())
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    let tmp = dir.join(format!(".manifest.json.{tag}"));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(&bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, &path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(Error::io(&path, e));
-    }
+    atomic_write(&dir.join(MANIFEST), |w| w.write_all(&bytes))?;
     Ok(m)
+}
+
+/// Names a case may not have: they are files of the dataset folder itself (compared without
+/// case, for case-insensitive filesystems). Names with a leading `.` (temporary and lock
+/// files) are refused by [`CaseTable::check_names`].
+pub const RESERVED_NAMES: [&str; 1] = [MANIFEST];
+
+fn check_reserved_names(table: &CaseTable) -> Result<()> {
+    for c in &table.cases {
+        if RESERVED_NAMES
+            .iter()
+            .any(|r| c.name.eq_ignore_ascii_case(r))
+        {
+            return Err(Error::invalid(
+                "case.name",
+                format!(
+                    "`{}` is reserved: the dataset folder keeps its own file of that name",
+                    c.name
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Prefix of the lock files in a dataset folder: `.lock-INDEX-of-COUNT`, one per shard.
+pub const LOCK_PREFIX: &str = ".lock-";
+
+/// A writer's claim on a dataset folder, released (the file removed) when dropped.
+///
+/// Each run holds `DIR/.lock-INDEX-of-COUNT` (created exclusively) holding
+/// `HOST PID MODEL_SHA256 TOKEN` (TOKEN: [`crate::io::process_token`]). A run is refused when another live run holds the same shard,
+/// or any shard of the folder with a different model (the folder would end up a mix).
+/// Shards of one model may run together, as the sharded pipeline intends. A lock whose
+/// process is gone (same host, no such PID: a killed run) is stale and removed.
+#[derive(Debug)]
+pub struct DatasetLock {
+    path: PathBuf,
+}
+
+impl DatasetLock {
+    /// Claims `dir` for `shard` of a run with model hash `model_sha256`.
+    pub fn acquire(dir: &Path, shard: Shard, model_sha256: &str) -> Result<DatasetLock> {
+        let name = format!("{LOCK_PREFIX}{}-of-{}", shard.index, shard.count);
+        let path = dir.join(&name);
+        let host = crate::io::host_name();
+        let me = format!(
+            "{host} {} {model_sha256} {}\n",
+            std::process::id(),
+            crate::io::process_token()
+        );
+        let entries = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
+        for e in entries.flatten() {
+            let other = e.file_name().to_string_lossy().into_owned();
+            if !other.starts_with(LOCK_PREFIX) {
+                continue;
+            }
+            let Some(holder) = LockHolder::read(&e.path()) else {
+                continue;
+            };
+            if holder.is_stale(&host) {
+                let _ = std::fs::remove_file(e.path());
+                continue;
+            }
+            if other == name || holder.model != model_sha256 {
+                return Err(Error::invalid(
+                    "dataset",
+                    format!(
+                        "{} is being written by process {} on host `{}` ({}, lock file {}); \
+                         wait for it, or remove the lock file if that run is gone",
+                        dir.display(),
+                        holder.pid,
+                        holder.host,
+                        if other == name {
+                            "the same shard"
+                        } else {
+                            "a different model"
+                        },
+                        e.path().display()
+                    ),
+                ));
+            }
+        }
+        let created = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&path)
+            .and_then(|mut f| f.write_all(me.as_bytes()));
+        match created {
+            Ok(()) => Ok(DatasetLock { path }),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Err(Error::invalid(
+                "dataset",
+                format!(
+                    "{} is being written by another run of the same shard (lock file {})",
+                    dir.display(),
+                    path.display()
+                ),
+            )),
+            Err(e) => Err(Error::io(&path, e)),
+        }
+    }
+}
+
+impl Drop for DatasetLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+struct LockHolder {
+    host: String,
+    pid: u32,
+    model: String,
+    token: String,
+}
+
+impl LockHolder {
+    fn read(path: &Path) -> Option<LockHolder> {
+        let text = std::fs::read_to_string(path).ok()?;
+        let mut it = text.split_whitespace();
+        Some(LockHolder {
+            host: it.next()?.to_string(),
+            pid: it.next()?.parse().ok()?,
+            model: it.next()?.to_string(),
+            token: it.next().unwrap_or_default().to_string(),
+        })
+    }
+
+    /// Written on this host by a process that is gone, or by an earlier process that had
+    /// this one's PID (a restarted container).
+    fn is_stale(&self, host: &str) -> bool {
+        self.host == host
+            && (crate::io::process_is_gone(self.pid)
+                || (self.pid == std::process::id() && self.token != crate::io::process_token()))
+    }
 }
 
 /// Runs the pipeline for `opts` with fom-sim's solver, [`simulate`](crate::simulate()).
@@ -561,9 +665,11 @@ pub fn build_with(
     if opts.shard.count == 0 || opts.shard.index >= opts.shard.count {
         return Err(Error::invalid("shard", "index must be below count"));
     }
+    check_reserved_names(&opts.cases)?;
     let dir = &opts.out;
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let (model, hash) = model_json(&opts.model)?;
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let _lock = DatasetLock::acquire(dir, opts.shard, &hash)?;
 
     let mine: Vec<&CaseSpec> = opts
         .cases
@@ -647,8 +753,19 @@ pub fn build_with(
 /// `manifest.json`. Computes nothing; the error lists the cases that are missing or stale.
 pub fn merge(opts: &DatasetOptions) -> Result<Manifest> {
     opts.cases.check_names()?;
+    check_reserved_names(&opts.cases)?;
     let (model, hash) = model_json(&opts.model)?;
     let dir = &opts.out;
+    // A folder that does not exist holds no cases; the error below lists them all.
+    let _lock = if dir.is_dir() {
+        Some(DatasetLock::acquire(
+            dir,
+            Shard { index: 0, count: 1 },
+            &hash,
+        )?)
+    } else {
+        None
+    };
     let mut cases = Vec::new();
     let mut missing = Vec::new();
     for c in &opts.cases.cases {
@@ -940,5 +1057,56 @@ mod tests {
         let r = build_with(&o, &fake_solve).unwrap();
         assert_eq!(r.computed, vec!["prod-07"]);
         assert!(r.manifest.is_some());
+    }
+
+    #[test]
+    fn a_second_writer_is_refused_and_a_stale_lock_is_taken_over() {
+        let dir = tempfile::tempdir().unwrap();
+        let one = Shard { index: 0, count: 1 };
+        let lock = DatasetLock::acquire(dir.path(), one, "aaa").unwrap();
+        let e = DatasetLock::acquire(dir.path(), one, "aaa")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("same shard") && e.contains(".lock-0-of-1"),
+            "{e}"
+        );
+        // Another shard of the same model may run; one with a different model may not.
+        let two = Shard { index: 1, count: 2 };
+        drop(DatasetLock::acquire(dir.path(), two, "aaa").unwrap());
+        let e = DatasetLock::acquire(dir.path(), two, "bbb")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("different model"), "{e}");
+        drop(lock);
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+        // A killed run's lock (this host, a PID that does not exist) is stale.
+        let stale = format!("{} 4294967290 bbb\n", crate::io::host_name());
+        std::fs::write(dir.path().join(".lock-0-of-1"), stale).unwrap();
+        let lock = DatasetLock::acquire(dir.path(), one, "aaa").unwrap();
+        let text = std::fs::read_to_string(dir.path().join(".lock-0-of-1")).unwrap();
+        assert!(text.contains(&std::process::id().to_string()), "{text}");
+        drop(lock);
+        // A restarted container: same host and PID as ours, another process token.
+        let earlier = format!(
+            "{} {} aaa 0123456789abcdef\n",
+            crate::io::host_name(),
+            std::process::id()
+        );
+        std::fs::write(dir.path().join(".lock-0-of-1"), earlier).unwrap();
+        drop(DatasetLock::acquire(dir.path(), one, "aaa").unwrap());
+    }
+
+    #[test]
+    fn reserved_case_names_are_refused() {
+        let mut cases = small_table(2);
+        cases.cases[1].name = "Manifest.JSON".into();
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("ds");
+        let e = build_with(&opts(&out, cases, Shard::default(), 1), &fake_solve)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("reserved"), "{e}");
+        assert!(!out.exists());
     }
 }

@@ -50,6 +50,20 @@ pub enum Error {
     /// The nonlinear solver did not converge even after cutting the step back.
     #[error("{0}")]
     NoConvergence(String),
+    /// The soil–pile system failed (see [`crate::failure`]): the mudline displacement passed
+    /// the limit, so the loads are beyond the foundation's lateral capacity.
+    #[error(
+        "soil-pile failure at {at}: the mudline lateral displacement {displacement_m:.4} m exceeds \
+         the limit 0.1 D = {limit_m:.4} m (the loads are beyond the foundation's lateral capacity)"
+    )]
+    Failure {
+        /// Time or load factor of the first failed state.
+        at: crate::failure::Instant,
+        /// Mudline lateral displacement |(ux, uy)| of that state (m); NaN for a non-finite one.
+        displacement_m: f64,
+        /// The limit (m).
+        limit_m: f64,
+    },
     /// One case of a dataset failed; `source` says why.
     #[error("case `{name}`: {source}")]
     Case {

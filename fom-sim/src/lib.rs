@@ -10,6 +10,7 @@
 //! - [`integrator`]: Newmark / HHT-α / generalised-α stepping with cut-back;
 //! - [`simulate`](mod@simulate): the dynamic run ([`simulate()`], [`simulate_with`]);
 //! - [`pushover`]: the static, load-controlled solver;
+//! - [`failure`]: the failure criterion both solvers share (mudline displacement > 0.1 D);
 //! - [`modes`]: natural frequencies and mode shapes on the initial soil tangent;
 //! - [`io`]: load-history and response files; [`error`]: the error type.
 //!
@@ -25,6 +26,7 @@ pub mod band;
 pub mod beam;
 pub mod dataset;
 pub mod error;
+pub mod failure;
 pub mod integrator;
 pub mod io;
 pub mod loads;

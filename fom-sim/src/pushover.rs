@@ -8,6 +8,7 @@ use std::path::Path;
 use crate::assembly::{Dofs, System};
 use crate::band::Band;
 use crate::error::{Error, Result};
+use crate::failure::{self, Instant};
 use crate::integrator::{failure_reason, MAX_CUTBACKS};
 use crate::io::atomic_write;
 use crate::model::Model;
@@ -41,11 +42,13 @@ pub struct Static {
     b: Vec<f64>,
     delta: Vec<f64>,
     factor: f64,
+    diameter_m: f64,
 }
 
 impl Static {
     /// A solver for `model` whose Newton scales come from the peak loads `peak`.
     pub fn new(model: &Model, peak: [f64; 4]) -> Result<Static> {
+        model.validate_lateral_resistance()?;
         let system = System::new(model)?;
         let d = model.pile.outer_diameter;
         let f = peak[0].hypot(peak[1]);
@@ -67,6 +70,7 @@ impl Static {
             b: vec![0.0; n],
             delta: vec![0.0; n],
             factor: 0.0,
+            diameter_m: d,
         })
     }
 
@@ -98,7 +102,9 @@ impl Static {
     }
 
     /// Solves for equilibrium under `λ·peak`, from the current state, cutting the increment
-    /// back (halving, up to [`MAX_CUTBACKS`] times) where Newton fails.
+    /// back (halving, up to [`MAX_CUTBACKS`] times) where Newton fails. Every converged state
+    /// is checked against the failure criterion of [`crate::failure`] (the one the dynamic
+    /// run uses): beyond it the solve stops with [`Error::Failure`] naming the load factor.
     pub fn advance_to(&mut self, factor: f64, peak: [f64; 4]) -> Result<Equilibrium> {
         self.advance_depth(factor, peak, 0)?;
         Ok(self.equilibrium(peak))
@@ -113,7 +119,12 @@ impl Static {
                 }
                 self.system.springs.commit();
                 self.factor = factor;
-                Ok(())
+                failure::check(
+                    &self.system,
+                    &self.u,
+                    self.diameter_m,
+                    Instant::Factor(factor),
+                )
             }
             Err(_) if depth < MAX_CUTBACKS => {
                 let mid = 0.5 * (self.factor + factor);
@@ -185,10 +196,11 @@ pub fn pushover(model: &Model, peak: [f64; 4], increments: usize) -> Result<Vec<
 pub fn write_curve(path: &Path, curve: &[Equilibrium]) -> Result<()> {
     atomic_write(path, |w| {
         writeln!(w, "factor,fx,fy,mx,my,x1,y1,rx1,ry1")?;
+        let mut f = crate::io::FloatWriter::new();
         for e in curve {
             let [fx, fy, mx, my] = e.loads;
             let [ux, uy, tx, ty] = e.nodes[0];
-            writeln!(w, "{},{fx},{fy},{mx},{my},{ux},{uy},{tx},{ty}", e.factor)?;
+            f.row(w, [e.factor, fx, fy, mx, my, ux, uy, tx, ty].into_iter())?;
         }
         Ok(())
     })

@@ -3,10 +3,19 @@
 
 use crate::assembly::System;
 use crate::error::{Error, Result};
+use crate::failure::{self, Instant};
 use crate::integrator::Dynamics;
 use crate::io::{displacement_columns, LoadHistory, Response};
 use crate::model::Model;
 use crate::newton::Convergence;
+
+/// Most time steps one run takes: 10⁹ steps of 0.01 s are 116 days of simulated time
+/// (hours of computing); a history longer than that is a units mistake or must be split.
+pub const MAX_STEPS: usize = 1_000_000_000;
+
+/// Most response values one run keeps in memory (8 bytes each, 2 GB): the response is
+/// allocated up front, so a bigger one is refused instead of aborting on allocation.
+pub const MAX_OUTPUT_VALUES: usize = 1 << 28;
 
 /// Which column groups a response has besides the displacements `x1..xN, y1..yN`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -71,6 +80,10 @@ pub fn load_scales(loads: &LoadHistory, diameter: f64) -> (f64, f64) {
 /// Runs the model under the load history from rest at t = 0 to the last load sample and
 /// returns `x1..xN, y1..yN` (m) every `solver.output_dt`, the first row at t = 0.
 ///
+/// Every step is checked against the failure criterion of [`crate::failure`]; the first step
+/// whose mudline displacement exceeds 0.1 D ends the run with [`Error::Failure`] naming its
+/// time.
+///
 /// ```
 /// use fom_sim::{simulate, LoadHistory, Model};
 /// let mut model = Model::default();
@@ -94,7 +107,7 @@ pub fn simulate_with(
     options: &Options,
     progress: &mut dyn FnMut(f64),
 ) -> Result<(Response, Stats)> {
-    model.validate()?;
+    model.validate_lateral_resistance()?;
     loads.validate()?;
     let dt = model.solver.dt;
     let every = (model.solver.output_dt / dt).round() as usize;
@@ -108,8 +121,31 @@ pub fn simulate_with(
             ),
         ));
     }
-    let steps = (duration / dt + 1e-6).floor() as usize;
+    let steps_f = (duration / dt + 1e-6).floor();
+    if steps_f > MAX_STEPS as f64 {
+        return Err(Error::invalid(
+            "time",
+            format!(
+                "the load history lasts {duration} s, {steps_f} steps of solver.dt = {dt} s; \
+                 at most {MAX_STEPS} steps are run (split the history)"
+            ),
+        ));
+    }
+    let steps = steps_f as usize;
     let rows = steps / every + 1;
+    let columns_per_row = model.pile.nodes()
+        * 2
+        * (1 + usize::from(options.outputs.rotations) + usize::from(options.outputs.spring_forces));
+    if rows.saturating_mul(columns_per_row) > MAX_OUTPUT_VALUES {
+        return Err(Error::invalid(
+            "time",
+            format!(
+                "the response would hold {rows} rows of {columns_per_row} columns, more than \
+                 the {MAX_OUTPUT_VALUES} values kept in memory (split the history, or raise \
+                 solver.output_dt)"
+            ),
+        ));
+    }
     let (force_n, moment_nm) = load_scales(loads, model.pile.outer_diameter);
     let conv = Convergence {
         tolerance: model.solver.tolerance,
@@ -128,12 +164,20 @@ pub fn simulate_with(
     record(&mut response, &dynamics, 0.0, options.outputs);
     let load_at = |t: f64| loads.at(t);
     let report_every = (steps / 100).max(1);
+    let diameter = model.pile.outer_diameter;
+    let clock = Clock::new(dt);
     for k in 1..=steps {
         dynamics.advance(dt, &load_at)?;
         // Re-anchor the clock to avoid drift from repeated addition.
         dynamics.t = k as f64 * dt;
+        failure::check(
+            &dynamics.system,
+            &dynamics.u,
+            diameter,
+            Instant::Time(dynamics.t),
+        )?;
         if k % every == 0 {
-            record(&mut response, &dynamics, k as f64 * dt, options.outputs);
+            record(&mut response, &dynamics, clock.at(k), options.outputs);
         }
         if k % report_every == 0 {
             progress(k as f64 / steps as f64);
@@ -149,6 +193,29 @@ pub fn simulate_with(
             cutbacks: dynamics.cutbacks,
         },
     ))
+}
+
+/// The time of step k as written to the response. When the step is a whole fraction of a
+/// second (dt = 0.01 s: 100 steps per second), k / 100 is the double nearest the decimal
+/// time, so the file shows `0.03`, not the `0.030000000000000002` of k · dt.
+struct Clock {
+    dt: f64,
+    per_second: Option<f64>,
+}
+
+impl Clock {
+    fn new(dt: f64) -> Self {
+        let n = (1.0 / dt).round();
+        let per_second = (n >= 1.0 && (n * dt - 1.0).abs() < 1e-12).then_some(n);
+        Clock { dt, per_second }
+    }
+
+    fn at(&self, k: usize) -> f64 {
+        match self.per_second {
+            Some(n) => k as f64 / n,
+            None => k as f64 * self.dt,
+        }
+    }
 }
 
 fn record(r: &mut Response, d: &Dynamics, t: f64, outputs: Outputs) {
@@ -211,5 +278,16 @@ mod tests {
         loads.my = vec![0.0, 95e6];
         // No force: the force scale is the moment over the diameter.
         assert_eq!(load_scales(&loads, 9.5), (10e6, 95e6));
+    }
+
+    #[test]
+    fn output_times_are_the_decimal_times() {
+        let c = Clock::new(0.01);
+        // k · dt would give 0.030000000000000002 and 0.07 = 0.07000000000000001.
+        assert_eq!(c.at(3), 0.03);
+        assert_eq!(c.at(7), 0.07);
+        assert_eq!(c.at(100_000), 1000.0);
+        // A step that is no whole fraction of a second keeps k · dt.
+        assert_eq!(Clock::new(0.003).at(3), 3.0 * 0.003);
     }
 }

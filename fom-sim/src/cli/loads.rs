@@ -139,6 +139,7 @@ impl Args {
 /// Generates or converts, then writes the CSV atomically.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let history = if let Some(from) = &args.from {
+        super::refuse_overwriting_input(&args.out, &[from.as_path()])?;
         anyhow::ensure!(
             !args.has_generation_flags(),
             "--from converts a file; generation flags (--wind-speed, …) do not apply"

@@ -65,3 +65,38 @@ pub fn load_model(path: Option<&std::path::Path>) -> anyhow::Result<fom_sim::Mod
         None => fom_sim::Model::default(),
     })
 }
+
+/// Refuses an output path that is one of the inputs (same file after resolving links and
+/// `..`): the atomic rename would replace the input with the output.
+pub fn refuse_overwriting_input(
+    output: &std::path::Path,
+    inputs: &[&std::path::Path],
+) -> anyhow::Result<()> {
+    let Ok(out) = std::fs::canonicalize(output) else {
+        // The output does not exist yet, so it is no existing input.
+        return Ok(());
+    };
+    for input in inputs {
+        if std::fs::canonicalize(input).is_ok_and(|i| i == out) {
+            anyhow::bail!(
+                "--out {} is the input file {}: writing it would destroy the input; choose another output path",
+                output.display(),
+                input.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// [`load_model`] for the runs under load: also refuses a pile without lateral soil
+/// resistance, naming the file.
+pub fn load_model_for_loading(path: Option<&std::path::Path>) -> anyhow::Result<fom_sim::Model> {
+    let model = load_model(path)?;
+    model
+        .validate_lateral_resistance()
+        .map_err(|e| match path {
+            Some(p) => e.in_file(p),
+            None => e,
+        })?;
+    Ok(model)
+}

@@ -32,7 +32,9 @@ pub struct Args {
 
 /// Runs the pushover and writes the curve atomically.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let model = super::load_model(args.model.as_deref())?;
+    let inputs: Vec<&std::path::Path> = args.model.as_deref().into_iter().collect();
+    super::refuse_overwriting_input(&args.out, &inputs)?;
+    let model = super::load_model_for_loading(args.model.as_deref())?;
     let curve = pushover(&model, [args.fx, args.fy, args.mx, args.my], args.steps)?;
     write_curve(&args.out, &curve)?;
     Ok(())

@@ -33,7 +33,10 @@ pub struct Args {
 
 /// Runs the simulation and writes the response atomically.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let model = super::load_model(args.model.as_deref())?;
+    let mut inputs = vec![args.loads.as_path()];
+    inputs.extend(args.model.as_deref());
+    super::refuse_overwriting_input(&args.out, &inputs)?;
+    let model = super::load_model_for_loading(args.model.as_deref())?;
     let loads = fom_sim::read_any(&args.loads)?;
     let options = Options {
         outputs: Outputs {

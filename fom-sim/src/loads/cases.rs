@@ -175,7 +175,7 @@ fn to_table(p: &CaseParams) -> Result<toml::Table> {
 impl CaseTable {
     /// Reads a `cases.toml` (see the module docs) and validates every case.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::io::read_text(path, crate::io::MAX_TOML_BYTES)?;
         Self::parse(&text, path)
     }
 

@@ -205,10 +205,15 @@ impl Default for CaseParams {
 /// tower mode with many samples per period.
 pub const MAX_DT: f64 = 0.1;
 
+/// Most samples a generated history may have (`duration / dt`): 10⁷ samples (27 h at
+/// 0.01 s) take ~0.4 GB as load arrays, far more than a training case needs; beyond it the
+/// allocation itself would abort.
+pub const MAX_SAMPLES: usize = 10_000_000;
+
 impl CaseParams {
     /// Reads a case from a TOML file (same keys as the struct).
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::io::read_text(path, crate::io::MAX_TOML_BYTES)?;
         let p: CaseParams = toml::from_str(&text).map_err(|e| Error::Toml {
             path: path.to_path_buf(),
             message: e.to_string(),
@@ -357,6 +362,15 @@ impl CaseParams {
                 format!(
                     "{} s is not smaller than the duration {} s",
                     self.dt, self.duration
+                ),
+            ));
+        }
+        if self.duration / self.dt > MAX_SAMPLES as f64 {
+            return Err(Error::invalid(
+                "duration",
+                format!(
+                    "{} s at dt = {} s is more than {MAX_SAMPLES} samples",
+                    self.duration, self.dt
                 ),
             ));
         }
@@ -646,12 +660,8 @@ pub fn read_any(path: &Path) -> Result<LoadHistory> {
              .fst file or convert with openfast_toolbox",
         )),
         _ => {
-            let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-            let first = text
-                .lines()
-                .map(str::trim)
-                .find(|l| !l.is_empty() && !l.starts_with('#'));
-            match first {
+            let first = crate::io::first_content_line(path)?;
+            match first.as_deref() {
                 Some(l) if l.contains(',') => LoadHistory::read_csv(path),
                 _ => read_openfast(path, &OpenFastImport::default()),
             }

@@ -20,7 +20,35 @@
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::io::LoadHistory;
+use crate::io::{excerpt, BoundedLines, LoadHistory};
+
+/// The sign convention of a channel, from its name without a leading `-`: the SubDyn
+/// base reactions (`ReactFXss` …, OpenFAST) and the HydroDyn/platform reaction families
+/// are reactions on the structure; everything else (ElastoDyn/FAST 7 tower-base loads
+/// `TwrBsFxt` …, `YawBr*`, user channels) are loads on the foundation.
+pub fn sign_of(channel: &str) -> Sign {
+    let base = channel.trim().trim_start_matches('-').to_ascii_lowercase();
+    if base.starts_with("react") {
+        Sign::Reaction
+    } else {
+        Sign::Load
+    }
+}
+
+/// Decimal places of a number as written (`30.0125` → 4, `3.0125E+01` → 3).
+fn decimal_places(text: &str) -> usize {
+    let (mantissa, exp) = match text.find(['e', 'E']) {
+        Some(i) => (&text[..i], text[i + 1..].parse::<i64>().unwrap_or(0)),
+        None => (text, 0),
+    };
+    let frac = mantissa.split_once('.').map_or(0, |(_, f)| f.len()) as i64;
+    (frac - exp).clamp(0, 17) as usize
+}
+
+/// `x` rounded to `decimals` places: the double nearest to the decimal so written.
+fn round_to_decimals(x: f64, decimals: usize) -> f64 {
+    format!("{x:.decimals$}").parse().unwrap_or(x)
+}
 
 /// What a channel holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -120,13 +148,22 @@ fn split_row(line: &str) -> Vec<&str> {
 /// Reads the four channels of `import` from an OpenFAST text output file; see the module
 /// docs for the unit and sign conversion.
 pub fn read_openfast(path: &Path, import: &OpenFastImport) -> Result<LoadHistory> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let lines: Vec<&str> = text.lines().collect();
+    // Line by line within the size limits; FAST v7/v8 write `kN·m` in Latin-1, which
+    // `decode_line` reads as such.
+    let mut reader = BoundedLines::open(path)?;
+    let mut owned: Vec<String> = Vec::new();
+    while let Some((_, line)) = reader.next_line()? {
+        owned.push(line.into_owned());
+    }
+    let lines: Vec<&str> = owned.iter().map(String::as_str).collect();
     // The channel-name row starts with the time channel and is followed by a unit row of
-    // the same width (a description line may also start with "Time").
+    // the same width (a description line may also start with "Time"): every unit in
+    // parentheses (OpenFAST, FAST) or bare (the SubDyn driver), but never a number.
     let is_units = |l: &str, width: usize| {
         let u = split_row(l);
-        u.len() == width && u.iter().all(|t| t.starts_with('(') && t.ends_with(')'))
+        u.len() == width
+            && (u.iter().all(|t| t.starts_with('(') && t.ends_with(')'))
+                || u.iter().all(|t| t.parse::<f64>().is_err()))
     };
     let starts_with_time = |l: &&str| {
         split_row(l)
@@ -161,35 +198,52 @@ pub fn read_openfast(path: &Path, import: &OpenFastImport) -> Result<LoadHistory
         .get(units_line)
         .map(|l| split_row(l))
         .unwrap_or_default();
-    if units.len() != names.len() || !units.iter().all(|u| u.starts_with('(') && u.ends_with(')')) {
+    if !lines
+        .get(units_line)
+        .is_some_and(|l| is_units(l, names.len()))
+    {
         return Err(Error::parse(
             path,
             units_line + 1,
             format!(
-                "expected a unit row with {} entries in parentheses after the channel names",
+                "expected a unit row with {} entries (in parentheses or bare) after the channel names",
                 names.len()
             ),
         ));
     }
 
+    // A channel is found by its name without a leading `-` (the OutList's negation), however
+    // the user spells it: `TwrBsFxt` and `-TwrBsFxt` select the same column. The header's
+    // `-` then says the column holds the negated quantity. So one physical quantity gets
+    // one sign whatever the spelling (see `sign_of` and fom-sim/LOADS.md).
     let find = |want: &str| -> Option<(usize, bool)> {
-        let plain = names.iter().position(|n| n.eq_ignore_ascii_case(want));
-        let negated = names.iter().position(|n| {
-            n.strip_prefix('-')
-                .is_some_and(|m| m.eq_ignore_ascii_case(want))
-        });
-        plain.map(|i| (i, false)).or(negated.map(|i| (i, true)))
+        let base = want.trim().trim_start_matches('-');
+        let same = |n: &&str| n.trim_start_matches('-').eq_ignore_ascii_case(base);
+        let exact = names
+            .iter()
+            .position(|n| n.eq_ignore_ascii_case(want.trim()));
+        let i = exact
+            .filter(|&i| same(&names[i]))
+            .or_else(|| names.iter().position(|n| same(&n)))?;
+        Some((i, names[i].starts_with('-')))
     };
     let missing = |want: &str| {
         Error::parse(
             path,
             header + 1,
-            format!("missing channel `{want}` (file has: {})", names.join(", ")),
+            format!(
+                "missing channel `{}` (file has: {})",
+                excerpt(want),
+                excerpt(&names.join(", "))
+            ),
         )
     };
     let (t_idx, _) = find(&import.time).ok_or_else(|| missing(&import.time))?;
-    let t_unit = units[t_idx].to_ascii_lowercase();
-    if t_unit != "(s)" && t_unit != "(sec)" {
+    let t_unit = units[t_idx]
+        .trim_start_matches('(')
+        .trim_end_matches(')')
+        .to_ascii_lowercase();
+    if t_unit != "s" && t_unit != "sec" {
         return Err(Error::parse(
             path,
             units_line + 1,
@@ -223,13 +277,7 @@ pub fn read_openfast(path: &Path, import: &OpenFastImport) -> Result<LoadHistory
                 ),
             ));
         }
-        let sign = import
-            .sign
-            .unwrap_or(if want.to_ascii_lowercase().starts_with("react") {
-                Sign::Reaction
-            } else {
-                Sign::Load
-            });
+        let sign = import.sign.unwrap_or_else(|| sign_of(want));
         let mut s = factor;
         if sign == Sign::Reaction {
             s = -s;
@@ -242,6 +290,10 @@ pub fn read_openfast(path: &Path, import: &OpenFastImport) -> Result<LoadHistory
 
     let mut time = Vec::new();
     let mut data: [Vec<f64>; 4] = Default::default();
+    // Decimal places of the time column as written, so the shift to t = 0 can be rounded to
+    // them: 30.012 − 30.0 is 0.012, not 0.012000000000000455.
+    let mut decimals = 0usize;
+    let mut last_row_line = units_line + 1;
     for (k, line) in lines.iter().enumerate().skip(units_line + 1) {
         let lineno = k + 1;
         let row = split_row(line);
@@ -260,7 +312,11 @@ pub fn read_openfast(path: &Path, import: &OpenFastImport) -> Result<LoadHistory
                 Error::parse(
                     path,
                     lineno,
-                    format!("channel `{}`: `{}` is not a number", names[j], row[j]),
+                    format!(
+                        "channel `{}`: `{}` is not a number",
+                        excerpt(names[j]),
+                        excerpt(row[j])
+                    ),
                 )
             })?;
             if v.is_finite() {
@@ -269,11 +325,17 @@ pub fn read_openfast(path: &Path, import: &OpenFastImport) -> Result<LoadHistory
                 Err(Error::parse(
                     path,
                     lineno,
-                    format!("channel `{}`: `{}` is not finite", names[j], row[j]),
+                    format!(
+                        "channel `{}`: `{}` is not finite",
+                        excerpt(names[j]),
+                        excerpt(row[j])
+                    ),
                 ))
             }
         };
         let t = num(t_idx)?;
+        decimals = decimals.max(decimal_places(row[t_idx]));
+        last_row_line = lineno;
         if let Some(&prev) = time.last() {
             if t <= prev {
                 return Err(Error::parse(
@@ -291,12 +353,20 @@ pub fn read_openfast(path: &Path, import: &OpenFastImport) -> Result<LoadHistory
     if time.len() < 2 {
         return Err(Error::parse(
             path,
-            0,
-            format!("{} data rows; at least 2 needed", time.len()),
+            last_row_line,
+            format!(
+                "{} data rows after the unit row on line {}; at least 2 needed",
+                time.len(),
+                units_line + 1
+            ),
         ));
     }
     let t0 = time[0];
-    time.iter_mut().for_each(|t| *t -= t0);
+    if t0 != 0.0 {
+        for t in time.iter_mut() {
+            *t = round_to_decimals(*t - t0, decimals);
+        }
+    }
     let [fx, fy, mx, my] = data;
     LoadHistory::new(time, fx, fy, mx, my).map_err(|e| Error::parse(path, 0, e.to_string()))
 }

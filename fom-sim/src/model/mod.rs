@@ -454,7 +454,7 @@ impl Model {
 
     /// Reads and validates a model file.
     pub fn load(path: &Path) -> Result<Model> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::io::read_text(path, crate::io::MAX_TOML_BYTES)?;
         Model::from_toml_str(&text, path)
     }
 }

@@ -3,10 +3,16 @@
 
 use super::{Coupling, Integrator, Model, PyLaw, Unloading};
 use crate::error::{non_negative, positive, Error, Result};
+use crate::soil::{tributary_length, Backbone};
 
 /// Layers must tile `[0, pile.length]` without gaps or overlaps; a millimetre of slack
 /// absorbs decimal round-off in hand-written files.
 const LAYER_SLACK_M: f64 = 1e-3;
+
+/// Largest accepted `pile.elements`: 100 000 elements are ~10 MB of banded matrices and
+/// ~0.5 s per time step, far beyond what a p-y model resolves (the default is 30), and the
+/// bound keeps every size computed from the count far from overflow.
+pub const MAX_ELEMENTS: usize = 100_000;
 
 impl Model {
     /// Checks ranges and consistency; the error names the field as a dotted path.
@@ -37,6 +43,16 @@ impl Model {
                 "pile.elements",
                 0,
                 "must be at least 1",
+            ));
+        }
+        if p.elements > MAX_ELEMENTS {
+            return Err(Error::invalid_value(
+                "pile.elements",
+                p.elements,
+                format!(
+                    "must be at most {MAX_ELEMENTS} (the matrices grow with the element count; \
+                     the p-y method needs no more than a few hundred)"
+                ),
             ));
         }
         positive("pile.youngs_modulus", p.youngs_modulus)?;
@@ -121,6 +137,55 @@ impl Model {
                 format!(
                     "must reach the pile toe at {}: the layers end above it",
                     self.pile.length
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// A pile needs soil resistance at two nodes at least, or it moves as a rigid body
+    /// (translation plus rotation about the one resisting node): the static stiffness is then
+    /// singular and a dynamic run drifts on the mass term alone. A node resists when its
+    /// spring carries a force at the failure displacement 0.1 D ([`crate::failure`]), so a
+    /// table of zeros, a `linear` modulus of 0 or a sand layer alone at the mudline (pu = 0
+    /// at z = 0) does not count.
+    ///
+    /// Checked by the runs under load ([`simulate`](crate::simulate()) and
+    /// [`pushover`](crate::pushover)) on top of [`Model::validate`]; a pile without soil is
+    /// still a valid model for the natural modes of a clamped or free beam.
+    pub fn validate_lateral_resistance(&self) -> Result<()> {
+        self.validate()?;
+        let pile = &self.pile;
+        let nodes = pile.nodes();
+        let l = pile.element_length();
+        let y = crate::failure::limit_m(pile.outer_diameter);
+        let layers = &self.soil.layers;
+        let resisting = (0..nodes)
+            .filter(|&i| {
+                let z = i as f64 * l;
+                let layer = layers
+                    .iter()
+                    .find(|ly| z >= ly.top - 1e-9 && z < ly.bottom - 1e-9)
+                    .or(layers.last());
+                layer.is_some_and(|ly| {
+                    let b = Backbone::at_node(
+                        &ly.py,
+                        z,
+                        pile.outer_diameter,
+                        tributary_length(i, nodes, l),
+                    );
+                    b.eval(y).0 > 0.0
+                })
+            })
+            .count();
+        if resisting < 2 {
+            return Err(Error::invalid(
+                "soil.layers",
+                format!(
+                    "the soil resists lateral displacement at {resisting} of the {nodes} nodes; \
+                     at least two are needed, or the pile has no lateral resistance and moves \
+                     as a rigid body (every p-y law zero, e.g. a table of zeros or a linear \
+                     modulus of 0, or too few elements)"
                 ),
             ));
         }
@@ -325,6 +390,13 @@ mod tests {
         Model::from_toml_str(text, Path::new("m.toml"))
     }
 
+    /// [`parse`] plus the check the runs under load add.
+    fn loaded(text: &str) -> Result<Model> {
+        let m = parse(text)?;
+        m.validate_lateral_resistance()?;
+        Ok(m)
+    }
+
     #[test]
     fn errors_carry_field_value_and_requirement() {
         let e = parse("[pile]\nwall_thickness = -0.08\n").unwrap_err();
@@ -421,5 +493,46 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("solver.output_dt"), "{e}");
+    }
+
+    #[test]
+    fn a_pile_without_lateral_resistance_is_refused() {
+        let table_of_zeros = "[[soil.layers]]\ntop = 0.0\nbottom = 30.0\n\
+             py = { type = \"table\", depths = [0.0], y = [0.01, 0.1], p = [[0.0, 0.0]] }\n";
+        let linear_zero = "[[soil.layers]]\ntop = 0.0\nbottom = 30.0\n\
+             py = { type = \"linear\", modulus = 0.0 }\n";
+        for text in [table_of_zeros, linear_zero] {
+            for elements in [1, 30] {
+                let e = loaded(&format!("[pile]\nelements = {elements}\n{text}"))
+                    .unwrap_err()
+                    .to_string();
+                assert!(e.contains("`soil.layers`") && e.contains("0 of the"), "{e}");
+            }
+        }
+        // One element on sand: pu = 0 at the mudline, so only the toe resists (a mechanism).
+        let e = loaded("[pile]\nelements = 1\n").unwrap_err().to_string();
+        assert!(e.contains("1 of the 2 nodes"), "{e}");
+        assert!(loaded("[pile]\nelements = 2\n").is_ok());
+        // Without soil the model itself stays valid (natural modes of a free beam).
+        assert!(parse(linear_zero).is_ok());
+        // Soil only over the lower half still holds the pile.
+        let lower = "[[soil.layers]]\ntop = 0.0\nbottom = 15.0\n\
+             py = { type = \"linear\", modulus = 0.0 }\n\
+             [[soil.layers]]\ntop = 15.0\nbottom = 30.0\n\
+             py = { type = \"linear\", modulus = 1e7 }\n";
+        assert!(loaded(lower).is_ok());
+    }
+
+    #[test]
+    fn element_count_is_bounded() {
+        for n in ["1000000000", "9223372036854775807"] {
+            let e = parse(&format!("[pile]\nelements = {n}\n"))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("`pile.elements`") && e.contains("at most"),
+                "{e}"
+            );
+        }
     }
 }

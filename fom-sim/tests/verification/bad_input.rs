@@ -148,7 +148,8 @@ fn non_increasing_time() {
 #[test]
 fn loads_beyond_capacity_fail_cleanly_in_a_pushover() {
     // Far beyond the soil's ultimate lateral capacity, static equilibrium does not exist:
-    // Newton must give up with a message naming the load factor, and write nothing.
+    // the solve stops at the shared failure criterion (mudline displacement > 0.1 D), naming
+    // the load factor, and writes nothing.
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("curve.csv");
     let o = Command::new(env!("CARGO_BIN_EXE_fom-sim"))
@@ -161,7 +162,7 @@ fn loads_beyond_capacity_fail_cleanly_in_a_pushover() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && !out.exists(), "{err}");
     assert!(
-        err.contains("load factor") && err.contains("did not converge"),
+        err.contains("load factor") && err.contains("0.1 D"),
         "{err}"
     );
 }
