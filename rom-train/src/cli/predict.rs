@@ -54,6 +54,17 @@ struct Model<'a> {
 /// Reads the model file once, then the loads; predicts; writes the response.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let path = &args.model;
+    if let (Ok(out), Ok(model)) = (
+        std::fs::canonicalize(&args.out),
+        std::fs::canonicalize(path),
+    ) {
+        if out == model {
+            bail!(
+                "--out {} is the model file: writing it would destroy the model",
+                args.out.display()
+            );
+        }
+    }
     let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
     let is_host = bytes.first() == Some(&b'{');
     let engine = args.engine.unwrap_or(if is_host {

@@ -9,6 +9,7 @@
 pub mod case;
 pub mod dataset;
 pub mod envelope;
+pub mod sanity;
 pub mod scaling;
 pub mod source;
 pub mod suite;

@@ -17,3 +17,4 @@ pub mod lstm_cell;
 pub mod params;
 pub mod play;
 pub mod rom;
+pub mod validate;

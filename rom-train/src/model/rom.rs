@@ -127,6 +127,8 @@ impl Rom {
 
     /// Writes the model as JSON.
     pub fn save(&self, path: &Path) -> Result<(), Error> {
+        crate::model::validate::validate(self)
+            .map_err(|d| Error::Model(format!("refusing to write {}: {d}", path.display())))?;
         let text = serde_json::to_string(self).map_err(|e| Error::Model(e.to_string()))?;
         write_atomic(path, text.as_bytes())
     }
@@ -140,6 +142,12 @@ impl Rom {
     /// Parses the contents of a model file written by [`Rom::save`]; `path` names it in
     /// errors.
     pub fn from_json(bytes: &[u8], path: &Path) -> Result<Self, Error> {
+        if bytes.starts_with(&rom_infer::format::MAGIC) {
+            return Err(Error::Model(format!(
+                "{}: this is a rom-infer model file (.rom); pass the host model, model-host.json",
+                path.display()
+            )));
+        }
         let rom: Rom = serde_json::from_slice(bytes)
             .map_err(|e| Error::Model(format!("{}: {e}", path.display())))?;
         if rom.format != HOST_FORMAT {
@@ -149,6 +157,8 @@ impl Rom {
                 rom.format
             )));
         }
+        crate::model::validate::validate(&rom)
+            .map_err(|d| Error::Model(format!("{}: {d}", path.display())))?;
         Ok(rom)
     }
 }

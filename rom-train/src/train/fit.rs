@@ -306,6 +306,7 @@ pub fn fit(
         return Err(Error::Data("no training cases".into()));
     }
     check_agree(cases)?;
+    crate::data::sanity::check(cases)?;
     let AeRun {
         output,
         state: ae_state,
