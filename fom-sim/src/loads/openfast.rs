@@ -224,7 +224,7 @@ pub fn read_openfast(path: &Path, import: &OpenFastImport) -> Result<LoadHistory
             .position(|n| n.eq_ignore_ascii_case(want.trim()));
         let i = exact
             .filter(|&i| same(&names[i]))
-            .or_else(|| names.iter().position(|n| same(&n)))?;
+            .or_else(|| names.iter().position(same))?;
         Some((i, names[i].starts_with('-')))
     };
     let missing = |want: &str| {

@@ -1,8 +1,12 @@
 //! Checks of a host model ([`Rom`], `model-host.json`) as thorough as rom-infer's checks of
 //! a `.rom` file: every shape and count, finite values, positive scales, the rest latent
-//! inside the bottleneck's (−1, 1), the DOF names, the optional play operators and training
+//! inside the bottleneck's [−1, 1], the DOF names, the optional play operators and training
 //! envelope, and the LSTM's forcing width. A model that passes cannot make the engines
 //! (`predict`, `evaluate`, the export) index out of bounds or divide by a zero scale.
+//!
+//! The rest latent must lie in the closed range [−1, 1], as rom-infer requires of `z_init`:
+//! the bottleneck is a tanh, whose f64 value is exactly ±1 once saturated (|x| > 19), so a
+//! trained model may legitimately sit on the bound.
 //!
 //! [`Rom::from_json`] calls [`validate`] on every load and [`Rom::save`] refuses a model
 //! that fails it, so no unusable model file is ever written.
@@ -62,8 +66,8 @@ pub enum Defect {
         /// The value.
         value: f64,
     },
-    /// The rest latent lies outside the bottleneck's open range (−1, 1).
-    #[error("`z_init[{index}]` = {value} is outside (-1, 1), the range of the tanh bottleneck")]
+    /// The rest latent lies outside the bottleneck's range [−1, 1].
+    #[error("`z_init[{index}]` = {value} is outside [-1, 1], the range of the tanh bottleneck")]
     LatentStart {
         /// Latent component.
         index: usize,
@@ -205,7 +209,7 @@ pub fn validate(rom: &Rom) -> Result<(), Defect> {
         });
     }
     finite("z_init", &rom.z_init)?;
-    if let Some(i) = rom.z_init.iter().position(|z| !(-1.0 < *z && *z < 1.0)) {
+    if let Some(i) = rom.z_init.iter().position(|z| !(-1.0..=1.0).contains(z)) {
         return Err(Defect::LatentStart {
             index: i,
             value: rom.z_init[i],
@@ -406,11 +410,11 @@ mod tests {
             ),
             (
                 edited(|v| v["z_init"][1] = 1.5.into()),
-                "`z_init[1]` = 1.5 is outside (-1, 1)",
+                "`z_init[1]` = 1.5 is outside [-1, 1]",
             ),
             (
-                edited(|v| v["z_init"][0] = (-1.0).into()),
-                "`z_init[0]` = -1 is outside",
+                edited(|v| v["z_init"][0] = (-1.0001).into()),
+                "`z_init[0]` = -1.0001 is outside",
             ),
             (
                 edited(|v| v["dt_s"] = 0.0.into()),
