@@ -11,7 +11,7 @@ use crate::band::Band;
 use crate::beam::{Element, Theory};
 use crate::error::Result;
 use crate::model::{BeamTheory, Coupling, MassKind, Model, Unloading};
-use crate::soil::{tributary_length, Backbone, Masing, MasingTrial};
+use crate::soil::{tributary_length, Backbone, Masing, MasingTrial, PisaNode, Site};
 
 /// How the unknowns are ordered.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -70,48 +70,134 @@ impl Dofs {
     }
 }
 
-/// The nodal soil springs with their trial and committed state.
+/// One spring added to an entry of [`Springs`] beyond the nodes' translational p-y springs:
+/// a PISA distributed moment, base shear or base moment.
+#[derive(Debug, Clone)]
+pub struct Extra {
+    /// The entry of [`Springs::index`] whose unknowns it acts on (and whose force and
+    /// tangent it adds to).
+    pub entry: usize,
+    /// The backbone.
+    pub backbone: Backbone,
+    /// When set, the backbone's force multiplies the magnitude of this node's translational
+    /// (distributed lateral) spring force: the PISA sand's distributed moment.
+    pub per_lateral_force: Option<usize>,
+    masing: [Masing; 2],
+    trial: [MasingTrial; 2],
+}
+
+/// The soil springs with their trial and committed state.
+///
+/// Entries `0..nodes` of [`Springs::index`], [`Springs::force`], [`Springs::tangent`] and
+/// [`Springs::committed_force`] are the nodes' translational springs on `(ux, uy)`; the
+/// PISA laws append one entry per node with a rotational spring, on the node's two
+/// rotations `(psi0, psi1)` (see [`crate::assembly`] for their signs), whose force is the
+/// moment and tangent the rotational stiffness. Rotational springs couple their two planes
+/// as the translational ones do ([`Coupling`]): independent per plane, or radial along the
+/// rotation vector.
+///
+/// The sand's distributed moment m = |p| D m̄(ψ) depends on the lateral force p; its tangent
+/// keeps ∂m/∂ψ and omits ∂m/∂v, which would make the matrix unsymmetric (the factorisation
+/// is a symmetric LDLᵀ), so Newton's method converges linearly rather than quadratically
+/// on such models.
 #[derive(Debug, Clone)]
 pub struct Springs {
-    /// Backbone at each node (scaled by the tributary length).
+    /// Translational backbone at each node (scaled by the tributary length).
     pub backbones: Vec<Backbone>,
+    /// Rotational and base springs (PISA laws).
+    pub extras: Vec<Extra>,
     /// x/y interaction.
     pub coupling: Coupling,
     /// Unloading rule.
     pub unloading: Unloading,
-    /// Trial force at each node `[px, py]` (N) from the last [`Springs::evaluate`]: the
-    /// resistance, positive when it opposes a positive displacement.
+    /// Trial force of each entry `[fx, fy]` (N, or N·m for rotational entries) from the
+    /// last [`Springs::evaluate`]: the resistance, positive when it opposes a positive
+    /// displacement.
     pub force: Vec<[f64; 2]>,
-    /// Trial tangent at each node `[kxx, kxy, kyy]` (N/m).
+    /// Trial tangent of each entry `[kxx, kxy, kyy]` (N/m, or N·m/rad).
     pub tangent: Vec<[f64; 3]>,
-    /// Committed force at each node (N).
+    /// Committed force of each entry.
     pub committed_force: Vec<[f64; 2]>,
-    /// Indices of each node's `ux` and `uy` unknowns.
+    /// Indices of each entry's two unknowns (x and y plane).
     pub index: Vec<[usize; 2]>,
     masing: Vec<[Masing; 2]>,
     trials: Vec<[MasingTrial; 2]>,
+    /// Distributed lateral force of each node (before base shear), for the sand's moment.
+    lateral: Vec<[f64; 2]>,
     linear: bool,
+}
+
+/// Force and tangent of `b` at `(x, y)` along the displacement vector: the force is
+/// p(r)·n and K = k n nᵀ + (p/r)(I − n nᵀ), with the initial tangent at the origin.
+fn radial(b: &Backbone, x: f64, y: f64) -> ([f64; 2], [f64; 3]) {
+    let r = x.hypot(y);
+    let (p, k) = b.eval(r);
+    // Secant p/r, with its limit (the initial tangent) at the origin.
+    let secant = if r > 1e-12 { p / r } else { b.eval(0.0).1 };
+    let (nx, ny) = if r > 1e-12 {
+        (x / r, y / r)
+    } else {
+        (0.0, 0.0)
+    };
+    let d = k - secant;
+    (
+        [secant * x, secant * y],
+        [secant + d * nx * nx, d * nx * ny, secant + d * ny * ny],
+    )
 }
 
 impl Springs {
     fn new(
         dofs: &Dofs,
         backbones: Vec<Backbone>,
+        extras: Vec<ExtraSpec>,
         coupling: Coupling,
         unloading: Unloading,
     ) -> Self {
         let n = backbones.len();
-        let index = (0..n)
+        let mut index: Vec<[usize; 2]> = (0..n)
             .map(|i| [dofs.index(0, i, W), dofs.index(1, i, W)])
             .collect();
-        let linear = backbones.iter().all(Backbone::is_linear);
+        // One rotational entry per node that has a moment spring, in node order.
+        let mut rot_entry = vec![None; n];
+        let mut list = Vec::with_capacity(extras.len());
+        for ExtraSpec {
+            node,
+            backbone,
+            rotational,
+            per_lateral_force,
+        } in extras
+        {
+            let entry = if rotational {
+                *rot_entry[node].get_or_insert_with(|| {
+                    index.push([dofs.index(0, node, PSI), dofs.index(1, node, PSI)]);
+                    index.len() - 1
+                })
+            } else {
+                node
+            };
+            list.push(Extra {
+                entry,
+                backbone,
+                per_lateral_force: per_lateral_force.then_some(node),
+                masing: Default::default(),
+                trial: Default::default(),
+            });
+        }
+        let extras = list;
+        let linear = backbones.iter().all(Backbone::is_linear)
+            && extras
+                .iter()
+                .all(|e| e.backbone.is_linear() && e.per_lateral_force.is_none());
+        let m = index.len();
         let mut s = Springs {
             backbones,
+            extras,
             coupling,
             unloading,
-            force: vec![[0.0; 2]; n],
-            tangent: vec![[0.0; 3]; n],
-            committed_force: vec![[0.0; 2]; n],
+            force: vec![[0.0; 2]; m],
+            tangent: vec![[0.0; 3]; m],
+            committed_force: vec![[0.0; 2]; m],
             index,
             masing: if unloading == Unloading::Masing {
                 vec![Default::default(); n]
@@ -123,10 +209,22 @@ impl Springs {
             } else {
                 Vec::new()
             },
+            lateral: vec![[0.0; 2]; n],
             linear,
         };
         s.evaluate_xy(|_| (0.0, 0.0));
+        s.committed_force.copy_from_slice(&s.force);
         s
+    }
+
+    /// Number of entries (translational springs, then rotational ones).
+    pub fn len(&self) -> usize {
+        self.index.len()
+    }
+
+    /// True when there are no springs (never for a valid model).
+    pub fn is_empty(&self) -> bool {
+        self.index.is_empty()
     }
 
     /// True when every spring is linear, so the tangent never changes.
@@ -134,9 +232,18 @@ impl Springs {
         self.linear
     }
 
-    /// Initial tangents `[kxx, kxy, kyy]` at zero displacement (N/m).
-    pub fn initial_tangent(&self, node: usize) -> [f64; 3] {
-        let k = self.backbones[node].initial_stiffness();
+    /// Initial tangents `[kxx, kxy, kyy]` of entry `entry` at zero displacement (N/m, or
+    /// N·m/rad). A sand distributed moment, proportional to the lateral force, has none.
+    pub fn initial_tangent(&self, entry: usize) -> [f64; 3] {
+        let mut k = match self.backbones.get(entry) {
+            Some(b) => b.initial_stiffness(),
+            None => 0.0,
+        };
+        for e in &self.extras {
+            if e.entry == entry && e.per_lateral_force.is_none() {
+                k += e.backbone.initial_stiffness();
+            }
+        }
         [k, 0.0, k]
     }
 
@@ -174,21 +281,54 @@ impl Springs {
             (Coupling::Radial, _) => {
                 for (i, b) in self.backbones.iter().enumerate() {
                     let (x, y) = xy(i);
-                    let r = x.hypot(y);
-                    let (p, k) = b.eval(r);
-                    // Secant p/r, with its limit (the initial tangent) at the origin.
-                    let secant = if r > 1e-12 { p / r } else { b.eval(0.0).1 };
-                    let (nx, ny) = if r > 1e-12 {
-                        (x / r, y / r)
-                    } else {
-                        (0.0, 0.0)
-                    };
-                    self.force[i] = [secant * x, secant * y];
-                    // K = k n nᵀ + (p/r)(I − n nᵀ).
-                    let d = k - secant;
-                    self.tangent[i] = [secant + d * nx * nx, d * nx * ny, secant + d * ny * ny];
+                    let (f, k) = radial(b, x, y);
+                    self.force[i] = f;
+                    self.tangent[i] = k;
                 }
             }
+        }
+        if self.extras.is_empty() {
+            return;
+        }
+        let n = self.backbones.len();
+        self.lateral.copy_from_slice(&self.force[..n]);
+        for i in n..self.force.len() {
+            self.force[i] = [0.0; 2];
+            self.tangent[i] = [0.0; 3];
+        }
+        for e in &mut self.extras {
+            let (x, y) = xy(e.entry);
+            let (mut f, mut k) = match self.unloading {
+                Unloading::Masing => {
+                    // Uncoupled only (validated): each plane on its own.
+                    let (fx, kx, tx) = e.masing[0].trial(&e.backbone, x);
+                    let (fy, ky, ty) = e.masing[1].trial(&e.backbone, y);
+                    e.trial = [tx, ty];
+                    ([fx, fy], [kx, 0.0, ky])
+                }
+                Unloading::Elastic => match self.coupling {
+                    Coupling::Uncoupled => {
+                        let ((fx, kx), (fy, ky)) = (e.backbone.eval(x), e.backbone.eval(y));
+                        ([fx, fy], [kx, 0.0, ky])
+                    }
+                    Coupling::Radial => radial(&e.backbone, x, y),
+                },
+            };
+            if let Some(node) = e.per_lateral_force {
+                let [px, py] = self.lateral[node];
+                let s = match self.coupling {
+                    Coupling::Uncoupled => [px.abs(), py.abs()],
+                    Coupling::Radial => [px.hypot(py); 2],
+                };
+                f = [s[0] * f[0], s[1] * f[1]];
+                k = [s[0] * k[0], s[0] * k[1], s[1] * k[2]];
+            }
+            let (fo, ko) = (&mut self.force[e.entry], &mut self.tangent[e.entry]);
+            fo[0] += f[0];
+            fo[1] += f[1];
+            ko[0] += k[0];
+            ko[1] += k[1];
+            ko[2] += k[2];
         }
     }
 
@@ -200,8 +340,21 @@ impl Springs {
                 m[0].commit(&t[0]);
                 m[1].commit(&t[1]);
             }
+            for e in &mut self.extras {
+                e.masing[0].commit(&e.trial[0]);
+                e.masing[1].commit(&e.trial[1]);
+            }
         }
     }
+}
+
+/// What [`Springs::new`] makes an [`Extra`] from.
+struct ExtraSpec {
+    node: usize,
+    backbone: Backbone,
+    /// On the node's rotations (else on its displacements).
+    rotational: bool,
+    per_lateral_force: bool,
 }
 
 /// Adds `scale` times the spring tangents `[kxx, kxy, kyy]` of every node to `a`.
@@ -284,6 +437,8 @@ impl System {
         }
         let depths: Vec<f64> = (0..nodes).map(|i| i as f64 * l).collect();
         let mut backbones = Vec::with_capacity(nodes);
+        let mut extras = Vec::new();
+        let mut base = Vec::new();
         for (i, &z) in depths.iter().enumerate() {
             // A node on a layer boundary takes the lower layer's law (the last node the last
             // layer's); the layers tile the pile, so one always matches.
@@ -292,14 +447,47 @@ impl System {
                 .iter()
                 .find(|ly| z >= ly.top - 1e-9 && z < ly.bottom - 1e-9)
                 .unwrap_or(&layers[layers.len() - 1]);
-            backbones.push(Backbone::at_node(
-                &layer.py,
+            let site = Site {
                 z,
-                pile.outer_diameter,
-                tributary_length(i, nodes, l),
-            ));
+                diameter: pile.outer_diameter,
+                length: tributary_length(i, nodes, l),
+                top: layer.top,
+                bottom: layer.bottom,
+                pile_length: pile.length,
+                toe: i + 1 == nodes,
+            };
+            backbones.push(Backbone::at_node(&layer.py, &site));
+            if let Some(p) = PisaNode::at_node(&layer.py, &site) {
+                extras.push(ExtraSpec {
+                    node: i,
+                    backbone: p.moment,
+                    rotational: true,
+                    per_lateral_force: p.moment_per_lateral_force,
+                });
+                if let Some((shear, moment)) = p.base {
+                    base.push(ExtraSpec {
+                        node: i,
+                        backbone: shear,
+                        rotational: false,
+                        per_lateral_force: false,
+                    });
+                    base.push(ExtraSpec {
+                        node: i,
+                        backbone: moment,
+                        rotational: true,
+                        per_lateral_force: false,
+                    });
+                }
+            }
         }
-        let springs = Springs::new(&dofs, backbones, model.soil.coupling, model.soil.unloading);
+        extras.extend(base);
+        let springs = Springs::new(
+            &dofs,
+            backbones,
+            extras,
+            model.soil.coupling,
+            model.soil.unloading,
+        );
         Ok(System {
             dofs,
             stiffness,
@@ -314,7 +502,7 @@ impl System {
     /// The initial tangent stiffness K0 = beam + springs at zero displacement.
     pub fn initial_stiffness(&self) -> Band {
         let mut k0 = self.stiffness.clone();
-        let t: Vec<[f64; 3]> = (0..self.dofs.nodes)
+        let t: Vec<[f64; 3]> = (0..self.springs.len())
             .map(|i| self.springs.initial_tangent(i))
             .collect();
         add_spring_tangents(&self.springs.index, &mut k0, &t, 1.0);

@@ -104,7 +104,7 @@ impl Dynamics {
         let system = System::new(model)?;
         let n = system.dofs.len();
         let b = system.dofs.bandwidth();
-        let ks0: Vec<[f64; 3]> = (0..system.dofs.nodes)
+        let ks0: Vec<[f64; 3]> = (0..system.springs.len())
             .map(|i| system.springs.initial_tangent(i))
             .collect();
         let mut f0 = vec![0.0; n];

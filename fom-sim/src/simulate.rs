@@ -169,7 +169,7 @@ fn record(r: &mut Response, d: &Dynamics, t: f64, outputs: Outputs) {
     }
     if outputs.spring_forces {
         for k in [0, 1] {
-            for f in &s.springs.committed_force {
+            for f in s.springs.committed_force.iter().take(n) {
                 r.values.push(f[k]);
             }
         }

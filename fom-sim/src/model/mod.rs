@@ -242,6 +242,123 @@ pub enum PyLaw {
         /// Spring modulus k_s (N/m²).
         modulus: f64,
     },
+    /// The PISA rule-based model for sand (the General Dunkirk Sand Model of Burd et al.
+    /// 2020): distributed lateral load and moment, base shear and base moment, normalised by
+    /// σ'v = γ'z and G0 (see [`crate::soil::pisa`]).
+    PisaSand(PisaSand),
+    /// The PISA rule-based model for clay (the Cowden clay model of Byrne et al. 2020),
+    /// normalised by su and G0.
+    PisaClay(PisaClay),
+    /// The PISA model with site-calibrated normalised parameters.
+    Pisa(Pisa),
+}
+
+/// A soil property through a layer: one value, or `[top, bottom]` varying linearly from the
+/// layer's top to its bottom.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Profile {
+    /// The same value through the layer.
+    Constant(f64),
+    /// Values at the layer's top and bottom, linear in between.
+    Linear([f64; 2]),
+}
+
+impl Profile {
+    /// The value at depth `z` in a layer from `top` to `bottom` (m); held beyond its ends.
+    pub fn at(&self, z: f64, top: f64, bottom: f64) -> f64 {
+        match *self {
+            Profile::Constant(v) => v,
+            Profile::Linear([a, b]) => {
+                let w = if bottom > top {
+                    ((z - top) / (bottom - top)).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                a + w * (b - a)
+            }
+        }
+    }
+
+    /// The values at the top and bottom.
+    pub fn ends(&self) -> [f64; 2] {
+        match *self {
+            Profile::Constant(v) => [v, v],
+            Profile::Linear(e) => e,
+        }
+    }
+}
+
+/// The PISA sand model's soil parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PisaSand {
+    /// Relative density D_R as a fraction (-), in (0, 1]; the calibration covers 0.45–1.
+    pub relative_density: f64,
+    /// Small-strain shear modulus G0 (Pa).
+    pub g0: Profile,
+    /// Effective (submerged) unit weight γ' (N/m³), for σ'v = γ'z.
+    pub effective_unit_weight: f64,
+}
+
+/// The PISA clay model's soil parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PisaClay {
+    /// Undrained shear strength su (Pa).
+    pub undrained_shear_strength: Profile,
+    /// Small-strain shear modulus G0 (Pa).
+    pub g0: Profile,
+}
+
+/// Which soil quantities normalise a PISA model's reactions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PisaNormalisation {
+    /// Drained (sand): σ'v and G0; the distributed moment is normalised by |p|·D.
+    Sand,
+    /// Undrained (clay): su and G0.
+    Clay,
+}
+
+/// The four normalised parameters of one conic reaction curve, each through the layer
+/// (distributed components) or at the toe (base components, the layer's bottom value).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConicProfile {
+    /// Normalised displacement or rotation at the ultimate reaction x̄u (-).
+    pub x_u: Profile,
+    /// Normalised initial stiffness k̄ (-).
+    pub k: Profile,
+    /// Curvature n (-), in [0, 1).
+    pub n: Profile,
+    /// Normalised ultimate reaction ȳu (-).
+    pub y_u: Profile,
+}
+
+/// The PISA model with site-calibrated normalised parameters (as a numerical calibration
+/// of the four components produces them).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Pisa {
+    /// The normalisation of the reactions.
+    pub normalisation: PisaNormalisation,
+    /// Small-strain shear modulus G0 (Pa).
+    pub g0: Profile,
+    /// Effective unit weight γ' (N/m³): needed by the sand normalisation.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub effective_unit_weight: Option<f64>,
+    /// Undrained shear strength su (Pa): needed by the clay normalisation.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub undrained_shear_strength: Option<Profile>,
+    /// Distributed lateral load p(v).
+    pub lateral: ConicProfile,
+    /// Distributed moment m(ψ).
+    pub moment: ConicProfile,
+    /// Base shear H(v), used when the toe lies in this layer.
+    pub base_shear: ConicProfile,
+    /// Base moment M(ψ), used when the toe lies in this layer.
+    pub base_moment: ConicProfile,
 }
 
 /// A soil layer between two depths below the mudline.
@@ -456,6 +573,142 @@ impl Model {
     pub fn load(path: &Path) -> Result<Model> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         Model::from_toml_str(&text, path)
+    }
+}
+
+impl Model {
+    /// Checks the PISA layers: soil parameters positive, and every conic, at every node
+    /// depth of the layer (and at the toe for the base components), a valid curve: x̄u > 0,
+    /// k̄ > 0, n in [0, 1), ȳu ≥ 0. The rule-based depth functions leave that range outside
+    /// their calibration (e.g. the Cowden clay distributed moment beyond z/D ≈ 6).
+    fn validate_pisa(&self) -> Result<()> {
+        let pile = &self.pile;
+        let l = pile.element_length();
+        for (i, layer) in self.soil.layers.iter().enumerate() {
+            let field = format!("soil.layers[{i}].py");
+            let sub = |k: &str| format!("{field}.{k}");
+            let positive_profile = |k: &str, p: &Profile| -> Result<()> {
+                for v in p.ends() {
+                    if !(v > 0.0 && v.is_finite()) {
+                        return Err(Error::invalid_value(sub(k), v, "must be positive"));
+                    }
+                }
+                Ok(())
+            };
+            let positive = |k: &str, v: f64| -> Result<()> {
+                if v > 0.0 && v.is_finite() {
+                    Ok(())
+                } else {
+                    Err(Error::invalid_value(sub(k), v, "must be positive"))
+                }
+            };
+            match &layer.py {
+                PyLaw::PisaSand(s) => {
+                    if !(s.relative_density > 0.0 && s.relative_density <= 1.0) {
+                        return Err(Error::invalid_value(
+                            sub("relative_density"),
+                            s.relative_density,
+                            "must lie in (0, 1] (a fraction, not a percentage)",
+                        ));
+                    }
+                    positive_profile("g0", &s.g0)?;
+                    positive("effective_unit_weight", s.effective_unit_weight)?;
+                }
+                PyLaw::PisaClay(c) => {
+                    positive_profile("undrained_shear_strength", &c.undrained_shear_strength)?;
+                    positive_profile("g0", &c.g0)?;
+                }
+                PyLaw::Pisa(p) => {
+                    positive_profile("g0", &p.g0)?;
+                    match p.normalisation {
+                        PisaNormalisation::Sand => match p.effective_unit_weight {
+                            Some(g) => positive("effective_unit_weight", g)?,
+                            None => {
+                                return Err(Error::invalid(
+                                    sub("effective_unit_weight"),
+                                    "is needed by normalisation = \"sand\" (σ'v = γ'z)",
+                                ))
+                            }
+                        },
+                        PisaNormalisation::Clay => match &p.undrained_shear_strength {
+                            Some(su) => positive_profile("undrained_shear_strength", su)?,
+                            None => {
+                                return Err(Error::invalid(
+                                    sub("undrained_shear_strength"),
+                                    "is needed by normalisation = \"clay\"",
+                                ))
+                            }
+                        },
+                    }
+                    for (name, c) in [
+                        ("lateral", &p.lateral),
+                        ("moment", &p.moment),
+                        ("base_shear", &p.base_shear),
+                        ("base_moment", &p.base_moment),
+                    ] {
+                        for end in [0, 1] {
+                            let conic = crate::soil::pisa::Conic {
+                                x_u: c.x_u.ends()[end],
+                                k: c.k.ends()[end],
+                                n: c.n.ends()[end],
+                                y_u: c.y_u.ends()[end],
+                            };
+                            if let Some((k, v, req)) = crate::soil::pisa::conic_defect(&conic) {
+                                return Err(Error::invalid_value(
+                                    format!("{field}.{name}.{k}"),
+                                    v,
+                                    req,
+                                ));
+                            }
+                        }
+                    }
+                    continue;
+                }
+                _ => continue,
+            }
+            // Rule-based laws: their depth functions at every node of the layer.
+            let (d, big_l) = (pile.outer_diameter, pile.length);
+            for node in 0..pile.nodes() {
+                let z = node as f64 * l;
+                let toe = node + 1 == pile.nodes();
+                let inside = z >= layer.top - 1e-9 && (z < layer.bottom - 1e-9 || toe);
+                if !inside {
+                    continue;
+                }
+                let (dist, base) = match &layer.py {
+                    PyLaw::PisaSand(s) => (
+                        crate::soil::pisa::dunkirk_sand(s.relative_density, z / d, z / big_l),
+                        crate::soil::pisa::dunkirk_sand_base(s.relative_density, big_l / d),
+                    ),
+                    _ => (
+                        crate::soil::pisa::cowden_clay(z / d),
+                        crate::soil::pisa::cowden_clay_base(big_l / d),
+                    ),
+                };
+                let mut check = vec![("distributed lateral load", dist.lateral)];
+                check.push(("distributed moment", dist.moment));
+                if toe {
+                    check.push(("base shear", base.shear));
+                    check.push(("base moment", base.moment));
+                }
+                for (what, c) in check {
+                    if let Some((k, v, req)) = crate::soil::pisa::conic_defect(&c) {
+                        return Err(Error::invalid(
+                            field.clone(),
+                            format!(
+                                "the rule-based {what} parameter {k} = {v} at z = {z} m \
+                                 (z/D = {:.2}, L/D = {:.2}) {req}: the pile lies outside the \
+                                 model's calibration (L/D about 2 to 6); give site-calibrated \
+                                 parameters with type = \"pisa\"",
+                                z / d,
+                                big_l / d
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
     }
 }
 

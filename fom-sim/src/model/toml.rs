@@ -109,7 +109,63 @@ const FORMS: &[(&str, &[Form])] = &[
                 tag: "linear",
                 keys: &[("modulus", "N/m2")],
             },
+            Form {
+                tag: "pisa-sand",
+                keys: &[
+                    ("relative_density", "fraction"),
+                    ("g0", "Pa, value or [top, bottom]"),
+                    ("effective_unit_weight", "N/m3"),
+                ],
+            },
+            Form {
+                tag: "pisa-clay",
+                keys: &[
+                    ("undrained_shear_strength", "Pa, value or [top, bottom]"),
+                    ("g0", "Pa, value or [top, bottom]"),
+                ],
+            },
+            Form {
+                tag: "pisa",
+                keys: &[
+                    ("normalisation", "\"sand\" | \"clay\""),
+                    ("g0", "Pa"),
+                    ("effective_unit_weight", "N/m3, sand"),
+                    ("undrained_shear_strength", "Pa, clay"),
+                    ("lateral", "{ x_u, k, n, y_u }"),
+                    ("moment", "same"),
+                    ("base_shear", "same"),
+                    ("base_moment", "same"),
+                ],
+            },
         ],
+    ),
+    (
+        "soil.layers.py.lateral",
+        &[Form {
+            tag: "",
+            keys: &[("x_u", ""), ("k", ""), ("n", ""), ("y_u", "")],
+        }],
+    ),
+    (
+        "soil.layers.py.moment",
+        &[Form {
+            tag: "",
+            keys: &[("x_u", ""), ("k", ""), ("n", ""), ("y_u", "")],
+        }],
+    ),
+    (
+        "soil.layers.py.base_shear",
+        &[Form {
+            tag: "",
+            keys: &[("x_u", ""), ("k", ""), ("n", ""), ("y_u", "")],
+        }],
+    ),
+    (
+        "soil.layers.py.base_moment",
+        &[Form {
+            tag: "",
+            keys: &[("x_u", ""), ("k", ""), ("n", ""), ("y_u", "")],
+        }],
     ),
     (
         "damping.rayleigh",
@@ -370,12 +426,66 @@ mod tests {
         ];
         other.damping.rayleigh = Rayleigh::coefficients(0.1, 1e-3);
         other.solver.integrator = Integrator::GeneralizedAlpha { rho_inf: 0.8 };
+        let mut pisa = Model::default();
+        pisa.soil.layers = vec![
+            Layer {
+                top: 0.0,
+                bottom: 10.0,
+                py: PyLaw::PisaSand(PisaSand {
+                    relative_density: 0.75,
+                    g0: Profile::Linear([20e6, 60e6]),
+                    effective_unit_weight: 10e3,
+                }),
+            },
+            Layer {
+                top: 10.0,
+                bottom: 20.0,
+                py: PyLaw::PisaClay(PisaClay {
+                    undrained_shear_strength: Profile::Constant(100e3),
+                    g0: Profile::Linear([50e6, 60e6]),
+                }),
+            },
+            Layer {
+                top: 20.0,
+                bottom: 30.0,
+                py: PyLaw::Pisa(Pisa {
+                    normalisation: PisaNormalisation::Clay,
+                    g0: Profile::Constant(80e6),
+                    effective_unit_weight: None,
+                    undrained_shear_strength: Some(Profile::Linear([150e3, 200e3])),
+                    lateral: ConicProfile {
+                        x_u: Profile::Constant(240.0),
+                        k: Profile::Linear([8.0, 6.0]),
+                        n: Profile::Constant(0.9),
+                        y_u: Profile::Constant(10.0),
+                    },
+                    moment: ConicProfile {
+                        x_u: Profile::Constant(0.2),
+                        k: Profile::Constant(1.2),
+                        n: Profile::Constant(0.0),
+                        y_u: Profile::Constant(0.15),
+                    },
+                    base_shear: ConicProfile {
+                        x_u: Profile::Constant(235.0),
+                        k: Profile::Constant(1.6),
+                        n: Profile::Constant(0.78),
+                        y_u: Profile::Constant(0.55),
+                    },
+                    base_moment: ConicProfile {
+                        x_u: Profile::Constant(173.0),
+                        k: Profile::Constant(0.2),
+                        n: Profile::Constant(0.74),
+                        y_u: Profile::Constant(0.55),
+                    },
+                }),
+            },
+        ];
         let mut newmark = Model::default();
         newmark.solver.integrator = Integrator::Newmark {
             beta: 0.25,
             gamma: 0.5,
         };
-        vec![Model::default(), other, newmark]
+        vec![Model::default(), other, newmark, pisa]
     }
 
     #[test]
@@ -434,6 +544,6 @@ mod tests {
         for k in keys {
             assert!(section.contains(k), "README model-file section lacks `{k}`");
         }
-        assert_eq!(forms_lines("soil.layers.py").len(), 4);
+        assert_eq!(forms_lines("soil.layers.py").len(), 7);
     }
 }

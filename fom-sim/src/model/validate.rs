@@ -113,6 +113,7 @@ impl Model {
             }
             validate_py(&f("py"), &l.py)?;
         }
+        self.validate_pisa()?;
         let last = layers[layers.len() - 1].bottom;
         if last < self.pile.length - eps {
             return Err(Error::invalid_value(
@@ -310,6 +311,8 @@ fn validate_py(field: &str, py: &PyLaw) -> Result<()> {
             }
         }
         PyLaw::Linear { modulus } => non_negative(&sub("modulus"), *modulus)?,
+        // Checked with the pile's geometry by Model::validate_pisa.
+        PyLaw::PisaSand(_) | PyLaw::PisaClay(_) | PyLaw::Pisa(_) => {}
     }
     Ok(())
 }

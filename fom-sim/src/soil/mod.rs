@@ -11,8 +11,54 @@
 //! reversal at (y_r, p_r) the branch is p = p_r + 2·f((y − y_r)/2); a branch that passes the
 //! reversal point it started from closes its loop and the earlier branch continues, and a
 //! branch that reaches the backbone continues on the backbone.
+//!
+//! The PISA laws ([`pisa`]) add a rotational spring at each node (the distributed moment,
+//! [`MomentSpring`]) and, at the toe, the base shear (added to the toe's translational
+//! spring) and the base moment (added to its rotational spring).
 
-use crate::model::{ClayCurve, Loading, PyLaw};
+pub mod pisa;
+
+use crate::model::{ClayCurve, Loading, PisaNormalisation, Profile, PyLaw};
+use pisa::{Base, Conic, Distributed, ScaledConic};
+
+/// Where a node's springs are evaluated: its depth, the pile and the layer around it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Site {
+    /// Depth below the mudline z (m).
+    pub z: f64,
+    /// Pile diameter D (m).
+    pub diameter: f64,
+    /// The node's tributary length (m).
+    pub length: f64,
+    /// Depth of the layer's top (m).
+    pub top: f64,
+    /// Depth of the layer's bottom (m).
+    pub bottom: f64,
+    /// Embedded pile length L (m).
+    pub pile_length: f64,
+    /// True at the toe node, which carries the base springs.
+    pub toe: bool,
+}
+
+impl Site {
+    /// A node at depth `z` of tributary length `length` in a layer covering a pile of
+    /// length `pile_length` from the mudline (the toe when `z` reaches the pile length).
+    pub fn in_one_layer(z: f64, diameter: f64, length: f64, pile_length: f64) -> Site {
+        Site {
+            z,
+            diameter,
+            length,
+            top: 0.0,
+            bottom: pile_length,
+            pile_length,
+            toe: z >= pile_length,
+        }
+    }
+
+    fn profile(&self, p: &Profile) -> f64 {
+        p.at(self.z, self.top, self.bottom)
+    }
+}
 
 /// A p-y backbone at one node, already scaled by the node's tributary length, so that
 /// [`Backbone::eval`] returns the nodal force (N) and stiffness (N/m).
@@ -49,6 +95,138 @@ pub enum Backbone {
         /// Nodal stiffness (N/m).
         k: f64,
     },
+    /// A PISA conic in physical units.
+    Conic(ScaledConic),
+}
+
+/// The springs a PISA law adds at a node beyond its translational one.
+///
+/// The node's moment is M = s·m(ψ) + M_b(ψ): s = 1, or for the sand normalisation the
+/// magnitude of the node's distributed lateral force (per bending plane when the springs are
+/// uncoupled, of the force vector when radial; see [`pisa`]). The toe's translational
+/// force gains H_b(v).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PisaNode {
+    /// The distributed moment at the node (N·m against rad), per newton of lateral force
+    /// when `moment_per_lateral_force`.
+    pub moment: Backbone,
+    /// True when `moment` multiplies the node's lateral force magnitude.
+    pub moment_per_lateral_force: bool,
+    /// At the toe: the base shear (N against m) and the base moment (N·m against rad).
+    pub base: Option<(Backbone, Backbone)>,
+}
+
+impl PisaNode {
+    /// The extra springs of law `py` at `site`, `None` for laws without them.
+    pub fn at_node(py: &PyLaw, site: &Site) -> Option<PisaNode> {
+        let (dist, base, scales) = pisa_components(py, site)?;
+        let d = site.diameter;
+        // Rotation scale ψ/ψ̄, displacement scale v/v̄, and the reaction scales: sand
+        // m = |p| D m̄ (|p| the nodal force: the tributary length is in it), H = σ'v D² H̄,
+        // M = σ'v D³ M̄; clay m = su D² m̄ · length, H = su D² H̄, M = su D³ M̄.
+        let (q, g0, m_scale, per) = match scales {
+            Scales::Sand { sigma, g0 } => (sigma, g0, d, true),
+            Scales::Clay { su, g0 } => (su, g0, su * d * d * site.length, false),
+        };
+        let conic = |curve: Conic, x_scale: f64, y_scale: f64| {
+            Backbone::Conic(ScaledConic {
+                curve,
+                x_scale: if g0 > 0.0 { x_scale / g0 } else { 0.0 },
+                y_scale,
+            })
+        };
+        Some(PisaNode {
+            moment: conic(dist.moment, q, m_scale),
+            moment_per_lateral_force: per,
+            base: base.map(|b| {
+                (
+                    conic(b.shear, q * d, q * d * d),
+                    conic(b.moment, q, q * d.powi(3)),
+                )
+            }),
+        })
+    }
+}
+
+/// Soil quantities normalising the PISA reactions at a site.
+enum Scales {
+    Sand { sigma: f64, g0: f64 },
+    Clay { su: f64, g0: f64 },
+}
+
+/// The normalised PISA components of `py` at `site` (base ones at the toe only) and the
+/// normalising quantities; `None` for a law that is not PISA.
+fn pisa_components(py: &PyLaw, site: &Site) -> Option<(Distributed, Option<Base>, Scales)> {
+    let (z_d, z_l) = (site.z / site.diameter, site.z / site.pile_length);
+    let l_d = site.pile_length / site.diameter;
+    let toe = site.toe;
+    Some(match py {
+        PyLaw::PisaSand(s) => (
+            pisa::dunkirk_sand(s.relative_density, z_d, z_l),
+            toe.then(|| pisa::dunkirk_sand_base(s.relative_density, l_d)),
+            Scales::Sand {
+                sigma: s.effective_unit_weight * site.z,
+                g0: site.profile(&s.g0),
+            },
+        ),
+        PyLaw::PisaClay(c) => (
+            pisa::cowden_clay(z_d),
+            toe.then(|| pisa::cowden_clay_base(l_d)),
+            Scales::Clay {
+                su: site.profile(&c.undrained_shear_strength),
+                g0: site.profile(&c.g0),
+            },
+        ),
+        PyLaw::Pisa(p) => {
+            let conic = |c: &crate::model::ConicProfile| Conic {
+                x_u: site.profile(&c.x_u),
+                k: site.profile(&c.k),
+                n: site.profile(&c.n),
+                y_u: site.profile(&c.y_u),
+            };
+            let g0 = site.profile(&p.g0);
+            let scales = match p.normalisation {
+                PisaNormalisation::Sand => Scales::Sand {
+                    sigma: p.effective_unit_weight.unwrap_or(0.0) * site.z,
+                    g0,
+                },
+                PisaNormalisation::Clay => Scales::Clay {
+                    su: p
+                        .undrained_shear_strength
+                        .as_ref()
+                        .map_or(0.0, |s| site.profile(s)),
+                    g0,
+                },
+            };
+            (
+                Distributed {
+                    lateral: conic(&p.lateral),
+                    moment: conic(&p.moment),
+                },
+                toe.then(|| Base {
+                    shear: conic(&p.base_shear),
+                    moment: conic(&p.base_moment),
+                }),
+                scales,
+            )
+        }
+        _ => return None,
+    })
+}
+
+/// The translational PISA spring at `site`: p(v) times the tributary length
+/// (v̄ = v G0/(q D), p = q D p̄ with q = σ'v or su).
+fn pisa_lateral(dist: &Distributed, scales: &Scales, site: &Site) -> Backbone {
+    let d = site.diameter;
+    let (q, g0) = match *scales {
+        Scales::Sand { sigma, g0 } => (sigma, g0),
+        Scales::Clay { su, g0 } => (su, g0),
+    };
+    Backbone::Conic(ScaledConic {
+        curve: dist.lateral,
+        x_scale: if g0 > 0.0 { q * d / g0 } else { 0.0 },
+        y_scale: q * d * site.length,
+    })
 }
 
 /// Below `matlock_initial_fraction() · y50` the Matlock curve, whose cube-root law has an
@@ -92,9 +270,13 @@ pub fn api_sand_coefficients(friction_angle_deg: f64) -> (f64, f64, f64) {
 }
 
 impl Backbone {
-    /// The law `py` at depth `z` (m below mudline) for a pile of diameter `d` (m), times the
-    /// tributary length `length` (m).
-    pub fn at_node(py: &PyLaw, z: f64, d: f64, length: f64) -> Backbone {
+    /// The translational spring of law `py` at `site`: the p-y law at the node's depth
+    /// times its tributary length (and, for the PISA laws at the toe, plus the base shear).
+    pub fn at_node(py: &PyLaw, site: &Site) -> Backbone {
+        let (z, d, length) = (site.z, site.diameter, site.length);
+        if let Some((dist, _, scales)) = pisa_components(py, site) {
+            return pisa_lateral(&dist, &scales, site);
+        }
         match py {
             PyLaw::ApiSand {
                 friction_angle,
@@ -197,6 +379,8 @@ impl Backbone {
             PyLaw::Linear { modulus } => Backbone::Linear {
                 k: modulus * length,
             },
+            // Handled above.
+            PyLaw::PisaSand(_) | PyLaw::PisaClay(_) | PyLaw::Pisa(_) => Backbone::Linear { k: 0.0 },
         }
     }
 
@@ -224,6 +408,10 @@ impl Backbone {
                 let j = y.partition_point(|&v| v <= a).max(1);
                 let k = (p[j] - p[j - 1]) / (y[j] - y[j - 1]);
                 (s * (p[j - 1] + k * (a - y[j - 1])), k)
+            }
+            Backbone::Conic(ref c) => {
+                let (p, k) = c.eval(a);
+                (s * p, k)
             }
         }
     }
@@ -433,7 +621,10 @@ mod tests {
         // Deep (z ≥ XR, pu = 9 c D), D = 2 m, tributary length 1.5 m: p/pu at y/y50 as
         // tabulated by API RP 2GEO / DNV-RP-C212, linear in between, 1.0 beyond 8 y50.
         let (c, d, len) = (40e3, 2.0, 1.5);
-        let b = Backbone::at_node(&api_clay(Loading::Static), 40.0, d, len);
+        let b = Backbone::at_node(
+            &api_clay(Loading::Static),
+            &Site::in_one_layer(40.0, d, len, 30.0),
+        );
         let (pu, y50) = (9.0 * c * d * len, 2.5 * 0.01 * d);
         for [f, q] in [
             [0.1, 0.23],
@@ -450,7 +641,10 @@ mod tests {
         assert!((b.eval(2.0 * y50).0 - 0.61 * pu).abs() < 1e-9 * pu);
         assert!((b.initial_stiffness() - 2.3 * pu / y50).abs() < 1e-9 * pu / y50);
         // Cyclic below XR: 0.72 held beyond 3 y50.
-        let b = Backbone::at_node(&api_clay(Loading::Cyclic), 40.0, d, len);
+        let b = Backbone::at_node(
+            &api_clay(Loading::Cyclic),
+            &Site::in_one_layer(40.0, d, len, 30.0),
+        );
         assert_eq!(b.eval(10.0 * y50).0, b.eval(3.0 * y50).0);
         assert!((b.eval(30.0 * y50).0 - 0.72 * pu).abs() < 1e-9 * pu);
     }
@@ -466,7 +660,10 @@ mod tests {
         let z = 0.5 * xr;
         let pu = (3.0 + g * z / c + j * z / d) * c * d;
         let y50 = 2.5 * 0.01 * d;
-        let b = Backbone::at_node(&api_clay(Loading::Cyclic), z, d, 1.0);
+        let b = Backbone::at_node(
+            &api_clay(Loading::Cyclic),
+            &Site::in_one_layer(z, d, 1.0, 30.0),
+        );
         assert!((b.eval(3.0 * y50).0 - 0.72 * pu).abs() < 1e-9 * pu);
         assert!((b.eval(9.0 * y50).0 - 0.54 * pu).abs() < 1e-9 * pu);
         assert!((b.eval(15.0 * y50).0 - 0.36 * pu).abs() < 1e-9 * pu);
@@ -507,7 +704,10 @@ mod tests {
     fn api_sand_hand_values() {
         // z = 2 m, D = 9.5 m, γ' = 10 kN/m³, cyclic: pu = min((2.97·2 + 3.42·9.5)·1e4·2,
         // 53.8·9.5·1e4·2) = 768 kN/m (shallow wedge governs), A = 0.9; k·z = 50 MN/m².
-        let b = Backbone::at_node(&sand(Loading::Cyclic), 2.0, 9.5, 1.0);
+        let b = Backbone::at_node(
+            &sand(Loading::Cyclic),
+            &Site::in_one_layer(2.0, 9.5, 1.0, 30.0),
+        );
         let (c1, c2, _) = api_sand_coefficients(35.0);
         let pu = (c1 * 2.0 + c2 * 9.5) * 1e4 * 2.0;
         let (p, k) = b.eval(0.01);
@@ -516,7 +716,10 @@ mod tests {
         assert!((b.initial_stiffness() - 50e6).abs() < 1e-6);
         assert!(k < 50e6);
         // Static: A = 3 − 0.8·2/9.5.
-        let s = Backbone::at_node(&sand(Loading::Static), 2.0, 9.5, 1.0);
+        let s = Backbone::at_node(
+            &sand(Loading::Static),
+            &Site::in_one_layer(2.0, 9.5, 1.0, 30.0),
+        );
         let Backbone::Tanh { pmax, .. } = s else {
             panic!("tanh")
         };
@@ -527,7 +730,10 @@ mod tests {
     fn matlock_hand_values() {
         // Static, deep (pu = 9 c D): p(y50) = 0.5 pu, p(8 y50) = pu.
         let d = 2.0;
-        let b = Backbone::at_node(&clay(Loading::Static), 40.0, d, 1.0);
+        let b = Backbone::at_node(
+            &clay(Loading::Static),
+            &Site::in_one_layer(40.0, d, 1.0, 30.0),
+        );
         let Backbone::Matlock { pu, y50, .. } = b else {
             panic!("matlock")
         };
@@ -539,7 +745,7 @@ mod tests {
         let (c, g, j) = (40e3, 8e3, 0.5);
         let zr = 6.0 * c * d / (g * d + j * c);
         let z = 0.5 * zr;
-        let b = Backbone::at_node(&clay(Loading::Cyclic), z, d, 1.0);
+        let b = Backbone::at_node(&clay(Loading::Cyclic), &Site::in_one_layer(z, d, 1.0, 30.0));
         let Backbone::Matlock { pu, y50, .. } = b else {
             panic!("matlock")
         };
@@ -553,7 +759,7 @@ mod tests {
     fn table_interpolates_in_depth_and_y() {
         // Midway in depth (z = 11) the row is the mean of the two rows; y = 0.0125 is midway
         // between 0.005 and 0.02.
-        let b = Backbone::at_node(&table(), 11.0, 9.5, 2.0);
+        let b = Backbone::at_node(&table(), &Site::in_one_layer(11.0, 9.5, 2.0, 30.0));
         let (p, k) = b.eval(-0.0125);
         let row = [0.55e6, 1.6e6];
         assert!((p + 2.0 * 0.5 * (row[0] + row[1])).abs() < 1e-6, "{p}");
@@ -573,12 +779,21 @@ mod tests {
                 api_clay(Loading::Static),
                 table(),
             ] {
-                v.push(Backbone::at_node(&law, z, 9.5, 1.0));
+                v.push(Backbone::at_node(
+                    &law,
+                    &Site::in_one_layer(z, 9.5, 1.0, 30.0),
+                ));
             }
             // Cyclic Matlock below zr = 6cD/(γ'D + Jc) = 23.75 m here has no softening branch.
             if z > 23.75 {
-                v.push(Backbone::at_node(&clay(Loading::Cyclic), z, 9.5, 1.0));
-                v.push(Backbone::at_node(&api_clay(Loading::Cyclic), z, 9.5, 1.0));
+                v.push(Backbone::at_node(
+                    &clay(Loading::Cyclic),
+                    &Site::in_one_layer(z, 9.5, 1.0, 30.0),
+                ));
+                v.push(Backbone::at_node(
+                    &api_clay(Loading::Cyclic),
+                    &Site::in_one_layer(z, 9.5, 1.0, 30.0),
+                ));
             }
         }
         v.push(Backbone::Linear { k: 3e7 });
@@ -602,7 +817,7 @@ mod tests {
         #[test]
         fn softening_api_clay_is_odd_with_exact_tangents(z in 0.5f64..23.0, y in -3.0f64..3.0) {
             // Cyclic API clay above XR = 23.75 m: rising to 3 y50, falling to 15 y50, flat.
-            let b = Backbone::at_node(&api_clay(Loading::Cyclic), z, 9.5, 1.0);
+            let b = Backbone::at_node(&api_clay(Loading::Cyclic), &Site::in_one_layer(z, 9.5, 1.0, 30.0));
             let (p, k) = b.eval(y);
             prop_assert_eq!((p, k), (-b.eval(-y).0, b.eval(-y).1));
             let y50 = 2.5 * 0.01 * 9.5;
@@ -652,7 +867,7 @@ mod tests {
         fn masing_tangent_matches_finite_difference(y1 in 0.001f64..0.2, back in 0.1f64..1.9, y in -0.3f64..0.3) {
             // After loading to y1 and unloading to y2, the trial branch's tangent is the
             // derivative of the trial force.
-            let b = Backbone::at_node(&sand(Loading::Cyclic), 5.0, 9.5, 1.0);
+            let b = Backbone::at_node(&sand(Loading::Cyclic), &Site::in_one_layer(5.0, 9.5, 1.0, 30.0));
             let mut m = Masing::default();
             let y2 = y1 * (1.0 - back);
             for target in [y1, y2] {
@@ -669,7 +884,10 @@ mod tests {
 
     #[test]
     fn masing_loop_closes_and_returns_to_the_backbone() {
-        let b = Backbone::at_node(&sand(Loading::Cyclic), 5.0, 9.5, 1.0);
+        let b = Backbone::at_node(
+            &sand(Loading::Cyclic),
+            &Site::in_one_layer(5.0, 9.5, 1.0, 30.0),
+        );
         let mut m = Masing::default();
         let go = |m: &mut Masing, y: f64| {
             let (p, k, t) = m.trial(&b, y);
@@ -703,7 +921,10 @@ mod tests {
 
     #[test]
     fn masing_inner_loop_closure_restores_the_outer_branch() {
-        let b = Backbone::at_node(&sand(Loading::Cyclic), 5.0, 9.5, 1.0);
+        let b = Backbone::at_node(
+            &sand(Loading::Cyclic),
+            &Site::in_one_layer(5.0, 9.5, 1.0, 30.0),
+        );
         let mut m = Masing::default();
         let go = |m: &mut Masing, y: f64| {
             let (p, _, t) = m.trial(&b, y);
