@@ -84,8 +84,8 @@ impl Newton {
             factored: None,
             r: vec![0.0; n],
             u: vec![0.0; n],
-            old_force: vec![[0.0; 2]; system.dofs.nodes],
-            k_delta: vec![[0.0; 2]; system.dofs.nodes],
+            old_force: vec![[0.0; 2]; system.springs.len()],
+            k_delta: vec![[0.0; 2]; system.springs.len()],
             counters: Counters::default(),
         }
     }

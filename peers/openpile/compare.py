@@ -23,13 +23,69 @@ import argparse
 import csv
 import io
 import contextlib
+import os
 import pathlib
 import subprocess
 import sys
 import tempfile
 
+
+def dense_openpile(points):
+    """Makes openpile sample every spring curve at `points` points, geometrically spaced
+    from 1e-5 x_u to x_u (its own sampling is 15 points, the first at 1e-4, 1e-3, 5e-3, 0.01,
+    0.02, 0.05, 0.1 x_u, then 0.2 to 1 x_u), to separate the curve sampling from the soil
+    models: openpile's conic formula and its Winkler solver unchanged, only the number and
+    placement of the points. numba compiles into a fresh cache directory, so that openpile's
+    compiled curve functions pick up the replaced conic rather than a cached build."""
+    os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="openpile-numba-")
+    import importlib.util
+
+    import numpy as np
+    from numba import njit
+
+    spec = importlib.util.find_spec("openpile.construct")
+    source = pathlib.Path(spec.origin).read_text()
+    assert "spring_dim = 15" in source, "openpile's construct.py changed: check the patch"
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["openpile.construct"] = module
+    exec(compile(source.replace("spring_dim = 15", f"spring_dim = {points}"), spec.origin,
+                 "exec"), module.__dict__)
+
+    @njit
+    def conic(x_u, n, k, y_u, output_length):
+        # openpile.core.misc.conic's formula on a geometric grid.
+        x = np.zeros(output_length)
+        for i in range(1, output_length - 1):
+            x[i] = x_u * 10.0 ** (-5.0 + 5.0 * (i - 1) / (output_length - 3))
+        x[output_length - 1] = 1.1 * x_u
+        y = np.zeros(output_length)
+        if y_u == 0:
+            return x, y
+        a = 1 - 2 * n
+        for i in range(output_length):
+            if x[i] < x_u:
+                if y_u / x_u > k:
+                    y[i] = x[i] * y_u / x_u
+                else:
+                    b = 2 * n * x[i] / x_u - (1 - n) * (1 + x[i] * k / y_u)
+                    c = x[i] * (k / y_u) * (1 - n) - n * (x[i] ** 2 / x_u ** 2)
+                    y[i] = y_u * 2 * c / (-b + max(b ** 2 - 4 * a * c, 0.0) ** 0.5)
+            else:
+                y[i] = y_u
+        return x, y
+
+    from openpile.utils import Hb_curves, Mb_curves, mt_curves, py_curves
+
+    for m in (py_curves, mt_curves, Hb_curves, Mb_curves):
+        m.conic = conic
+
+
+DENSE = next((int(a.split("=")[1]) for a in sys.argv if a.startswith("--dense=")), 0)
+if DENSE:
+    dense_openpile(DENSE)
+
 from openpile.construct import CircularPileSection, Layer, Model, Pile, SoilProfile
-from openpile.soilmodels import API_clay, API_sand
+from openpile.soilmodels import API_clay, API_sand, Cowden_clay, Dunkirk_sand
 from openpile.utils import py_curves
 from openpile.winkler import winkler
 
@@ -42,6 +98,9 @@ LOADS = [(2e6, 60e6), (5e6, 150e6), (10e6, 300e6)]  # (H in N, M in N·m)
 
 SAND = dict(phi=35.0, gamma=10.0, k_kn_m3=22e3)
 CLAY = dict(su_kpa=200.0, gamma=8.0, eps50=0.01, j=0.5)
+# PISA: dense sand, G0 linear from 20 MPa at the mudline to 120 MPa at the toe; a stiff clay.
+PISA_SAND = dict(dr=0.75, g0_kpa=[20e3, 120e3], gamma=10.0)
+PISA_CLAY = dict(su_kpa=200.0, g0_kpa=80e3, gamma=8.0)
 
 
 def soils():
@@ -76,6 +135,28 @@ def soils():
                     D=DIAMETER_M, J=CLAY["j"], kind=kind, output_length=15),
             )
         )
+    out.append(
+        (
+            "PISA sand",
+            '{ type = "pisa-sand", relative_density = %r, g0 = [%r, %r], '
+            'effective_unit_weight = %r }'
+            % (PISA_SAND["dr"], PISA_SAND["g0_kpa"][0] * 1e3, PISA_SAND["g0_kpa"][1] * 1e3,
+               PISA_SAND["gamma"] * 1e3),
+            Dunkirk_sand(Dr=PISA_SAND["dr"] * 100, G0=PISA_SAND["g0_kpa"]),
+            PISA_SAND["gamma"],
+            None,
+        )
+    )
+    out.append(
+        (
+            "PISA clay",
+            '{ type = "pisa-clay", undrained_shear_strength = %r, g0 = %r }'
+            % (PISA_CLAY["su_kpa"] * 1e3, PISA_CLAY["g0_kpa"] * 1e3),
+            Cowden_clay(Su=PISA_CLAY["su_kpa"], G0=PISA_CLAY["g0_kpa"]),
+            PISA_CLAY["gamma"],
+            None,
+        )
+    )
     return out
 
 
@@ -122,9 +203,10 @@ def fom_sim_head(fom_sim, py, elements, h, m, workdir, layers=None):
     return float(rows[-1]["x1"])
 
 
-def openpile_head(lateral, gamma, elements, h, m):
+def openpile_head(lateral, gamma, elements, h, m, pisa=False):
     """openpile's pile-head displacement (m) under H, M, with the moment pushing the head
-    the same way as the force (fom-sim's +fx with +my)."""
+    the same way as the force (fom-sim's +fx with +my); `pisa` adds the distributed moment,
+    base shear and base moment springs."""
     pile = Pile(
         name="monopile",
         material="Steel",
@@ -144,9 +226,9 @@ def openpile_head(lateral, gamma, elements, h, m):
         soil=soil,
         element_type="EulerBernoulli",
         coarseness=LENGTH_M / elements,
-        distributed_moment=False,
-        base_shear=False,
-        base_moment=False,
+        distributed_moment=pisa,
+        base_shear=pisa,
+        base_moment=pisa,
         distributed_axial=False,
         base_axial=False,
     )
@@ -189,6 +271,10 @@ def main():
     ap.add_argument("--fom-sim", default="target/release/fom-sim", help="fom-sim binary")
     ap.add_argument("--coarse", type=int, default=30, help="elements of the coarse mesh")
     ap.add_argument("--fine", type=int, default=240, help="elements of the fine mesh")
+    ap.add_argument("--only", default="", help="run only the soils whose name contains this")
+    ap.add_argument("--dense", type=int, default=0,
+                    help="give as --dense=N: openpile samples its curves at N points (see "
+                         "dense_openpile)")
     args = ap.parse_args()
     MOMENT_SIGN = moment_sign()
     print(f"Pile-head displacement (mm), fom-sim against openpile, Euler-Bernoulli elements; "
@@ -200,15 +286,21 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         work = pathlib.Path(tmp)
         for name, py, lateral, gamma, curve in soils():
+            if args.only not in name:
+                continue
             for h, m in LOADS:
                 row = [name, f"{h / 1e6:g} / {m / 1e6:g}"]
                 for n in [args.coarse, args.fine]:
                     f = fom_sim_head(args.fom_sim, py, n, h, m, work)
-                    o = openpile_head(lateral, gamma, n, h, m)
+                    o = openpile_head(lateral, gamma, n, h, m, pisa=curve is None)
                     row += [f"{f * 1e3:.3f}", f"{o * 1e3:.3f}", f"{(f / o - 1) * 100:+.2f} %"]
-                s = fom_sim_head(args.fom_sim, py, args.fine, h, m, work,
-                                 layers=sampled_layers(curve, args.fine))
-                row += [f"{s * 1e3:.3f}", f"{(s / o - 1) * 100:+.2f} %"]
+                if curve is None:
+                    # PISA: the moment and base springs have no p-y table form.
+                    row += ["–", "–"]
+                else:
+                    s = fom_sim_head(args.fom_sim, py, args.fine, h, m, work,
+                                     layers=sampled_layers(curve, args.fine))
+                    row += [f"{s * 1e3:.3f}", f"{(s / o - 1) * 100:+.2f} %"]
                 print("| " + " | ".join(row) + " |")
                 sys.stdout.flush()
 
