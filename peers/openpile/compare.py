@@ -220,18 +220,22 @@ def openpile_head(lateral, gamma, elements, h, m, pisa=False):
         layers=[Layer(name="soil", top=0, bottom=-LENGTH_M, weight=gamma + WATER_KN_M3,
                       lateral_model=lateral)],
     )
-    model = Model(
-        name="compare",
-        pile=pile,
-        soil=soil,
-        element_type="EulerBernoulli",
-        coarseness=LENGTH_M / elements,
-        distributed_moment=pisa,
-        base_shear=pisa,
-        base_moment=pisa,
-        distributed_axial=False,
-        base_axial=False,
-    )
+    # openpile prints warnings on its sampled curves while it builds the model (its float32
+    # conic can give NaN on the bilinear distributed moment of the clay; see results.md).
+    quiet = io.StringIO()
+    with contextlib.redirect_stdout(quiet):
+        model = Model(
+            name="compare",
+            pile=pile,
+            soil=soil,
+            element_type="EulerBernoulli",
+            coarseness=LENGTH_M / elements,
+            distributed_moment=pisa,
+            base_shear=pisa,
+            base_moment=pisa,
+            distributed_axial=False,
+            base_axial=False,
+        )
     # Without axial springs the axial unknowns need one support; it carries no lateral load.
     model.set_support(elevation=-LENGTH_M, Tz=True)
     model.set_pointload(elevation=0.0, Py=h / 1e3, Mx=MOMENT_SIGN * m / 1e3)

@@ -797,7 +797,69 @@ mod tests {
             }
         }
         v.push(Backbone::Linear { k: 3e7 });
+        // PISA: translational, rotational and base springs of both rule-based models.
+        for z in [0.0, 3.0, 12.0, 30.0] {
+            let site = Site::in_one_layer(z, 9.5, 1.0, 30.0);
+            for law in [pisa_sand(), pisa_clay()] {
+                v.push(Backbone::at_node(&law, &site));
+                let p = PisaNode::at_node(&law, &site).expect("a PISA law");
+                v.push(p.moment);
+                if let Some((shear, moment)) = p.base {
+                    v.push(shear);
+                    v.push(moment);
+                }
+            }
+        }
         v
+    }
+
+    fn pisa_sand() -> PyLaw {
+        PyLaw::PisaSand(crate::model::PisaSand {
+            relative_density: 0.75,
+            g0: Profile::Linear([20e6, 120e6]),
+            effective_unit_weight: 10e3,
+        })
+    }
+
+    fn pisa_clay() -> PyLaw {
+        PyLaw::PisaClay(crate::model::PisaClay {
+            undrained_shear_strength: Profile::Constant(200e3),
+            g0: Profile::Constant(80e6),
+        })
+    }
+
+    #[test]
+    fn pisa_springs_scale_the_normalised_curves() {
+        // Clay, z = 3 m, D = 9.5 m, tributary 1 m, su = 200 kPa, G0 = 80 MPa: p = su D p̄(v̄)
+        // with v̄ = v G0/(su D); m = su D² m̄(ψ̄), ψ̄ = ψ G0/su; at the toe H = su D² H̄.
+        let (su, g0, d) = (200e3, 80e6, 9.5);
+        let site = Site::in_one_layer(3.0, d, 1.0, 30.0);
+        let b = Backbone::at_node(&pisa_clay(), &site);
+        let c = pisa::cowden_clay(3.0 / d);
+        let v = 0.004;
+        let expect = su * d * c.lateral.eval(v * g0 / (su * d)).0;
+        assert!((b.eval(v).0 - expect).abs() < 1e-9 * expect);
+        assert!((b.initial_stiffness() - c.lateral.k * g0).abs() < 1e-9 * c.lateral.k * g0);
+        let p = PisaNode::at_node(&pisa_clay(), &site).unwrap();
+        assert!(!p.moment_per_lateral_force && p.base.is_none());
+        let psi = 1e-4;
+        let expect = su * d * d * c.moment.eval(psi * g0 / su).0;
+        assert!((p.moment.eval(psi).0 - expect).abs() < 1e-9 * expect);
+        let toe = Site::in_one_layer(30.0, d, 0.5, 30.0);
+        let (shear, _) = PisaNode::at_node(&pisa_clay(), &toe).unwrap().base.unwrap();
+        let bc = pisa::cowden_clay_base(30.0 / d);
+        let expect = su * d * d * bc.shear.eval(v * g0 / (su * d)).0;
+        assert!((shear.eval(v).0 - expect).abs() < 1e-9 * expect);
+        // Sand at the mudline: σ'v = 0, no reaction; below, m per newton of lateral force.
+        let top = Site::in_one_layer(0.0, d, 0.5, 30.0);
+        assert_eq!(Backbone::at_node(&pisa_sand(), &top).eval(0.01), (0.0, 0.0));
+        let p = PisaNode::at_node(&pisa_sand(), &site).unwrap();
+        assert!(p.moment_per_lateral_force);
+        let sigma = 10e3 * 3.0;
+        let g0 = 20e6 + 100e6 * 3.0 / 30.0;
+        let m = pisa::dunkirk_sand(0.75, 3.0 / d, 0.1).moment;
+        let expect = d * m.eval(psi * g0 / sigma).0;
+        assert!((p.moment.eval(psi).0 - expect).abs() < 1e-12 * expect);
     }
 
     /// Points within `h` of a kink (Matlock's corners, table points) are skipped by the
@@ -809,6 +871,13 @@ mod tests {
                 .iter()
                 .any(|f| (a - f * y50).abs() <= 2.0 * h),
             Backbone::Table { y, .. } => y.iter().any(|v| (a - v).abs() <= 2.0 * h),
+            // The ultimate point, and the corner of a bilinear (n = 0) conic.
+            Backbone::Conic(c) => {
+                let corner = c.curve.y_u / c.curve.k * c.x_scale;
+                [c.curve.x_u * c.x_scale, corner]
+                    .iter()
+                    .any(|v| (a - v).abs() <= 2.0 * h)
+            }
             _ => false,
         }
     }
