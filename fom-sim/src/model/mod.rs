@@ -249,8 +249,9 @@ pub enum PyLaw {
     /// The PISA rule-based model for clay (the Cowden clay model of Byrne et al. 2020),
     /// normalised by su and G0.
     PisaClay(PisaClay),
-    /// The PISA model with site-calibrated normalised parameters.
-    Pisa(Pisa),
+    /// The PISA model with site-calibrated normalised parameters (boxed: it is by far the
+    /// largest variant).
+    Pisa(Box<Pisa>),
 }
 
 /// A soil property through a layer: one value, or `[top, bottom]` varying linearly from the

@@ -448,7 +448,7 @@ mod tests {
             Layer {
                 top: 20.0,
                 bottom: 30.0,
-                py: PyLaw::Pisa(Pisa {
+                py: PyLaw::Pisa(Box::new(Pisa {
                     normalisation: PisaNormalisation::Clay,
                     g0: Profile::Constant(80e6),
                     effective_unit_weight: None,
@@ -477,7 +477,7 @@ mod tests {
                         n: Profile::Constant(0.74),
                         y_u: Profile::Constant(0.55),
                     },
-                }),
+                })),
             },
         ];
         let mut newmark = Model::default();
