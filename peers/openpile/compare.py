@@ -16,7 +16,10 @@ Run from the repository root, in a venv of its own (not part of the Rust build o
     cargo build --release -p fom-sim
     /tmp/openpile-venv/bin/python peers/openpile/compare.py > peers/openpile/results.md
 
-It prints a Markdown table (the one in fom-sim/README.md).
+It prints a Markdown table (the one in fom-sim/README.md). The PISA rows (all four reaction
+components in both codes) have no sampled-curve column; `--only PISA --dense=100` reruns them
+with openpile sampling each curve at 100 points (see dense_openpile), the table in the README;
+pisa_sand_components.py takes the sand apart component by component.
 """
 
 import argparse
