@@ -3,7 +3,7 @@
 
 use super::{Coupling, Integrator, Model, PyLaw, Unloading};
 use crate::error::{non_negative, positive, Error, Result};
-use crate::soil::{tributary_length, Backbone};
+use crate::soil::{tributary_length, Backbone, Site};
 
 /// Layers must tile `[0, pile.length]` without gaps or overlaps; a millimetre of slack
 /// absorbs decimal round-off in hand-written files.
@@ -129,6 +129,7 @@ impl Model {
             }
             validate_py(&f("py"), &l.py)?;
         }
+        self.validate_pisa()?;
         let last = layers[layers.len() - 1].bottom;
         if last < self.pile.length - eps {
             return Err(Error::invalid_value(
@@ -168,13 +169,16 @@ impl Model {
                     .find(|ly| z >= ly.top - 1e-9 && z < ly.bottom - 1e-9)
                     .or(layers.last());
                 layer.is_some_and(|ly| {
-                    let b = Backbone::at_node(
-                        &ly.py,
+                    let site = Site {
                         z,
-                        pile.outer_diameter,
-                        tributary_length(i, nodes, l),
-                    );
-                    b.eval(y).0 > 0.0
+                        diameter: pile.outer_diameter,
+                        length: tributary_length(i, nodes, l),
+                        top: ly.top,
+                        bottom: ly.bottom,
+                        pile_length: pile.length,
+                        toe: i + 1 == nodes,
+                    };
+                    Backbone::at_node(&ly.py, &site).eval(y).0 > 0.0
                 })
             })
             .count();
@@ -375,6 +379,8 @@ fn validate_py(field: &str, py: &PyLaw) -> Result<()> {
             }
         }
         PyLaw::Linear { modulus } => non_negative(&sub("modulus"), *modulus)?,
+        // Checked with the pile's geometry by Model::validate_pisa.
+        PyLaw::PisaSand(_) | PyLaw::PisaClay(_) | PyLaw::Pisa(_) => {}
     }
     Ok(())
 }
