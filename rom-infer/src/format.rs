@@ -1,4 +1,4 @@
-//! Model file format v2 (v1 still read): the serde types that *are* the file, the CRC, and the checks of single
+//! Model file format v3 (v1 and v2 still read): the serde types that *are* the file, the CRC, and the checks of single
 //! wire arrays (length, alignment, finiteness, positivity) that the parser (`load`) applies.
 //!
 //! Byte-level description for other writers: `rom-infer/FORMAT.md`. In short, a file is
@@ -16,8 +16,9 @@ use crate::error::Error;
 pub const MAGIC: [u8; 4] = *b"SSIR";
 /// The format version this build writes; it reads every version from [`OLDEST_VERSION`] to this.
 /// Version 2 added the fixed-point precisions and the [`Precision::Fixed16`]/[`Precision::Fixed8`]
-/// gains after the last layer (empty for f32 and int8).
-pub const FORMAT_VERSION: u16 = 2;
+/// gains after the last layer (empty for f32 and int8); version 3 the optional play operators on
+/// the scaled forcing and the optional training envelope of the forcing ([`Extension3`]).
+pub const FORMAT_VERSION: u16 = 3;
 /// The oldest format version this build reads (version 1: f32 and int8 files without the
 /// version-2 gains; they load and run exactly as before).
 pub const OLDEST_VERSION: u16 = 1;
@@ -216,6 +217,45 @@ pub(crate) struct Extension<'a> {
     pub output_gain: WireBlob<'a>,
 }
 
+/// The version-3 fields after the version-2 gains: the play stage (count `play` per forcing
+/// channel, 0 for none, then thresholds `[forcing][play]` and rest inputs `[forcing]`, both empty
+/// without a play stage) and the optional training envelope.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+pub(crate) struct Extension3<'a> {
+    /// Play operators per forcing channel (`P`).
+    pub play: u32,
+    /// `F · P` thresholds, channel-major: f32 scaled units (f32, int8), i32 Q15 units of the
+    /// scaled forcing over its range (fixed point).
+    #[serde(borrow)]
+    pub play_thresholds: WireBlob<'a>,
+    /// `F` rest inputs, the operators' start state, in the units of the thresholds.
+    #[serde(borrow)]
+    pub play_rest: WireBlob<'a>,
+    /// The training envelope of the scaled forcing, if the model has one.
+    #[serde(borrow)]
+    pub envelope: Option<WireEnvelope<'a>>,
+}
+
+/// The training envelope on the wire, in scaled forcing units: inside ⇔
+/// `√((s − μ)ᵀ Σ⁻¹ (s − μ)) ≤ limit` and `min ≤ s ≤ max` per channel.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+pub(crate) struct WireEnvelope<'a> {
+    /// Largest Mahalanobis distance inside (≥ 0).
+    pub limit: f32,
+    /// `F` f32, the mean `μ`.
+    #[serde(borrow)]
+    pub mean: WireBlob<'a>,
+    /// `F × F` f32 row-major, `Σ⁻¹`.
+    #[serde(borrow)]
+    pub inv_cov: WireBlob<'a>,
+    /// `F` f32 per-channel minimum.
+    #[serde(borrow)]
+    pub min: WireBlob<'a>,
+    /// `F` f32 per-channel maximum (≥ `min`).
+    #[serde(borrow)]
+    pub max: WireBlob<'a>,
+}
+
 /// A length-checked, aligned array of little-endian `T` borrowed from a file: `len` values,
 /// so exactly `len · size_of::<T>()` bytes.
 fn array<'a, T: bytemuck::Pod>(
@@ -232,6 +272,10 @@ fn array<'a, T: bytemuck::Pod>(
             expected,
             found: bytes.len(),
         });
+    }
+    if bytes.is_empty() {
+        // An absent field (a version-1 or -2 file's play stage) has no address to align.
+        return Ok(&[]);
     }
     bytemuck::try_cast_slice(bytes).map_err(|_| Error::Misaligned { field })
 }

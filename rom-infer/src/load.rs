@@ -6,8 +6,9 @@ use crate::error::{postcard_kind, Error};
 use crate::fixed::kernel::QMatrix;
 use crate::fixed::FixedWeights;
 use crate::format::{
-    check_positive, crc32, f32s, i16s, i32s, i8s, Activation, Dims, Extension, ModelFile,
-    Precision, WireBlob, WireMatrix, CRC_LEN, FORMAT_VERSION, MAGIC, OLDEST_VERSION,
+    check_positive, crc32, f32s, i16s, i32s, i8s, Activation, Dims, Extension, Extension3,
+    ModelFile, Precision, WireBlob, WireEnvelope, WireMatrix, CRC_LEN, FORMAT_VERSION, MAGIC,
+    OLDEST_VERSION,
 };
 use crate::tensor::Matrix;
 
@@ -25,8 +26,31 @@ pub(crate) struct Parsed<'a> {
     pub output_offset: &'a [f32],
     pub output_scale: &'a [f32],
     pub z_init: &'a [f32],
+    /// Play operators per forcing channel (0: no play stage).
+    pub play: usize,
+    /// f32 and int8 files: `forcing · play` thresholds (scaled units, ≥ 0), channel-major;
+    /// empty for fixed point (whose integer thresholds are in [`FixedWeights`]).
+    pub play_thresholds: &'a [f32],
+    /// f32 and int8 files with a play stage: `forcing` rest inputs (scaled units); else empty.
+    pub play_rest: &'a [f32],
+    pub envelope: Option<EnvelopeView<'a>>,
     pub weights: Weights<'a>,
 }
+
+/// The validated training envelope (scaled forcing units): finite, `limit ≥ 0`, `min ≤ max`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct EnvelopeView<'a> {
+    pub limit: f32,
+    pub mean: &'a [f32],
+    /// `forcing × forcing`, row-major.
+    pub inv_cov: &'a [f32],
+    pub min: &'a [f32],
+    pub max: &'a [f32],
+}
+
+/// Largest number of play operators per channel a file may declare: far above any useful
+/// model, and small enough that `forcing · (1 + play)` cannot overflow a 32-bit `usize`.
+pub(crate) const MAX_PLAY: usize = 1024;
 
 /// The layers, for the f32 engine (f32 and int8 files) or the integer engine (fixed point).
 #[derive(Debug, Clone, Copy)]
@@ -96,12 +120,19 @@ pub(crate) fn parse(bytes: &[u8], expected: Option<Dims>) -> Result<Parsed<'_>, 
     }
     let (file, rest) = postcard::take_from_bytes::<ModelFile<'_>>(body)
         .map_err(|e| Error::Decode(postcard_kind(e)))?;
-    // Version 1 ends after `dec2`; version 2 adds the fixed-point gains.
+    // Version 1 ends after `dec2`; version 2 adds the fixed-point gains, version 3 the play
+    // stage and the envelope.
     let (ext, rest) = if version >= 2 {
         postcard::take_from_bytes::<Extension<'_>>(rest)
             .map_err(|e| Error::Decode(postcard_kind(e)))?
     } else {
         (Extension::default(), rest)
+    };
+    let (ext3, rest) = if version >= 3 {
+        postcard::take_from_bytes::<Extension3<'_>>(rest)
+            .map_err(|e| Error::Decode(postcard_kind(e)))?
+    } else {
+        (Extension3::default(), rest)
     };
     if !rest.is_empty() {
         return Err(Error::TrailingBytes(rest.len()));
@@ -109,12 +140,13 @@ pub(crate) fn parse(bytes: &[u8], expected: Option<Dims>) -> Result<Parsed<'_>, 
     if file.precision.is_fixed() && version < 2 {
         return Err(Error::PrecisionNeedsVersion { version, needs: 2 });
     }
-    validate(&file, &ext, expected)
+    validate(&file, &ext, &ext3, expected)
 }
 
 fn validate<'a>(
     file: &ModelFile<'a>,
     ext: &Extension<'a>,
+    ext3: &Extension3<'a>,
     expected: Option<Dims>,
 ) -> Result<Parsed<'a>, Error> {
     let dims = file.dims;
@@ -169,7 +201,33 @@ fn validate<'a>(
         field: "hidden",
         value: hidden,
     })?;
-    let lstm_in = forcing + latent; // both <= u16::MAX
+    let play = ext3.play as usize;
+    if play > MAX_PLAY {
+        return Err(Error::InvalidDimension {
+            field: "play",
+            value: play,
+        });
+    }
+    // forcing ≤ 2¹⁶ − 1 and play ≤ 2¹⁰: every product below stays under 2³¹.
+    let operators = forcing * play;
+    let lstm_in = forcing + operators + latent;
+    let (play_thresholds, play_rest) = if p.is_fixed() {
+        (&[][..], &[][..])
+    } else {
+        let t = vec("play_thresholds", ext3.play_thresholds, operators)?;
+        if let Some(index) = t.iter().position(|r| *r < 0.0) {
+            return Err(Error::OutOfRange {
+                field: "play_thresholds",
+                index,
+            });
+        }
+        let rest_len = if play > 0 { forcing } else { 0 };
+        (t, vec("play_rest", ext3.play_rest, rest_len)?)
+    };
+    let envelope = match &ext3.envelope {
+        None => None,
+        Some(e) => Some(envelope(e, forcing)?),
+    };
     let parsed = Parsed {
         precision: p,
         dims,
@@ -182,8 +240,12 @@ fn validate<'a>(
         output_offset: vec("output_offset", file.output_offset, output)?,
         output_scale: scale("output_scale", file.output_scale, output)?,
         z_init: vec("z_init", file.z_init, latent)?,
+        play,
+        play_thresholds,
+        play_rest,
+        envelope,
         weights: if p.is_fixed() {
-            Weights::Fixed(fixed(file, ext, p, scale)?)
+            Weights::Fixed(fixed(file, ext, ext3, p, scale)?)
         } else {
             for (field, blob) in [
                 ("forcing_gain", ext.forcing_gain),
@@ -221,17 +283,77 @@ fn validate<'a>(
     Ok(parsed)
 }
 
+/// The envelope's checks: lengths, finite values, `limit ≥ 0`, `min ≤ max` per channel.
+fn envelope<'a>(e: &WireEnvelope<'a>, forcing: usize) -> Result<EnvelopeView<'a>, Error> {
+    if !e.limit.is_finite() {
+        return Err(Error::NonFinite {
+            field: "envelope_limit",
+            index: 0,
+        });
+    }
+    if e.limit < 0.0 {
+        return Err(Error::OutOfRange {
+            field: "envelope_limit",
+            index: 0,
+        });
+    }
+    let view = EnvelopeView {
+        limit: e.limit,
+        mean: f32s("envelope_mean", e.mean.data, forcing)?,
+        inv_cov: f32s(
+            "envelope_inv_cov",
+            e.inv_cov.data,
+            forcing
+                .checked_mul(forcing)
+                .ok_or(Error::InvalidDimension {
+                    field: "forcing",
+                    value: forcing,
+                })?,
+        )?,
+        min: f32s("envelope_min", e.min.data, forcing)?,
+        max: f32s("envelope_max", e.max.data, forcing)?,
+    };
+    if let Some(index) = view.min.iter().zip(view.max).position(|(lo, hi)| lo > hi) {
+        return Err(Error::OutOfRange {
+            field: "envelope_max",
+            index,
+        });
+    }
+    Ok(view)
+}
+
 /// The fixed-point layers: lengths, exponent ranges, the gains, and the accumulator bound
 /// `Σ_k |q[r][k]| · 2¹⁵ + |b[r]| ≤ 2³¹ − 1` of every row (for the gates over `w_ih` and `w_hh`
 /// together), which makes overflow impossible for any i16 input.
 fn fixed<'a>(
     file: &ModelFile<'a>,
     ext: &Extension<'a>,
+    ext3: &Extension3<'a>,
     p: Precision,
     scale: impl Fn(&'static str, WireBlob<'a>, usize) -> Result<&'a [f32], Error>,
 ) -> Result<FixedWeights<'a>, Error> {
     let [f, l, h, d, o] = file.dims.usizes().map(|(_, v)| v);
     let gates = 4 * h; // h <= u16::MAX, checked
+    let play = ext3.play as usize; // <= MAX_PLAY, checked
+    let lstm_in = f + f * play + l;
+    let play_thresholds = i32s("play_thresholds", ext3.play_thresholds.data, f * play)?;
+    if let Some(index) = play_thresholds
+        .iter()
+        .position(|r| !(0..=crate::fixed::PLAY_R_MAX).contains(r))
+    {
+        return Err(Error::OutOfRange {
+            field: "play_thresholds",
+            index,
+        });
+    }
+    let rest_len = if play > 0 { f } else { 0 };
+    let play_rest = i32s("play_rest", ext3.play_rest.data, rest_len)?;
+    if let Some(index) = play_rest.iter().position(|r| !(-32768..=32767).contains(r)) {
+        return Err(Error::OutOfRange {
+            field: "play_rest",
+            index,
+        });
+    }
     let matrix = |field: &'static str, m: &WireMatrix<'a>, rows: usize, cols: usize| {
         let n = rows
             .checked_mul(cols)
@@ -262,7 +384,9 @@ fn fixed<'a>(
     let w = FixedWeights {
         forcing_gain: scale("forcing_gain", ext.forcing_gain, f)?,
         output_gain: scale("output_gain", ext.output_gain, o)?,
-        w_ih: matrix("w_ih", &file.lstm.w_ih, gates, f + l)?,
+        play_thresholds,
+        play_rest,
+        w_ih: matrix("w_ih", &file.lstm.w_ih, gates, lstm_in)?,
         w_hh: matrix("w_hh", &file.lstm.w_hh, gates, h)?,
         e_gate: exps("w_ih", file.lstm.w_ih.row_scales, gates, -31, -1)?,
         b: i32s("b", file.lstm.b.data, gates)?,
@@ -277,7 +401,7 @@ fn fixed<'a>(
         e_dec2,
         b_dec2: i32s("b_dec2", file.dec2.b.data, o)?,
     };
-    check_bound("gates", &[(&w.w_ih, f + l), (&w.w_hh, h)], w.b)?;
+    check_bound("gates", &[(&w.w_ih, lstm_in), (&w.w_hh, h)], w.b)?;
     check_bound("w_head", &[(&w.w_head, h)], w.b_head)?;
     check_bound("w_dec1", &[(&w.w_dec1, l)], w.b_dec1)?;
     check_bound("w_dec2", &[(&w.w_dec2, d)], w.b_dec2)?;
@@ -367,7 +491,8 @@ mod tests {
 
     /// Serialises a hand-built body (with alignment padding, empty gains) and a correct CRC.
     fn write(file: &ModelFile<'_>) -> Vec<u8> {
-        crate::spec::writer::write_file(file, &Extension::default()).unwrap()
+        crate::spec::writer::write_file(file, &Extension::default(), &Extension3::default())
+            .unwrap()
     }
 
     /// Decodes `bytes`, lets `edit` change the body, and writes it back (with the file's
@@ -375,16 +500,17 @@ mod tests {
     fn edited<'a>(bytes: &'a [u8], edit: impl FnOnce(&mut ModelFile<'a>)) -> Vec<u8> {
         let body = &bytes[..bytes.len() - CRC_LEN];
         let (mut file, rest) = postcard::take_from_bytes::<ModelFile<'a>>(body).unwrap();
-        let ext: Extension<'a> = postcard::from_bytes(rest).unwrap();
+        let (ext, rest) = postcard::take_from_bytes::<Extension<'a>>(rest).unwrap();
+        let ext3: Extension3<'a> = postcard::from_bytes(rest).unwrap();
         edit(&mut file);
-        crate::spec::writer::write_file(&file, &ext).unwrap()
+        crate::spec::writer::write_file(&file, &ext, &ext3).unwrap()
     }
 
     #[test]
     fn the_file_starts_with_magic_and_version_and_ends_with_its_crc() {
         let f = small_file(Precision::F32);
         assert_eq!(&f[..4], b"SSIR");
-        assert_eq!(f[4], 2, "version 2 as a one-byte varint");
+        assert_eq!(f[4], 3, "version 3 as a one-byte varint");
         assert_eq!(f[5], 0, "precision F32 = variant 0");
         let n = f.len() - 4;
         assert_eq!(
@@ -451,21 +577,21 @@ mod tests {
             Small::from_bytes(b"PK\x03\x04 not a model").unwrap_err(),
             Error::BadMagic
         );
-        let mut v3 = small_file(Precision::F32);
-        v3[4] = 3;
+        let mut v4 = small_file(Precision::F32);
+        v4[4] = 4;
         assert_eq!(
-            Small::from_bytes(&v3).unwrap_err(),
+            Small::from_bytes(&v4).unwrap_err(),
             Error::UnsupportedVersion {
-                found: 3,
-                supported: 2
+                found: 4,
+                supported: 3
             }
         );
-        v3[4] = 0;
+        v4[4] = 0;
         assert_eq!(
-            Small::from_bytes(&v3).unwrap_err(),
+            Small::from_bytes(&v4).unwrap_err(),
             Error::UnsupportedVersion {
                 found: 0,
-                supported: 2
+                supported: 3
             }
         );
     }
@@ -525,8 +651,11 @@ mod tests {
         let mut buf = vec![0u8; 4096];
         let n = postcard::to_slice(&edited_file, &mut buf).unwrap().len();
         buf.truncate(n);
-        // The version-2 extension of an f32 file (two empty blobs), then room for the CRC.
+        // The version-2 extension of an f32 file (two empty blobs), the version-3 extension
+        // without play stage or envelope (count 0, two empty blobs, `None`), then room for the
+        // CRC.
         buf.extend_from_slice(&[0; 4]);
+        buf.extend_from_slice(&[0; 6]);
         buf.extend_from_slice(&[0; 4]);
         let bad = reseal(buf);
         assert_eq!(

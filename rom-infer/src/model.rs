@@ -5,11 +5,11 @@ use crate::activation::{sigmoid, tanh};
 use crate::error::Error;
 use crate::fixed::{self, StateMut};
 use crate::format::{Dims, Precision};
-use crate::load::{parse, FloatWeights, Parsed, Weights};
+use crate::load::{parse, EnvelopeView, FloatWeights, Parsed, Weights};
 
 /// A loaded, validated ROM whose weights stay in the byte string it was loaded from.
 ///
-/// `Model` is a handful of slices into the file (about 200 bytes on a 32-bit target): put the
+/// `Model` is a handful of slices into the file (about 250 bytes on a 32-bit target): put the
 /// file in flash with `include_bytes!` and the weights never touch RAM. It is immutable; all that
 /// changes from step to step lives in [`State`], so one model can drive several states.
 ///
@@ -22,8 +22,13 @@ use crate::load::{parse, FloatWeights, Parsed, Weights};
 /// - `DEC_HIDDEN`: width of the decoder's tanh hidden layer (study: 62).
 /// - `OUTPUT`: output DOFs, the physical displacements a step returns, in metres
 ///   (study: 62, x1..x31 then y1..y31).
+/// - `PLAY`: play operators per forcing channel (default 0: the study's LSTM, whose forcing
+///   input is the scaled forcing alone). With `PLAY = P` the LSTM's forcing input is
+///   `FORCING · (1 + P)` wide: the scaled forcing, then the `P` operator outputs of channel 0,
+///   of channel 1, …; the state holds them as `[[f32; PLAY]; FORCING]`.
 ///
-/// [`Model::from_bytes`] rejects a file whose dimensions differ from these.
+/// [`Model::from_bytes`] rejects a file whose dimensions (play count included) differ from
+/// these.
 #[derive(Debug, Clone, Copy)]
 pub struct Model<
     'a,
@@ -32,47 +37,103 @@ pub struct Model<
     const HIDDEN: usize,
     const DEC_HIDDEN: usize,
     const OUTPUT: usize,
+    const PLAY: usize = 0,
 > {
     p: Parsed<'a>,
 }
 
 /// The study's architecture (docs/rom-math.md): 4 forcing channels, 4 latent, 45 LSTM cells,
-/// decoder 4 → 62 (tanh) → 62 (linear) DOFs.
+/// decoder 4 → 62 (tanh) → 62 (linear) DOFs, no play operators.
 pub type StudyModel<'a> = Model<'a, 4, 4, 45, 62, 62>;
 
 /// The state that goes with [`StudyModel`].
-pub type StudyState = State<4, 45, 62>;
+pub type StudyState = State<4, 4, 45, 62>;
+
+/// The study's architecture with `PLAY` play operators per forcing channel.
+pub type StudyPlayModel<'a, const PLAY: usize> = Model<'a, 4, 4, 45, 62, 62, PLAY>;
+
+/// The state that goes with [`StudyPlayModel`].
+pub type StudyPlayState<const PLAY: usize> = State<4, 4, 45, 62, PLAY>;
+
+/// Where the last step's forcing lay relative to the model file's training envelope
+/// (docs/rom-math.md, "Envelope"): the flag a virtual sensor raises when the ROM extrapolates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EnvelopeStatus {
+    /// The model file has no envelope: nothing is known.
+    NoEnvelope,
+    /// Inside the ellipsoid and the per-channel bounds (also the status after a reset, before
+    /// any forcing was seen).
+    Inside,
+    /// Outside: `ellipsoid` if the Mahalanobis distance exceeds the limit, `bounds` if a
+    /// channel lies outside its training minimum and maximum (at least one is true). Non-finite
+    /// forcing is outside the bounds.
+    Outside {
+        /// `√((s − μ)ᵀ Σ⁻¹ (s − μ)) > limit`.
+        ellipsoid: bool,
+        /// Some channel with `s < min` or `s > max` (or NaN).
+        bounds: bool,
+    },
+}
+
+impl EnvelopeStatus {
+    /// Whether the forcing was outside the envelope (false without an envelope).
+    pub fn is_outside(self) -> bool {
+        matches!(self, EnvelopeStatus::Outside { .. })
+    }
+}
 
 /// Everything that changes from step to step: LSTM hidden and cell state, the fed-back latent,
-/// and the last output. For the study: 4·4 + 2·45·4 + 4·4 + 62·4 = 640 bytes.
+/// the play operators' outputs, the last output and the last envelope status. For the study
+/// without play: 4·4 + 2·45·4 + 4·4 + 62·4 + 4 = 644 bytes; each play operator adds 4 bytes
+/// (`PLAY = 8`: 772 bytes).
 ///
 /// Make one with [`Model::new_state`] (or [`State::zeroed`] for a `static`, followed by
 /// [`Model::reset`]).
 ///
 /// # Generics
-/// - `LATENT`, `HIDDEN`, `OUTPUT`: as in [`Model`].
+/// - `FORCING`, `LATENT`, `HIDDEN`, `OUTPUT`, `PLAY`: as in [`Model`].
 #[derive(Debug, Clone, PartialEq)]
-pub struct State<const LATENT: usize, const HIDDEN: usize, const OUTPUT: usize> {
+pub struct State<
+    const FORCING: usize,
+    const LATENT: usize,
+    const HIDDEN: usize,
+    const OUTPUT: usize,
+    const PLAY: usize = 0,
+> {
     h: [f32; HIDDEN],
     c: [f32; HIDDEN],
     /// Normalised latent fed into the next step, `ẑ_prev`.
     z_fed: [f32; LATENT],
     /// Latent of the last step in bottleneck units, clamped to [−1, 1] (`z_k`).
     z: [f32; LATENT],
+    /// Play operator outputs `y[c][j]` after the last step (scaled units; fixed point: the
+    /// engine's Q15 unit of `s / R` as exact multiples of 2⁻¹⁵).
+    play: [[f32; PLAY]; FORCING],
     /// Physical output of the last step, metres.
     x: [f32; OUTPUT],
+    envelope: EnvelopeStatus,
 }
 
-impl<const LATENT: usize, const HIDDEN: usize, const OUTPUT: usize> State<LATENT, HIDDEN, OUTPUT> {
+impl<
+        const FORCING: usize,
+        const LATENT: usize,
+        const HIDDEN: usize,
+        const OUTPUT: usize,
+        const PLAY: usize,
+    > State<FORCING, LATENT, HIDDEN, OUTPUT, PLAY>
+{
     /// All zeros, for `static` placement. Not a valid start state: call [`Model::reset`] before
-    /// the first [`Model::step`] (it sets the fed-back latent from the model's `z_init`).
+    /// the first [`Model::step`] (it sets the fed-back latent from the model's `z_init` and the
+    /// play operators to their rest inputs).
     pub const fn zeroed() -> Self {
         State {
             h: [0.0; HIDDEN],
             c: [0.0; HIDDEN],
             z_fed: [0.0; LATENT],
             z: [0.0; LATENT],
+            play: [[0.0; PLAY]; FORCING],
             x: [0.0; OUTPUT],
+            envelope: EnvelopeStatus::NoEnvelope,
         }
     }
 
@@ -103,6 +164,23 @@ impl<const LATENT: usize, const HIDDEN: usize, const OUTPUT: usize> State<LATENT
     pub fn cell(&self) -> &[f32; HIDDEN] {
         &self.c
     }
+
+    /// Play operator outputs `y[channel][operator]` after the last step; after a reset each
+    /// channel's rest input. Scaled forcing units for f32 and int8 files; for fixed-point files
+    /// the engine's unit, the scaled forcing over its range `s / R` (exact multiples of 2⁻¹⁵).
+    pub fn play(&self) -> &[[f32; PLAY]; FORCING] {
+        &self.play
+    }
+
+    /// Whether the last step's forcing lay inside the model's training envelope.
+    pub fn envelope(&self) -> EnvelopeStatus {
+        self.envelope
+    }
+
+    /// Shorthand for `self.envelope().is_outside()`: the last step extrapolated.
+    pub fn outside_envelope(&self) -> bool {
+        self.envelope.is_outside()
+    }
 }
 
 impl<
@@ -112,12 +190,19 @@ impl<
         const HIDDEN: usize,
         const DEC_HIDDEN: usize,
         const OUTPUT: usize,
-    > Model<'a, FORCING, LATENT, HIDDEN, DEC_HIDDEN, OUTPUT>
+        const PLAY: usize,
+    > Model<'a, FORCING, LATENT, HIDDEN, DEC_HIDDEN, OUTPUT, PLAY>
 {
     const NONZERO: () = assert!(
         FORCING > 0 && LATENT > 0 && HIDDEN > 0 && DEC_HIDDEN > 0 && OUTPUT > 0,
         "every Model dimension must be at least 1"
     );
+    const PLAY_FITS: () = assert!(
+        PLAY <= crate::load::MAX_PLAY,
+        "PLAY exceeds the format's largest play count"
+    );
+    /// Columns of `w_ih`: scaled forcing, play outputs, fed-back latent.
+    const LSTM_IN: usize = FORCING * (1 + PLAY) + LATENT;
 
     /// Validates a model file and borrows its weights.
     ///
@@ -142,6 +227,7 @@ impl<
     /// ```
     pub fn from_bytes(bytes: &'a [u8]) -> Result<Self, Error> {
         let () = Self::NONZERO;
+        let () = Self::PLAY_FITS;
         let expected = Dims {
             forcing: dim(FORCING),
             latent: dim(LATENT),
@@ -149,9 +235,26 @@ impl<
             dec_hidden: dim(DEC_HIDDEN),
             output: dim(OUTPUT),
         };
-        Ok(Model {
-            p: parse(bytes, Some(expected))?,
-        })
+        let p = parse(bytes, Some(expected))?;
+        if p.play != PLAY {
+            return Err(Error::DimensionMismatch {
+                field: "play",
+                expected: PLAY,
+                found: p.play,
+            });
+        }
+        Ok(Model { p })
+    }
+
+    /// Play operators per forcing channel (equal to `PLAY`).
+    pub fn play_count(&self) -> usize {
+        self.p.play
+    }
+
+    /// Whether the file carries a training envelope (else every step reports
+    /// [`EnvelopeStatus::NoEnvelope`]).
+    pub fn has_envelope(&self) -> bool {
+        self.p.envelope.is_some()
     }
 
     /// Weight precision of the file.
@@ -180,7 +283,7 @@ impl<
     }
 
     /// A state reset to rest (see [`Model::reset`]).
-    pub fn new_state(&self) -> State<LATENT, HIDDEN, OUTPUT> {
+    pub fn new_state(&self) -> State<FORCING, LATENT, HIDDEN, OUTPUT, PLAY> {
         let mut s = State::zeroed();
         self.reset(&mut s);
         s
@@ -191,14 +294,30 @@ impl<
     ///
     /// For a fixed-point file the latent is `z_init` rounded to Q15 (the engine's latent
     /// format, within 2⁻¹⁶ of `z_init`).
-    pub fn reset(&self, state: &mut State<LATENT, HIDDEN, OUTPUT>) {
+    pub fn reset(&self, state: &mut State<FORCING, LATENT, HIDDEN, OUTPUT, PLAY>) {
         state.h = [0.0; HIDDEN];
         state.c = [0.0; HIDDEN];
         state.x = [0.0; OUTPUT];
+        state.envelope = if self.p.envelope.is_some() {
+            EnvelopeStatus::Inside
+        } else {
+            EnvelopeStatus::NoEnvelope
+        };
         copy(&mut state.z, self.p.z_init);
-        if let Weights::Fixed(_) = self.p.weights {
-            for z in state.z.iter_mut() {
-                *z = f32::from(fixed::to_q15(*z)) / fixed::ONE_Q15;
+        match self.p.weights {
+            Weights::Fixed(w) => {
+                for z in state.z.iter_mut() {
+                    *z = f32::from(fixed::to_q15(*z)) / fixed::ONE_Q15;
+                }
+                for (y, &r) in state.play.iter_mut().zip(w.play_rest) {
+                    // An i16 value (checked at load): exact in f32.
+                    y.fill(r as f32 / fixed::ONE_Q15);
+                }
+            }
+            Weights::Float(_) => {
+                for (y, &r) in state.play.iter_mut().zip(self.p.play_rest) {
+                    y.fill(r);
+                }
             }
         }
         self.feed_back(state);
@@ -206,7 +325,7 @@ impl<
 
     /// `ẑ_prev ← (z − latent_offset) / latent_scale`.
     #[inline(always)]
-    fn feed_back(&self, state: &mut State<LATENT, HIDDEN, OUTPUT>) {
+    fn feed_back(&self, state: &mut State<FORCING, LATENT, HIDDEN, OUTPUT, PLAY>) {
         let lat = self.p.latent_offset.iter().zip(self.p.latent_scale);
         for ((zf, &z), (&off, &scale)) in state.z_fed.iter_mut().zip(&state.z).zip(lat) {
             *zf = (z - off) / scale;
@@ -239,19 +358,24 @@ impl<
     /// ```
     pub fn step<'s>(
         &self,
-        state: &'s mut State<LATENT, HIDDEN, OUTPUT>,
+        state: &'s mut State<FORCING, LATENT, HIDDEN, OUTPUT, PLAY>,
         forcing: &[f32; FORCING],
     ) -> &'s [f32; OUTPUT] {
         match &self.p.weights {
             Weights::Float(w) => self.step_float(w, state, forcing),
             Weights::Fixed(w) => {
+                if let Some(env) = &self.p.envelope {
+                    let s = scaled(&self.p, forcing);
+                    state.envelope = classify(env, &s);
+                }
                 let st = StateMut {
                     h: &mut state.h,
                     c: &mut state.c,
                     z: &mut state.z,
+                    play: &mut state.play,
                     x: &mut state.x,
                 };
-                fixed::step::<FORCING, LATENT, HIDDEN, DEC_HIDDEN, OUTPUT>(
+                fixed::step::<FORCING, LATENT, HIDDEN, DEC_HIDDEN, OUTPUT, PLAY>(
                     w,
                     self.p.forcing_offset,
                     self.p.output_offset,
@@ -271,25 +395,38 @@ impl<
     fn step_float(
         &self,
         w: &FloatWeights<'_>,
-        state: &mut State<LATENT, HIDDEN, OUTPUT>,
+        state: &mut State<FORCING, LATENT, HIDDEN, OUTPUT, PLAY>,
         forcing: &[f32; FORCING],
     ) {
         let p = &self.p;
 
-        // 1. Scaled forcing s; the fed-back latent is state.z_fed.
-        let mut s = [0.0f32; FORCING];
-        let fscale = p.forcing_offset.iter().zip(p.forcing_scale);
-        for ((sv, &fv), (&off, &scale)) in s.iter_mut().zip(forcing).zip(fscale) {
-            *sv = (fv - off) / scale;
+        // 1. Scaled forcing s, its envelope status, the play operators y ← clamp(y, s − r, s + r);
+        //    the fed-back latent is state.z_fed.
+        let s = scaled(p, forcing);
+        if let Some(env) = &p.envelope {
+            state.envelope = classify(env, &s);
+        }
+        if PLAY > 0 {
+            let thresholds = p.play_thresholds.chunks_exact(PLAY);
+            for ((ys, &sc), rs) in state.play.iter_mut().zip(&s).zip(thresholds) {
+                for (y, &r) in ys.iter_mut().zip(rs) {
+                    *y = play(*y, sc, r);
+                }
+            }
         }
 
-        // 2. Gate pre-activations a = b + w_ih[:, ..FORCING]·s + w_ih[:, FORCING..]·ẑ_prev + w_hh·h,
-        //    summed in that order, rows in blocks i, f, g, o.
+        // 2. Gate pre-activations a = b + w_ih[:, ..F]·s + w_ih[:, F..F(1+P)]·y
+        //    + w_ih[:, F(1+P)..]·ẑ_prev + w_hh·h, summed in that order, rows in blocks i, f, g, o.
         let mut gates = [[0.0f32; HIDDEN]; 4];
         let a = gates.as_flattened_mut();
         copy(a, w.b);
-        w.w_ih.mul_acc(a, FORCING + LATENT, 0, &s);
-        w.w_ih.mul_acc(a, FORCING + LATENT, FORCING, &state.z_fed);
+        w.w_ih.mul_acc(a, Self::LSTM_IN, 0, &s);
+        if PLAY > 0 {
+            w.w_ih
+                .mul_acc(a, Self::LSTM_IN, FORCING, state.play.as_flattened());
+        }
+        w.w_ih
+            .mul_acc(a, Self::LSTM_IN, FORCING * (1 + PLAY), &state.z_fed);
         w.w_hh.mul_acc(a, HIDDEN, 0, &state.h);
 
         // 3. Gate activations, then the cell update, elementwise (separate simple loops so the
@@ -342,6 +479,64 @@ impl<
         for (x, (&scale, &off)) in state.x.iter_mut().zip(oscale) {
             *x = *x * scale + off;
         }
+    }
+}
+
+/// One play operator step: `y ← max(s − r, min(s + r, y))`, i.e. `y` clamped to `[s − r, s + r]`
+/// (`r ≥ 0`, checked at load). Written with comparisons rather than `f32::max`/`min` so that the
+/// same instructions run on every target; a NaN `s` leaves `y` unchanged, as the host's
+/// `f64::max`/`min` do.
+#[inline(always)]
+fn play(y: f32, s: f32, r: f32) -> f32 {
+    let (lo, hi) = (s - r, s + r);
+    if y > hi {
+        hi
+    } else if y < lo {
+        lo
+    } else {
+        y
+    }
+}
+
+/// Scaled forcing `s = (u − forcing_offset) / forcing_scale`.
+#[inline(always)]
+fn scaled<const FORCING: usize>(p: &Parsed<'_>, forcing: &[f32; FORCING]) -> [f32; FORCING] {
+    let mut s = [0.0f32; FORCING];
+    let fscale = p.forcing_offset.iter().zip(p.forcing_scale);
+    for ((sv, &fv), (&off, &scale)) in s.iter_mut().zip(forcing).zip(fscale) {
+        *sv = (fv - off) / scale;
+    }
+    s
+}
+
+/// The envelope test of docs/rom-math.md: `q = Σ_i d_i Σ_j A_ij d_j` with `d = s − μ` (one
+/// `F × F` product), distance `√max(q, 0)` against the limit, and the per-channel bounds.
+/// `max(q, 0)` as the host's `f64::max`: a NaN `q` counts as 0, and the bounds, which no NaN
+/// passes, flag it instead.
+#[inline(never)]
+fn classify<const FORCING: usize>(env: &EnvelopeView<'_>, s: &[f32; FORCING]) -> EnvelopeStatus {
+    let mut d = [0.0f32; FORCING];
+    for ((dv, &sv), &m) in d.iter_mut().zip(s).zip(env.mean) {
+        *dv = sv - m;
+    }
+    let mut q = 0.0f32;
+    for (&di, row) in d.iter().zip(env.inv_cov.chunks_exact(FORCING)) {
+        let mut acc = 0.0f32;
+        for (&a, &dj) in row.iter().zip(&d) {
+            acc += a * dj;
+        }
+        q += di * acc;
+    }
+    let q = if q > 0.0 { q } else { 0.0 };
+    let ellipsoid = !(libm::sqrtf(q) <= env.limit);
+    let bounds = !s
+        .iter()
+        .zip(env.min.iter().zip(env.max))
+        .all(|(v, (lo, hi))| lo <= v && v <= hi);
+    if ellipsoid || bounds {
+        EnvelopeStatus::Outside { ellipsoid, bounds }
+    } else {
+        EnvelopeStatus::Inside
     }
 }
 
@@ -618,8 +813,9 @@ mod tests {
     }
 
     #[test]
-    fn study_state_is_640_bytes() {
-        assert_eq!(core::mem::size_of::<StudyState>(), 640);
+    fn study_state_is_644_bytes_and_772_with_eight_play_operators() {
+        assert_eq!(core::mem::size_of::<StudyState>(), 644);
+        assert_eq!(core::mem::size_of::<StudyPlayState<8>>(), 772);
     }
 
     #[test]

@@ -1,5 +1,6 @@
-//! Export to rom-infer's model file (f32 or int8, every scaling inside; rom-infer owns the
-//! format, `rom-infer/FORMAT.md`), and rom-infer's engine on such a file as a [`Predictor`]
+//! Export to rom-infer's model file (every precision, every scaling inside, the play operators
+//! and the training envelope when the model has them; rom-infer owns the format,
+//! `rom-infer/FORMAT.md`), and rom-infer's engine on such a file as a [`Predictor`]
 //! ([`Embedded`]), which the pipeline scores beside the host model and `predict` runs.
 //!
 //! rom-infer calls the loads the model's *forcing* (`Dims::forcing`, `forcing_offset`, …);
@@ -7,11 +8,14 @@
 
 use std::path::Path;
 
-use rom_infer::{Dims, ModelSpec, Precision, StudyModel};
+use rom_infer::{
+    Dims, EnvelopeSpec, EnvelopeStatus, ModelSpec, PlaySpec, Precision, StudyPlayModel,
+};
 
 use crate::error::Error;
 use crate::evaluate::predictor::Predictor;
 use crate::io::write_atomic;
+use crate::model::play::PlayBank;
 use crate::model::rom::Rom;
 use crate::tensor::Tensor;
 
@@ -24,17 +28,43 @@ fn infer_err(e: rom_infer::Error) -> Error {
 }
 
 /// The model file's contents for `rom` (weights row-major, f32).
+///
+/// # Panics
+/// If the model's play operators have different numbers of thresholds on different channels
+/// or another channel count than the loads (a [`Rom`] trained by rom-train has neither);
+/// [`try_spec`] returns that as an error.
 pub fn spec(rom: &Rom) -> ModelSpec {
+    match try_spec(rom) {
+        Ok(s) => s,
+        Err(e) => panic!("{e}"),
+    }
+}
+
+/// [`spec`], with a play bank the file format cannot hold (ragged thresholds, a channel count
+/// other than the loads') as [`Error::Model`].
+pub fn try_spec(rom: &Rom) -> Result<ModelSpec, Error> {
     let l = &rom.lstm;
+    let channels = rom.load_scaling.offset.len();
+    let play = match &rom.play {
+        None => None,
+        Some(bank) => play_spec(bank, channels)?,
+    };
+    let envelope = rom.envelope.as_ref().map(|e| EnvelopeSpec {
+        mean: f32s(&e.mean),
+        inv_cov: f32s(&e.inv_cov),
+        limit: e.limit as f32,
+        min: f32s(&e.min),
+        max: f32s(&e.max),
+    });
     let dims = Dims {
-        forcing: l.load_channels() as u32,
+        forcing: channels as u32,
         latent: l.latent() as u32,
         hidden: l.hidden() as u32,
         dec_hidden: rom.autoencoder.dec1.n_out() as u32,
         output: rom.dofs() as u32,
     };
     let ae = &rom.autoencoder;
-    ModelSpec {
+    Ok(ModelSpec {
         dims,
         dt_s: rom.dt_s as f32,
         dof_names: rom.dof_names.clone(),
@@ -54,12 +84,48 @@ pub fn spec(rom: &Rom) -> ModelSpec {
         b_dec1: f32s(ae.dec1.b.data()),
         w_dec2: f32s(&ae.dec2.w.to_row_major()),
         b_dec2: f32s(ae.dec2.b.data()),
+        play,
+        envelope,
+    })
+}
+
+/// The play bank as the file holds it: the same number of thresholds on every channel,
+/// channel-major, f32 scaled units; an empty bank (no thresholds) is no play stage.
+fn play_spec(bank: &PlayBank, channels: usize) -> Result<Option<PlaySpec>, Error> {
+    if bank.channels() != channels {
+        return Err(Error::Model(format!(
+            "play operators on {} channels, the loads have {channels}",
+            bank.channels()
+        )));
     }
+    let p = bank.thresholds.first().map_or(0, Vec::len);
+    if let Some((c, t)) = bank
+        .thresholds
+        .iter()
+        .enumerate()
+        .find(|(_, t)| t.len() != p)
+    {
+        return Err(Error::Model(format!(
+            "play operators: {} thresholds on channel {c}, {p} on channel 0; the model file \
+             needs the same number on every channel",
+            t.len()
+        )));
+    }
+    Ok((p > 0).then(|| PlaySpec {
+        per_channel: p,
+        thresholds: bank
+            .thresholds
+            .iter()
+            .flatten()
+            .map(|&r| r as f32)
+            .collect(),
+        rest: f32s(&bank.rest),
+    }))
 }
 
 /// Encodes `rom` as a rom-infer model file.
 pub fn encode(rom: &Rom, precision: Precision) -> Result<Vec<u8>, Error> {
-    rom_infer::encode(&spec(rom), precision).map_err(infer_err)
+    rom_infer::encode(&try_spec(rom)?, precision).map_err(infer_err)
 }
 
 /// Writes the model file; returns its size in bytes.
@@ -69,36 +135,136 @@ pub fn write(rom: &Rom, precision: Precision, path: &Path) -> Result<usize, Erro
     Ok(bytes.len())
 }
 
+/// Play operators per channel that [`Embedded`] runs: rom-infer compiles one engine per count.
+pub const EMBEDDED_PLAY_COUNTS: std::ops::RangeInclusive<usize> = 0..=8;
+
+/// One compiled engine per supported play count (the count is a const generic of rom-infer's
+/// model type).
+#[derive(Clone, Copy, Debug)]
+enum Engine<'a> {
+    P0(StudyPlayModel<'a, 0>),
+    P1(StudyPlayModel<'a, 1>),
+    P2(StudyPlayModel<'a, 2>),
+    P3(StudyPlayModel<'a, 3>),
+    P4(StudyPlayModel<'a, 4>),
+    P5(StudyPlayModel<'a, 5>),
+    P6(StudyPlayModel<'a, 6>),
+    P7(StudyPlayModel<'a, 7>),
+    P8(StudyPlayModel<'a, 8>),
+}
+
+/// `$body` with `$m` bound to the engine's model, whatever its play count.
+macro_rules! with_model {
+    ($engine:expr, $m:ident => $body:expr) => {
+        match $engine {
+            Engine::P0($m) => $body,
+            Engine::P1($m) => $body,
+            Engine::P2($m) => $body,
+            Engine::P3($m) => $body,
+            Engine::P4($m) => $body,
+            Engine::P5($m) => $body,
+            Engine::P6($m) => $body,
+            Engine::P7($m) => $body,
+            Engine::P8($m) => $body,
+        }
+    };
+}
+
 /// rom-infer's engine on a model file, validated once by [`Embedded::parse`].
 ///
-/// The engine is compiled for the study's sizes (4, 4, 45, 62, 62); a file of other sizes is
-/// rejected with its dimensions.
+/// The engine is compiled for the study's sizes (4, 4, 45, 62, 62) and for 0 to 8 play
+/// operators per channel ([`EMBEDDED_PLAY_COUNTS`]); a file of other sizes is rejected with
+/// its dimensions.
 #[derive(Clone, Copy, Debug)]
 pub struct Embedded<'a> {
-    model: StudyModel<'a>,
+    engine: Engine<'a>,
+}
+
+/// An engine run: displacements and, per step, where the forcing lay relative to the file's
+/// training envelope.
+#[derive(Clone, Debug)]
+pub struct EmbeddedRun {
+    /// Displacements `output × steps` (m).
+    pub displacements: Tensor,
+    /// Per step: the forcing was outside the envelope; `None` if the file has no envelope.
+    pub outside: Option<Vec<bool>>,
+}
+
+impl EmbeddedRun {
+    /// Fraction of the steps whose forcing was outside the envelope (`None` without one; 0 for
+    /// no steps).
+    pub fn outside_fraction(&self) -> Option<f64> {
+        let o = self.outside.as_ref()?;
+        if o.is_empty() {
+            return Some(0.0);
+        }
+        Some(o.iter().filter(|&&v| v).count() as f64 / o.len() as f64)
+    }
 }
 
 impl<'a> Embedded<'a> {
     /// Validates the model file `bytes` (magic, version, CRC, dimensions, values) once.
     pub fn parse(bytes: &'a [u8]) -> Result<Self, Error> {
-        Ok(Self {
-            model: StudyModel::from_bytes(bytes).map_err(infer_err)?,
-        })
+        fn load<'a, const P: usize>(b: &'a [u8]) -> Result<StudyPlayModel<'a, P>, Error> {
+            StudyPlayModel::<P>::from_bytes(b).map_err(infer_err)
+        }
+        let play = match StudyPlayModel::<0>::from_bytes(bytes) {
+            Ok(m) => {
+                return Ok(Self {
+                    engine: Engine::P0(m),
+                })
+            }
+            Err(rom_infer::Error::DimensionMismatch {
+                field: "play",
+                found,
+                ..
+            }) => found,
+            Err(e) => return Err(infer_err(e)),
+        };
+        let engine = match play {
+            1 => Engine::P1(load(bytes)?),
+            2 => Engine::P2(load(bytes)?),
+            3 => Engine::P3(load(bytes)?),
+            4 => Engine::P4(load(bytes)?),
+            5 => Engine::P5(load(bytes)?),
+            6 => Engine::P6(load(bytes)?),
+            7 => Engine::P7(load(bytes)?),
+            8 => Engine::P8(load(bytes)?),
+            p => {
+                return Err(Error::Model(format!(
+                    "rom-infer: the model file has {p} play operators per channel; this build \
+                     runs {} to {}",
+                    EMBEDDED_PLAY_COUNTS.start(),
+                    EMBEDDED_PLAY_COUNTS.end()
+                )))
+            }
+        };
+        Ok(Self { engine })
     }
 
     /// The file's weight precision.
     pub fn precision(&self) -> Precision {
-        self.model.precision()
+        with_model!(&self.engine, m => m.precision())
     }
 
     /// The sample period the model was trained for (s).
     pub fn dt_s(&self) -> f64 {
-        f64::from(self.model.dt_s())
+        f64::from(with_model!(&self.engine, m => m.dt_s()))
     }
 
     /// The output DOF names.
     pub fn dof_names(&self) -> Vec<String> {
-        self.model.dof_names().map(str::to_string).collect()
+        with_model!(&self.engine, m => m.dof_names().map(str::to_string).collect())
+    }
+
+    /// Play operators per load channel (0: none).
+    pub fn play_count(&self) -> usize {
+        with_model!(&self.engine, m => m.play_count())
+    }
+
+    /// Whether the file carries a training envelope of the loads.
+    pub fn has_envelope(&self) -> bool {
+        with_model!(&self.engine, m => m.has_envelope())
     }
 
     /// Runs the engine from rest over `loads` (`load channels × steps`, SI); displacements
@@ -107,26 +273,49 @@ impl<'a> Embedded<'a> {
     /// # Errors
     /// [`Error::Data`] when `loads` has another number of channels than the model.
     pub fn run(&self, loads: &Tensor) -> Result<Tensor, Error> {
-        let channels = self.model.dims().forcing as usize;
-        if loads.rows() != channels {
-            return Err(Error::Data(format!(
-                "{} load channels, the model file has {channels}",
-                loads.rows()
-            )));
-        }
-        let mut state = self.model.new_state();
-        let mut x = Tensor::zeros(self.model.dims().output as usize, loads.cols());
-        for k in 0..loads.cols() {
-            let col = loads.col(k);
-            let y = self
-                .model
-                .step(&mut state, &std::array::from_fn(|i| col[i] as f32));
-            for (d, v) in x.col_mut(k).iter_mut().zip(y) {
-                *d = f64::from(*v);
-            }
-        }
-        Ok(x)
+        Ok(self.run_flagged(loads)?.displacements)
     }
+
+    /// [`Embedded::run`] that also records, per step, whether the loads were outside the
+    /// file's training envelope (rom-infer's per-step flag, the one firmware raises).
+    ///
+    /// # Errors
+    /// [`Error::Data`] when `loads` has another number of channels than the model.
+    pub fn run_flagged(&self, loads: &Tensor) -> Result<EmbeddedRun, Error> {
+        with_model!(&self.engine, m => run_model(m, loads))
+    }
+}
+
+fn run_model<const P: usize>(
+    model: &StudyPlayModel<'_, P>,
+    loads: &Tensor,
+) -> Result<EmbeddedRun, Error> {
+    let channels = model.dims().forcing as usize;
+    if loads.rows() != channels {
+        return Err(Error::Data(format!(
+            "{} load channels, the model file has {channels}",
+            loads.rows()
+        )));
+    }
+    let mut state = model.new_state();
+    let mut x = Tensor::zeros(model.dims().output as usize, loads.cols());
+    let mut outside = model
+        .has_envelope()
+        .then(|| Vec::with_capacity(loads.cols()));
+    for k in 0..loads.cols() {
+        let col = loads.col(k);
+        let y = model.step(&mut state, &std::array::from_fn(|i| col[i] as f32));
+        for (d, v) in x.col_mut(k).iter_mut().zip(y) {
+            *d = f64::from(*v);
+        }
+        if let Some(o) = &mut outside {
+            o.push(matches!(state.envelope(), EnvelopeStatus::Outside { .. }));
+        }
+    }
+    Ok(EmbeddedRun {
+        displacements: x,
+        outside,
+    })
 }
 
 impl Predictor for Embedded<'_> {
@@ -154,7 +343,85 @@ pub fn precision_name(p: Precision) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::data::envelope::Envelope;
+    use crate::model::autoencoder::Autoencoder;
+    use crate::model::latent_lstm::LatentLstm;
     use crate::model::rom::tests::random_rom;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    /// Loads `4 × steps` around the scaling's offsets: two sines per channel of amplitude
+    /// `amp` scaled units.
+    fn loads(rom: &Rom, steps: usize, amp: f64, phase: f64) -> Tensor {
+        let s = &rom.load_scaling;
+        Tensor::from_fn(4, steps, |c, k| {
+            let t = k as f64 * 0.05;
+            let v = (0.3 * t + phase * (c + 1) as f64).sin() + 0.5 * (1.1 * t + c as f64).sin();
+            s.offset[c] + s.scale[c] * amp * v
+        })
+    }
+
+    #[test]
+    fn play_and_envelope_models_run_in_rom_infer_as_on_the_host() {
+        // A study-sized host model with P ∈ {0, 4, 8} play operators and an envelope fitted on
+        // a quieter history; rom-infer's f32 engine against the host's f64 `Rom::predict`
+        // (a second implementation) to 1e-4 of each DOF's range, and its per-step flag against
+        // `Envelope::contains` except within f32 rounding of the boundary.
+        for p in [0usize, 4, 8] {
+            let mut rng = ChaCha8Rng::seed_from_u64(11 + p as u64);
+            let mut rom = random_rom(7, 4, 4, 45, 62);
+            rom.autoencoder = Autoencoder::new(62, 62, 4, &mut rng);
+            let latent_scaling = rom.lstm.latent_scaling.clone();
+            rom.lstm = LatentLstm::new(4 * (1 + p), latent_scaling, 45, &mut rng);
+            let rest: Vec<f64> = (0..4).map(|c| -0.02 * c as f64).collect();
+            rom.play = (p > 0).then(|| {
+                let r: Vec<f64> = (0..p).map(|j| 0.25 * j as f64).collect();
+                PlayBank::new(vec![r; 4], rest.clone()).unwrap()
+            });
+            let train = rom.load_scaling.normalise(&loads(&rom, 2000, 0.8, 0.3));
+            rom.envelope = Some(Envelope::fit(&[&train]).unwrap());
+            let test = loads(&rom, 1500, 1.0, 0.7);
+            let host = rom.predict(&test);
+            let file = encode(&rom, Precision::F32).unwrap();
+            let run = Embedded::parse(&file).unwrap().run_flagged(&test).unwrap();
+            for d in 0..62 {
+                let row: Vec<f64> = (0..test.cols()).map(|k| host.col(k)[d]).collect();
+                let lo = row.iter().cloned().fold(f64::INFINITY, f64::min);
+                let hi = row.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+                for (k, h) in row.iter().enumerate() {
+                    let e = (run.displacements.col(k)[d] - h).abs() / (hi - lo);
+                    assert!(e < 1e-4, "P = {p}, DOF {d}, step {k}: {e:e} of the range");
+                }
+            }
+            let env = rom.envelope.as_ref().unwrap();
+            let s = rom.load_scaling.normalise(&test);
+            let flags = run.outside.as_ref().unwrap();
+            let mut outside = 0;
+            for (k, &flag) in flags.iter().enumerate() {
+                let col = s.col(k);
+                let host_out = !env.contains(col);
+                outside += usize::from(host_out);
+                // f32 rounding of s (≈ 1e-7 relative) moves the distance by ~1e-6 of it.
+                let near = (env.distance(col) - env.limit).abs() < 1e-5 * env.limit
+                    || col
+                        .iter()
+                        .zip(env.min.iter().zip(&env.max))
+                        .any(|(v, (a, b))| (v - a).abs() < 1e-5 || (v - b).abs() < 1e-5);
+                assert!(flag == host_out || near, "P = {p}, step {k}");
+            }
+            assert!(outside > 50 && outside < 1400, "P = {p}: {outside} outside");
+            let frac = run.outside_fraction().unwrap();
+            assert!((frac - outside as f64 / 1500.0).abs() < 0.01);
+        }
+    }
+
+    #[test]
+    fn ragged_play_banks_are_refused_by_name() {
+        let mut rom = random_rom(5, 2, 3, 5, 8);
+        rom.play = Some(PlayBank::new(vec![vec![0.1, 0.2], vec![0.3]], vec![0.0, 0.0]).unwrap());
+        let e = try_spec(&rom).unwrap_err().to_string();
+        assert!(e.contains("1 thresholds on channel 1"), "{e}");
+    }
 
     #[test]
     fn the_file_records_the_models_own_sizes() {

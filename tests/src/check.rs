@@ -86,7 +86,13 @@ pub fn scenario(max_steps: usize) -> impl Strategy<Value = Scenario> {
 impl Scenario {
     /// The model of this scenario for `dims`.
     pub fn spec(&self, dims: Dims) -> ModelSpec {
-        let mut spec = ModelSpec::random(self.model_seed, dims);
+        self.spec_play(dims, 0, false)
+    }
+
+    /// The model of this scenario with `play` play operators per channel and, if `envelope`,
+    /// a training envelope (`ModelSpec::random_with_play`); `spec(dims)` for 0 and false.
+    pub fn spec_play(&self, dims: Dims, play: usize, envelope: bool) -> ModelSpec {
+        let mut spec = ModelSpec::random_with_play(self.model_seed, dims, play, envelope);
         for w in spec
             .w_ih
             .iter_mut()

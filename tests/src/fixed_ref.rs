@@ -28,6 +28,8 @@ pub struct FixedReference {
     h: Vec<i64>,
     c: Vec<i64>,
     z: Vec<i64>,
+    /// Play outputs `[forcing][play]`, Q15 of `s / R`.
+    y: Vec<i64>,
     /// Largest |accumulator| seen, over every row and step (must stay ≤ 2³¹ − 1).
     pub max_acc: i64,
 }
@@ -54,6 +56,10 @@ impl FixedReference {
             z: m.z_init
                 .iter()
                 .map(|&v| quantise_f32(v * 32768.0))
+                .collect(),
+            y: m.play_rest
+                .iter()
+                .flat_map(|&r| std::iter::repeat_n(i64::from(r), m.play))
                 .collect(),
             m: m.clone(),
             table,
@@ -108,18 +114,30 @@ impl FixedReference {
         ]
         .map(|v| v as usize);
         let m = self.m.clone();
-        let mut v = Vec::with_capacity(nf + nl);
+        let np = m.play;
+        let ni = nf * (1 + np) + nl;
+        let mut v = Vec::with_capacity(ni);
         for j in 0..nf {
             v.push(quantise_f32(
                 (forcing[j] - m.forcing_offset[j]) * m.forcing_gain[j],
             ));
         }
+        // Play operators on s_q (FORMAT.md, "Play operators and envelope").
+        for c in 0..nf {
+            for j in 0..np {
+                let r = i64::from(m.play_thresholds[c * np + j]);
+                let y = &mut self.y[c * np + j];
+                *y = (*y).max(v[c] - r).min(v[c] + r);
+                assert!((-32768..=32767).contains(y), "play output {y} outside i16");
+            }
+        }
+        v.extend_from_slice(&self.y);
         v.extend_from_slice(&self.z);
         let mut a = vec![0i64; 4 * nh];
         for r in 0..4 * nh {
             let mut s = i64::from(m.b[r]);
-            for k in 0..nf + nl {
-                s += i64::from(m.w_ih[r * (nf + nl) + k]) * v[k];
+            for k in 0..ni {
+                s += i64::from(m.w_ih[r * ni + k]) * v[k];
             }
             for k in 0..nh {
                 s += i64::from(m.w_hh[r * nh + k]) * self.h[k];

@@ -5,6 +5,8 @@
 use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rom_infer::{Model, ModelSpec};
+use rom_train::data::envelope::Envelope;
+use rom_train::model::play::PlayBank;
 use rom_train::model::rom::HOST_FORMAT;
 use rom_train::{Activation, Autoencoder, Dense, LatentLstm, Lstm, Rom, Scaling, Tensor};
 
@@ -44,7 +46,7 @@ fn scaling(offset: &[f32], scale: &[f32]) -> Scaling {
 /// If the spec's arrays do not have the lengths its dimensions imply.
 pub fn rom_from_spec(spec: &ModelSpec, encoder_seed: u64) -> Rom {
     let d = spec.dims;
-    let [f, l, h, dh, o] =
+    let [_, l, h, dh, o] =
         [d.forcing, d.latent, d.hidden, d.dec_hidden, d.output].map(|v| v as usize);
     let mut rng = ChaCha8Rng::seed_from_u64(encoder_seed);
     let dense = |w: &[f32], b: &[f32], rows, cols, act| Dense {
@@ -66,7 +68,7 @@ pub fn rom_from_spec(spec: &ModelSpec, encoder_seed: u64) -> Rom {
         },
         lstm: LatentLstm {
             cell: Lstm {
-                w_ih: tensor(&spec.w_ih, 4 * h, f + l),
+                w_ih: tensor(&spec.w_ih, 4 * h, spec.lstm_inputs()),
                 w_hh: tensor(&spec.w_hh, 4 * h, h),
                 b: column(&spec.b),
             },
@@ -74,8 +76,21 @@ pub fn rom_from_spec(spec: &ModelSpec, encoder_seed: u64) -> Rom {
             latent_scaling: scaling(&spec.latent_offset, &spec.latent_scale),
         },
         z_init: f64s(&spec.z_init),
-        play: None,
-        envelope: None,
+        play: spec.play.as_ref().map(|p| {
+            let thresholds = p
+                .thresholds
+                .chunks(p.per_channel)
+                .map(f64s)
+                .collect::<Vec<_>>();
+            PlayBank::new(thresholds, f64s(&p.rest)).expect("the spec's play stage is valid")
+        }),
+        envelope: spec.envelope.as_ref().map(|e| Envelope {
+            mean: f64s(&e.mean),
+            inv_cov: f64s(&e.inv_cov),
+            limit: f64::from(e.limit),
+            min: f64s(&e.min),
+            max: f64s(&e.max),
+        }),
     }
 }
 
@@ -123,6 +138,9 @@ pub struct Run {
     pub x: Vec<f64>,
     /// Clamped latents `z_k` (bottleneck units), `[step][latent]`.
     pub z: Vec<f64>,
+    /// Per step, whether the forcing lay outside the model's training envelope; `None` for a
+    /// model without one.
+    pub outside: Option<Vec<bool>>,
 }
 
 impl Run {
@@ -147,8 +165,27 @@ pub fn run_engine<
     file: &[u8],
     forcing: &[f32],
 ) -> Result<Run, rom_infer::Error> {
+    run_engine_play::<FORCING, LATENT, HIDDEN, DEC_HIDDEN, OUTPUT, 0>(file, forcing)
+}
+
+/// [`run_engine`] for a model with `PLAY` play operators per forcing channel.
+///
+/// # Errors
+/// Whatever [`Model::from_bytes`] rejects (the bytes are copied to an aligned address first).
+pub fn run_engine_play<
+    const FORCING: usize,
+    const LATENT: usize,
+    const HIDDEN: usize,
+    const DEC_HIDDEN: usize,
+    const OUTPUT: usize,
+    const PLAY: usize,
+>(
+    file: &[u8],
+    forcing: &[f32],
+) -> Result<Run, rom_infer::Error> {
     let bytes = AlignedBytes::new(file);
-    let model = Model::<FORCING, LATENT, HIDDEN, DEC_HIDDEN, OUTPUT>::from_bytes(bytes.bytes())?;
+    let model =
+        Model::<FORCING, LATENT, HIDDEN, DEC_HIDDEN, OUTPUT, PLAY>::from_bytes(bytes.bytes())?;
     let mut state = model.new_state();
     let steps = forcing.len() / FORCING;
     let mut run = Run {
@@ -156,12 +193,16 @@ pub fn run_engine<
         latent: LATENT,
         x: Vec::with_capacity(steps * OUTPUT),
         z: Vec::with_capacity(steps * LATENT),
+        outside: model.has_envelope().then(Vec::new),
     };
     for u in forcing.chunks_exact(FORCING) {
         let u: [f32; FORCING] = u.try_into().expect("chunk of FORCING");
         let x = model.step(&mut state, &u);
         run.x.extend(x.iter().map(|&v| f64::from(v)));
         run.z.extend(state.latent().iter().map(|&v| f64::from(v)));
+        if let Some(o) = &mut run.outside {
+            o.push(state.outside_envelope());
+        }
     }
     Ok(run)
 }
@@ -176,10 +217,15 @@ pub fn run_host(rom: &Rom, forcing: &[f32]) -> Run {
     let x = rom.predict(&loads);
     let z = rom.predict_latent(&loads);
     // Tensors are column-major `channels × steps`: exactly row-major `[step][channel]`.
+    let outside = rom.envelope.as_ref().map(|env| {
+        let s = rom.load_scaling.normalise(&loads);
+        (0..steps).map(|k| !env.contains(s.col(k))).collect()
+    });
     Run {
         outputs: x.rows(),
         latent: z.rows(),
         x: x.data().to_vec(),
         z: z.data().to_vec(),
+        outside,
     }
 }

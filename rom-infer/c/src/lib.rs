@@ -65,21 +65,22 @@ pub const ROM_OUTPUTS: usize = 62;
 /// place).
 pub const ROM_FILE_ALIGN: usize = 4;
 
-/// Bytes of a `rom_state_t` (`RomState`): the 640-byte rom-infer state and a 4-byte reset
-/// marker.
-pub const ROM_STATE_BYTES: usize = 644;
+/// Bytes of a `rom_state_t` (`RomState`): the rom-infer state of the largest play count the API
+/// runs (8 operators per channel: 772 bytes), its play count and a 4-byte reset marker.
+pub const ROM_STATE_BYTES: usize = 784;
 /// Alignment of a `rom_state_t` (`RomState`), in bytes.
 pub const ROM_STATE_ALIGN: usize = 4;
 
-/// Bytes of a `rom_model_t` (`RomModel`) on a 32-bit target: the rom-infer model (204 bytes
-/// of slices into the file) and a 4-byte initialisation marker, rounded up to 256 so that
-/// internal changes to rom-infer do not change the C ABI.
+/// Bytes of a `rom_model_t` (`RomModel`) on a 32-bit target: the rom-infer model (slices into
+/// the file, the play stage's and the envelope's included) with its play count and a 4-byte
+/// initialisation marker, rounded up to 384 so that internal changes to rom-infer do not
+/// change the C ABI.
 #[cfg(target_pointer_width = "32")]
-pub const ROM_MODEL_BYTES: usize = 256;
+pub const ROM_MODEL_BYTES: usize = 384;
 /// Bytes of a `rom_model_t` (`RomModel`) on a 64-bit target (the 32-bit layout with 8-byte
 /// slices), with the same headroom.
 #[cfg(target_pointer_width = "64")]
-pub const ROM_MODEL_BYTES: usize = 512;
+pub const ROM_MODEL_BYTES: usize = 768;
 /// Alignment of a `rom_model_t` (`RomModel`), in bytes (that of a pointer).
 #[cfg(target_pointer_width = "32")]
 pub const ROM_MODEL_ALIGN: usize = 4;

@@ -34,9 +34,18 @@ const INV_Q15: f32 = 1.0 / 32768.0;
 /// Saturation of the cell state in Q15: |c| ≤ 256.
 pub(crate) const C_MAX: i32 = 256 << 15;
 
+/// Largest play threshold in Q15 units: at 2¹⁶ the dead band spans every i16 input, so the
+/// operator never moves; larger values would mean the same and are refused.
+pub(crate) const PLAY_R_MAX: i32 = 1 << 16;
+
 /// The integer parts of a validated fixed-point model file.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct FixedWeights<'a> {
+    /// Play thresholds `[forcing][play]` in the Q15 unit of the scaled forcing over its range
+    /// (`round(r / R · 2¹⁵)`), each in `0..=PLAY_R_MAX`.
+    pub play_thresholds: &'a [i32],
+    /// Rest inputs of the play operators, the same unit, each an i16 value (empty without play).
+    pub play_rest: &'a [i32],
     /// `2¹⁵ / (forcing_scale · R)` per forcing channel.
     pub forcing_gain: &'a [f32],
     /// `2^(e_dec2[r] − 15) · output_scale[r]` per output.
@@ -86,10 +95,19 @@ fn from_state(v: f32) -> i32 {
 }
 
 /// The mutable parts of a [`crate::State`] the step reads and writes.
-pub(crate) struct StateMut<'s, const LATENT: usize, const HIDDEN: usize, const OUTPUT: usize> {
+pub(crate) struct StateMut<
+    's,
+    const FORCING: usize,
+    const LATENT: usize,
+    const HIDDEN: usize,
+    const OUTPUT: usize,
+    const PLAY: usize,
+> {
     pub h: &'s mut [f32; HIDDEN],
     pub c: &'s mut [f32; HIDDEN],
     pub z: &'s mut [f32; LATENT],
+    /// Play outputs as exact multiples of 2⁻¹⁵ (their Q15 integers, each an i16 value).
+    pub play: &'s mut [[f32; PLAY]; FORCING],
     pub x: &'s mut [f32; OUTPUT],
 }
 
@@ -102,13 +120,15 @@ pub(crate) fn step<
     const HIDDEN: usize,
     const DEC_HIDDEN: usize,
     const OUTPUT: usize,
+    const PLAY: usize,
 >(
     w: &FixedWeights<'_>,
     forcing_offset: &[f32],
     output_offset: &[f32],
-    st: StateMut<'_, LATENT, HIDDEN, OUTPUT>,
+    st: StateMut<'_, FORCING, LATENT, HIDDEN, OUTPUT, PLAY>,
     forcing: &[f32; FORCING],
 ) {
+    let lstm_in = FORCING * (1 + PLAY) + LATENT;
     // 1. Inputs in Q15: the forcing through its gain; z and h from the state (exact).
     let mut s = [0i16; FORCING];
     for ((q, &fv), (&off, &gain)) in s
@@ -119,6 +139,30 @@ pub(crate) fn step<
         let t = (fv - off) * gain;
         let r = if t >= 0.0 { t + 0.5 } else { t - 0.5 };
         *q = (r as i32).clamp(-32768, 32767) as i16;
+    }
+    // Play operators on s_q, exact integers: y stays between its previous value and s ± r, so
+    // within the i16 range (the hull of the rest input and every input so far).
+    let mut y = [[0i16; PLAY]; FORCING];
+    if PLAY > 0 {
+        let rows = w.play_thresholds.chunks_exact(PLAY);
+        let states = st.play.iter_mut().zip(y.iter_mut());
+        for (((yf, yq), &sq), rs) in states.zip(&s).zip(rows) {
+            for ((yv, q), &r) in yf.iter_mut().zip(yq.iter_mut()).zip(rs) {
+                let (lo, hi) = (i32::from(sq) - r, i32::from(sq) + r);
+                // Comparisons, not `clamp`, which would assert lo ≤ hi (true: r ≥ 0 at load).
+                let prev = from_state(*yv);
+                let v = if prev > hi {
+                    hi
+                } else if prev < lo {
+                    lo
+                } else {
+                    prev
+                };
+                let v = v.clamp(-32768, 32767);
+                *q = v as i16;
+                *yv = v as f32 * INV_Q15;
+            }
+        }
     }
     let mut z = [0i16; LATENT];
     for (q, &v) in z.iter_mut().zip(st.z.iter()) {
@@ -133,8 +177,11 @@ pub(crate) fn step<
     let mut gates = [[0i32; HIDDEN]; 4];
     let a = gates.as_flattened_mut();
     copy(a, w.b);
-    w.w_ih.mul_acc(a, FORCING + LATENT, 0, &s);
-    w.w_ih.mul_acc(a, FORCING + LATENT, FORCING, &z);
+    w.w_ih.mul_acc(a, lstm_in, 0, &s);
+    if PLAY > 0 {
+        w.w_ih.mul_acc(a, lstm_in, FORCING, y.as_flattened());
+    }
+    w.w_ih.mul_acc(a, lstm_in, FORCING * (1 + PLAY), &z);
     w.w_hh.mul_acc(a, HIDDEN, 0, &h);
     requantise(a, w.e_gate, 1);
 

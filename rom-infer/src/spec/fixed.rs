@@ -43,7 +43,13 @@ pub struct FixedSpec {
     pub output_gain: Vec<f32>,
     /// As in the file.
     pub z_init: Vec<f32>,
-    /// `[4·hidden][forcing + latent]`.
+    /// Play operators per forcing channel (0: none).
+    pub play: usize,
+    /// `[forcing][play]` thresholds, Q15 units of `s / R`.
+    pub play_thresholds: Vec<i32>,
+    /// `[forcing]` rest inputs of the play operators, Q15 units of `s / R` (empty without play).
+    pub play_rest: Vec<i32>,
+    /// `[4·hidden][forcing · (1 + play) + latent]`.
     pub w_ih: Vec<i32>,
     /// `[4·hidden][hidden]`.
     pub w_hh: Vec<i32>,
@@ -81,8 +87,11 @@ pub(super) struct QLayer {
 /// The fixed-point contents of a file, ready for the wire.
 pub(super) struct FixedParts {
     pub forcing_gain: Vec<f32>,
+    /// Play thresholds and rest inputs in Q15 units of `s / R`.
+    pub play_thresholds: Vec<i32>,
+    pub play_rest: Vec<i32>,
     pub output_gain: Vec<f32>,
-    /// Gate rows over `[w_ih | w_hh]`, `forcing + latent + hidden` columns.
+    /// Gate rows over `[w_ih | w_hh]`, `forcing · (1 + play) + latent + hidden` columns.
     pub gates: QLayer,
     pub head: QLayer,
     pub dec1: QLayer,
@@ -190,14 +199,22 @@ pub(super) fn quantise(
     }
     let g = |v: &[f32], i: usize| v.get(i).map_or(0.0, |&x| f64::from(x));
     let range = |j: usize| g(forcing_range, j);
+    let np = spec.play_count();
+    let ni = spec.lstm_inputs();
     let gates = (0..4 * h).map(|r| {
-        let mut w = Vec::with_capacity(f + l + h);
+        let mut w = Vec::with_capacity(ni + h);
         let mut b = g(&spec.b, r);
         for j in 0..f {
-            w.push(g(&spec.w_ih, r * (f + l) + j) * range(j));
+            w.push(g(&spec.w_ih, r * ni + j) * range(j));
+        }
+        // Play outputs of channel c are in the unit of s_c / R_c, like the forcing column c.
+        for c in 0..f {
+            for k in 0..np {
+                w.push(g(&spec.w_ih, r * ni + f + c * np + k) * range(c));
+            }
         }
         for j in 0..l {
-            let wf = g(&spec.w_ih, r * (f + l) + f + j) / g(&spec.latent_scale, j);
+            let wf = g(&spec.w_ih, r * ni + f * (1 + np) + j) / g(&spec.latent_scale, j);
             b -= wf * g(&spec.latent_offset, j);
             w.push(wf);
         }
@@ -241,6 +258,19 @@ pub(super) fn quantise(
     let forcing_gain = (0..f)
         .map(|j| (32768.0 / (g(&spec.forcing_scale, j) * range(j))) as f32)
         .collect();
+    // Thresholds and rest inputs in the unit of s_q: round(v / R · 2¹⁵), saturated where the
+    // engine's own ranges end (a threshold of 2¹⁶ already never moves).
+    let (mut play_thresholds, mut play_rest) = (Vec::new(), Vec::new());
+    if let Some(p) = &spec.play {
+        for c in 0..f {
+            for k in 0..np {
+                let v = round_half_away(g(&p.thresholds, c * np + k) / range(c) * 32768.0);
+                play_thresholds.push(v.clamp(0.0, f64::from(crate::fixed::PLAY_R_MAX)) as i32);
+            }
+            let v = round_half_away(g(&p.rest, c) / range(c) * 32768.0);
+            play_rest.push(v.clamp(-32768.0, 32767.0) as i32);
+        }
+    }
     let output_gain = dec2
         .e
         .iter()
@@ -249,6 +279,8 @@ pub(super) fn quantise(
         .collect();
     Ok(FixedParts {
         forcing_gain,
+        play_thresholds,
+        play_rest,
         output_gain,
         gates,
         head,
@@ -261,6 +293,7 @@ pub(super) fn quantise(
 pub(super) fn raw(
     precision: Precision,
     dims: Dims,
+    play: usize,
     vectors: [&[f32]; 6],
     w: &FixedWeights<'_>,
 ) -> FixedSpec {
@@ -278,6 +311,9 @@ pub(super) fn raw(
         output_offset: output_offset.to_vec(),
         output_gain: w.output_gain.to_vec(),
         z_init: z_init.to_vec(),
+        play,
+        play_thresholds: w.play_thresholds.to_vec(),
+        play_rest: w.play_rest.to_vec(),
         w_ih: q(&w.w_ih),
         w_hh: q(&w.w_hh),
         e_gate: w.e_gate.to_vec(),
@@ -296,22 +332,29 @@ pub(super) fn raw(
 
 /// The weights a fixed-point file computes with, unfolded back into the spec's units
 /// (docs/rom-math.md): what [`crate::decode`] returns for such a file.
-pub(super) fn unfold(raw: &FixedSpec, forcing_scale: &[f32]) -> [Vec<f32>; 9] {
+pub(super) fn unfold(raw: &FixedSpec, forcing_scale: &[f32]) -> [Vec<f32>; 11] {
     let [f, l, h, d, o] = raw.dims.usizes().map(|(_, v)| v);
+    let np = raw.play;
+    let ni = f * (1 + np) + l;
     let g = |v: &[f32], i: usize| v.get(i).map_or(0.0, |&x| f64::from(x));
     let qi = |v: &[i32], i: usize| v.get(i).map_or(0.0, |&x| f64::from(x));
     let p2 = |e: &[i8], r: usize| 2f64.powi(e.get(r).map_or(0, |&x| i32::from(x)));
+    let range = |j: usize| 32768.0 / (g(forcing_scale, j) * g(&raw.forcing_gain, j));
     let (mut w_ih, mut w_hh, mut b) = (Vec::new(), Vec::new(), Vec::new());
     for r in 0..4 * h {
         let step = p2(&raw.e_gate, r);
         let mut bias = qi(&raw.b, r) * step / 32768.0;
         for j in 0..f {
             // R = 2¹⁵ / (forcing_scale · gain): the folded column is w · R.
-            let range = 32768.0 / (g(forcing_scale, j) * g(&raw.forcing_gain, j));
-            w_ih.push((qi(&raw.w_ih, r * (f + l) + j) * step / range) as f32);
+            w_ih.push((qi(&raw.w_ih, r * ni + j) * step / range(j)) as f32);
+        }
+        for c in 0..f {
+            for k in 0..np {
+                w_ih.push((qi(&raw.w_ih, r * ni + f + c * np + k) * step / range(c)) as f32);
+            }
         }
         for j in 0..l {
-            let wf = qi(&raw.w_ih, r * (f + l) + f + j) * step;
+            let wf = qi(&raw.w_ih, r * ni + f * (1 + np) + j) * step;
             bias += wf * g(&raw.latent_offset, j);
             w_ih.push((wf * g(&raw.latent_scale, j)) as f32);
         }
@@ -337,7 +380,14 @@ pub(super) fn unfold(raw: &FixedSpec, forcing_scale: &[f32]) -> [Vec<f32>; 9] {
     };
     let (w_dec1, b_dec1) = dense(&raw.w_dec1, &raw.e_dec1, &raw.b_dec1, d, l);
     let (w_dec2, b_dec2) = dense(&raw.w_dec2, &raw.e_dec2, &raw.b_dec2, o, d);
+    // Play thresholds and rest inputs back in scaled units: v_q · R / 2¹⁵.
+    let thresholds = (0..f * np)
+        .map(|i| (qi(&raw.play_thresholds, i) * range(i / np.max(1)) / 32768.0) as f32)
+        .collect();
+    let rest = (0..raw.play_rest.len())
+        .map(|c| (qi(&raw.play_rest, c) * range(c) / 32768.0) as f32)
+        .collect();
     [
-        w_ih, w_hh, b, w_head, b_head, w_dec1, b_dec1, w_dec2, b_dec2,
+        w_ih, w_hh, b, w_head, b_head, w_dec1, b_dec1, w_dec2, b_dec2, thresholds, rest,
     ]
 }

@@ -70,6 +70,41 @@ pub struct ModelSpec {
     pub w_dec2: Vec<f32>,
     /// Decoder output bias `[output]`.
     pub b_dec2: Vec<f32>,
+    /// Play operators on the scaled forcing (their outputs follow the scaled forcing in the
+    /// LSTM's input, so `w_ih` has `forcing · (1 + per_channel) + latent` columns); `None`: the
+    /// study's LSTM on the scaled forcing alone.
+    pub play: Option<PlaySpec>,
+    /// Training envelope of the scaled forcing; `None`: the step reports no envelope status.
+    pub envelope: Option<EnvelopeSpec>,
+}
+
+/// Play (backlash) operators on the scaled forcing `s`, docs/rom-math.md "Play operators":
+/// per channel `c` the same number of thresholds `r[c][j] ≥ 0`, state `y[c][j]` starting at
+/// `rest[c]`, each step `y ← max(s_c − r, min(s_c + r, y))`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlaySpec {
+    /// Operators per channel (`P` ≥ 1).
+    pub per_channel: usize,
+    /// `[forcing][per_channel]` thresholds, scaled units, finite, ≥ 0.
+    pub thresholds: Vec<f32>,
+    /// `[forcing]` rest inputs (the scaled forcing of the structure at rest), finite.
+    pub rest: Vec<f32>,
+}
+
+/// Where the training forcing lies, in scaled units: inside ⇔
+/// `√((s − μ)ᵀ Σ⁻¹ (s − μ)) ≤ limit` and `min ≤ s ≤ max` per channel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvelopeSpec {
+    /// Mean `μ` `[forcing]`.
+    pub mean: Vec<f32>,
+    /// Inverse covariance `Σ⁻¹` `[forcing][forcing]`, row-major.
+    pub inv_cov: Vec<f32>,
+    /// Largest Mahalanobis distance inside (finite, ≥ 0).
+    pub limit: f32,
+    /// Per-channel minimum `[forcing]`.
+    pub min: Vec<f32>,
+    /// Per-channel maximum `[forcing]` (≥ `min`).
+    pub max: Vec<f32>,
 }
 
 /// Names of the study's outputs: `x1`..`x31` then `y1`..`y31` (node 1 at the mudline).
@@ -87,9 +122,21 @@ fn dof_names_for(n: usize) -> Vec<String> {
 }
 
 impl ModelSpec {
+    /// Play operators per forcing channel (0 without a play stage).
+    pub fn play_count(&self) -> usize {
+        self.play.as_ref().map_or(0, |p| p.per_channel)
+    }
+
+    /// Columns of `w_ih`: `forcing · (1 + play_count) + latent`.
+    pub fn lstm_inputs(&self) -> usize {
+        let f = self.dims.forcing as usize;
+        f + f * self.play_count() + self.dims.latent as usize
+    }
+
     /// `(name, values, expected length)` of every array, in file order.
     fn arrays(&self) -> [(&'static str, &[f32], usize); 16] {
         let [f, l, h, d, o] = self.dims.usizes().map(|(_, v)| v);
+        let lstm_in = self.lstm_inputs();
         [
             ("forcing_offset", &self.forcing_offset, f),
             ("forcing_scale", &self.forcing_scale, f),
@@ -98,7 +145,7 @@ impl ModelSpec {
             ("output_offset", &self.output_offset, o),
             ("output_scale", &self.output_scale, o),
             ("z_init", &self.z_init, l),
-            ("w_ih", &self.w_ih, 4 * h * (f + l)),
+            ("w_ih", &self.w_ih, 4 * h * lstm_in),
             ("w_hh", &self.w_hh, 4 * h * h),
             ("b", &self.b, 4 * h),
             ("w_head", &self.w_head, l * h),
@@ -110,6 +157,23 @@ impl ModelSpec {
         ]
     }
 
+    /// The play and envelope arrays that are present, as [`ModelSpec::arrays`].
+    fn extra_arrays(&self) -> Vec<(&'static str, &[f32], usize)> {
+        let f = self.dims.forcing as usize;
+        let mut v: Vec<(&'static str, &[f32], usize)> = Vec::new();
+        if let Some(p) = &self.play {
+            v.push(("play_thresholds", &p.thresholds, f * p.per_channel));
+            v.push(("play_rest", &p.rest, f));
+        }
+        if let Some(e) = &self.envelope {
+            v.push(("envelope_mean", &e.mean, f));
+            v.push(("envelope_inv_cov", &e.inv_cov, f * f));
+            v.push(("envelope_min", &e.min, f));
+            v.push(("envelope_max", &e.max, f));
+        }
+        v
+    }
+
     /// Checks that every array has the length its dimensions imply (in elements).
     fn check_lengths(&self) -> Result<(), Error> {
         for (field, value) in self.dims.usizes() {
@@ -117,7 +181,15 @@ impl ModelSpec {
                 return Err(Error::InvalidDimension { field, value });
             }
         }
-        for (field, v, n) in self.arrays() {
+        if let Some(p) = &self.play {
+            if p.per_channel == 0 || p.per_channel > crate::load::MAX_PLAY {
+                return Err(Error::InvalidDimension {
+                    field: "play",
+                    value: p.per_channel,
+                });
+            }
+        }
+        for (field, v, n) in self.arrays().into_iter().chain(self.extra_arrays()) {
             if v.len() != n {
                 return Err(Error::BadLength {
                     field,

@@ -3,7 +3,7 @@
 
 use std::vec::Vec;
 
-use super::{dof_names_for, ModelSpec};
+use super::{dof_names_for, EnvelopeSpec, ModelSpec, PlaySpec};
 use crate::format::Dims;
 
 impl ModelSpec {
@@ -100,7 +100,87 @@ impl ModelSpec {
             b_dec1,
             w_dec2,
             b_dec2,
+            play: None,
+            envelope: None,
         }
+    }
+
+    /// [`ModelSpec::random`] with `play` play operators per forcing channel (none for 0) and,
+    /// if `envelope`, a training envelope; the study-style part of the model (every array of
+    /// `random(seed, dims)` but `w_ih`) is unchanged.
+    ///
+    /// Play thresholds `r_j = 1.2 · j / play` (j = 0..play, so the first is the identity) in
+    /// scaled units, rest inputs `−forcing_offset / forcing_scale` (zero physical forcing); the
+    /// play columns of `w_ih` U(±1.5/√hidden), inserted after the forcing columns. Envelope:
+    /// mean U(±0.2), `Σ⁻¹ = L Lᵀ` with `L` lower triangular, diagonal U(0.5, 0.9), below it
+    /// U(±0.2), limit 2.5 and bounds ±U(2.0, 2.6): [`random_forcing`] (scaled amplitude about
+    /// ±2.5) leaves it on a few per cent of its samples, by either test.
+    ///
+    /// # Panics
+    /// If a dimension is 0.
+    ///
+    /// ```
+    /// use rom_infer::{Dims, ModelSpec};
+    /// let s = ModelSpec::random_with_play(3, Dims::STUDY, 8, true);
+    /// assert_eq!(s.play_count(), 8);
+    /// assert_eq!(s.w_ih.len(), 4 * 45 * (4 * 9 + 4));
+    /// assert!(s.envelope.is_some());
+    /// ```
+    pub fn random_with_play(seed: u64, dims: Dims, play: usize, envelope: bool) -> ModelSpec {
+        let mut spec = ModelSpec::random(seed, dims);
+        let [f, l, h, _, _] = dims.usizes().map(|(_, v)| v);
+        let mut rng = SplitMix64(seed ^ 0x91a7_0000_0000_0001);
+        if play > 0 {
+            let kh = 1.5 / (h as f64).sqrt();
+            let mut w_ih = Vec::with_capacity(4 * h * (f * (1 + play) + l));
+            for row in spec.w_ih.chunks(f + l) {
+                w_ih.extend_from_slice(&row[..f]);
+                w_ih.extend((0..f * play).map(|_| (kh * rng.symmetric()) as f32));
+                w_ih.extend_from_slice(&row[f..]);
+            }
+            spec.w_ih = w_ih;
+            let thresholds = (0..f)
+                .flat_map(|_| (0..play).map(move |j| (1.2 * j as f64 / play as f64) as f32))
+                .collect();
+            let rest = spec
+                .forcing_offset
+                .iter()
+                .zip(&spec.forcing_scale)
+                .map(|(o, s)| -o / s)
+                .collect();
+            spec.play = Some(PlaySpec {
+                per_channel: play,
+                thresholds,
+                rest,
+            });
+        }
+        if envelope {
+            let mut lower = vec![0.0f64; f * f];
+            for i in 0..f {
+                for j in 0..i {
+                    lower[i * f + j] = 0.2 * rng.symmetric();
+                }
+                lower[i * f + i] = 0.5 + 0.4 * rng.unit();
+            }
+            let inv_cov = (0..f * f)
+                .map(|ij| {
+                    let (i, j) = (ij / f, ij % f);
+                    (0..f)
+                        .map(|k| lower[i * f + k] * lower[j * f + k])
+                        .sum::<f64>() as f32
+                })
+                .collect();
+            let mean = (0..f).map(|_| (0.2 * rng.symmetric()) as f32).collect();
+            let half: Vec<f32> = (0..f).map(|_| (2.0 + 0.6 * rng.unit()) as f32).collect();
+            spec.envelope = Some(EnvelopeSpec {
+                mean,
+                inv_cov,
+                limit: 2.5,
+                min: half.iter().map(|v| -v).collect(),
+                max: half,
+            });
+        }
+        spec
     }
 }
 

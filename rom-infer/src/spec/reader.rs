@@ -6,7 +6,7 @@ use std::string::String;
 use std::vec::Vec;
 
 use super::fixed::{raw, unfold, FixedSpec};
-use super::ModelSpec;
+use super::{EnvelopeSpec, ModelSpec, PlaySpec};
 use crate::error::Error;
 use crate::format::Precision;
 use crate::load::{parse, Parsed, Weights};
@@ -26,7 +26,7 @@ fn aligned<T>(bytes: &[u8], f: impl FnOnce(&[u8]) -> Result<T, Error>) -> Result
     f(buf)
 }
 
-/// Reads any valid file (format v1 or v2), whatever its dimensions, into an owned spec; int8
+/// Reads any valid file (format v1, v2 or v3), whatever its dimensions, into an owned spec; int8
 /// weights come back dequantised as `scale[r] · q[r][k]` (so
 /// `decode(encode(s, Int8)) == s.quantised()`), fixed-point weights as `q · 2^e` with the
 /// folded scalings taken out again (the weights the integer engine computes with, in the spec's
@@ -45,6 +45,7 @@ pub fn decode_fixed(bytes: &[u8]) -> Result<FixedSpec, Error> {
             Weights::Fixed(w) => Ok(raw(
                 p.precision,
                 p.dims,
+                p.play,
                 [
                     p.forcing_offset,
                     p.latent_offset,
@@ -64,32 +65,40 @@ fn decode_aligned(bytes: &[u8]) -> Result<(ModelSpec, Precision), Error> {
     let p: Parsed<'_> = parse(bytes, None)?;
     let [_, (_, l), (_, h), (_, d), _] = p.dims.usizes();
     let f = p.dims.forcing as usize;
+    let ni = f * (1 + p.play) + l;
     let v = |x: &[f32]| x.to_vec();
-    let [w_ih, w_hh, b, w_head, b_head, w_dec1, b_dec1, w_dec2, b_dec2]: [Vec<f32>; 9] =
-        match p.weights {
-            Weights::Float(w) => [
-                w.w_ih.dequantised(f + l),
-                w.w_hh.dequantised(h),
-                v(w.b),
-                w.w_head.dequantised(h),
-                v(w.b_head),
-                w.w_dec1.dequantised(l),
-                v(w.b_dec1),
-                w.w_dec2.dequantised(d),
-                v(w.b_dec2),
-            ],
-            Weights::Fixed(w) => {
-                let vectors = [
-                    p.forcing_offset,
-                    p.latent_offset,
-                    p.latent_scale,
-                    p.output_offset,
-                    p.z_init,
-                    p.output_scale,
-                ];
-                unfold(&raw(p.precision, p.dims, vectors, &w), p.forcing_scale)
-            }
-        };
+    let [w_ih, w_hh, b, w_head, b_head, w_dec1, b_dec1, w_dec2, b_dec2, thresholds, rest]: [Vec<
+        f32,
+    >;
+        11] = match p.weights {
+        Weights::Float(w) => [
+            w.w_ih.dequantised(ni),
+            w.w_hh.dequantised(h),
+            v(w.b),
+            w.w_head.dequantised(h),
+            v(w.b_head),
+            w.w_dec1.dequantised(l),
+            v(w.b_dec1),
+            w.w_dec2.dequantised(d),
+            v(w.b_dec2),
+            v(p.play_thresholds),
+            v(p.play_rest),
+        ],
+        Weights::Fixed(w) => {
+            let vectors = [
+                p.forcing_offset,
+                p.latent_offset,
+                p.latent_scale,
+                p.output_offset,
+                p.z_init,
+                p.output_scale,
+            ];
+            unfold(
+                &raw(p.precision, p.dims, p.play, vectors, &w),
+                p.forcing_scale,
+            )
+        }
+    };
     let spec = ModelSpec {
         dims: p.dims,
         dt_s: p.dt_s,
@@ -110,6 +119,18 @@ fn decode_aligned(bytes: &[u8]) -> Result<(ModelSpec, Precision), Error> {
         b_dec1,
         w_dec2,
         b_dec2,
+        play: (p.play > 0).then_some(PlaySpec {
+            per_channel: p.play,
+            thresholds,
+            rest,
+        }),
+        envelope: p.envelope.map(|e| EnvelopeSpec {
+            mean: v(e.mean),
+            inv_cov: v(e.inv_cov),
+            limit: e.limit,
+            min: v(e.min),
+            max: v(e.max),
+        }),
     };
     Ok((spec, p.precision))
 }

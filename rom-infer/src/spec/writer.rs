@@ -8,8 +8,8 @@ use super::fixed::{self, QLayer, DEFAULT_FORCING_RANGE};
 use super::ModelSpec;
 use crate::error::{postcard_kind, Error};
 use crate::format::{
-    crc32, Activation, Extension, ModelFile, Precision, WireBlob, WireDense, WireLstm, WireMatrix,
-    FORMAT_VERSION, MAGIC,
+    crc32, Activation, Extension, Extension3, ModelFile, Precision, WireBlob, WireDense,
+    WireEnvelope, WireLstm, WireMatrix, FORMAT_VERSION, MAGIC,
 };
 use crate::load::parse;
 
@@ -66,7 +66,8 @@ impl ModelSpec {
     /// This spec with every weight matrix replaced by its int8 round trip `scale[r] · q[r][k]`:
     /// the weights an int8 file of this spec computes with (biases and scalings unchanged).
     pub fn quantised(&self) -> ModelSpec {
-        let [f, l, h, d, _] = self.dims.usizes().map(|(_, v)| v);
+        let [_, l, h, d, _] = self.dims.usizes().map(|(_, v)| v);
+        let lstm_in = self.lstm_inputs();
         let dq = |w: &[f32], cols: usize| -> Vec<f32> {
             let (q, s) = quantise(w, cols);
             q.chunks(cols.max(1))
@@ -75,7 +76,7 @@ impl ModelSpec {
                 .collect()
         };
         ModelSpec {
-            w_ih: dq(&self.w_ih, f + l),
+            w_ih: dq(&self.w_ih, lstm_in),
             w_hh: dq(&self.w_hh, h),
             w_head: dq(&self.w_head, h),
             w_dec1: dq(&self.w_dec1, l),
@@ -141,7 +142,8 @@ pub fn encode_with_forcing_range(
             });
         }
     }
-    let [f, l, h, d, _] = spec.dims.usizes().map(|(_, v)| v);
+    let [_, l, h, d, _] = spec.dims.usizes().map(|(_, v)| v);
+    let lstm_in = spec.lstm_inputs();
     let names = spec.dof_names.join("\n");
     let v = |x: &[f32]| le_bytes(x);
     let vecs = [
@@ -159,13 +161,18 @@ pub fn encode_with_forcing_range(
     ];
     let mut vecs = vecs;
     let mut mats = [
-        wire_matrix(&spec.w_ih, f + l, precision),
+        wire_matrix(&spec.w_ih, lstm_in, precision),
         wire_matrix(&spec.w_hh, h, precision),
         wire_matrix(&spec.w_head, h, precision),
         wire_matrix(&spec.w_dec1, l, precision),
         wire_matrix(&spec.w_dec2, d, precision),
     ];
     let mut gains = (Vec::new(), Vec::new());
+    // Play stage: f32 scaled units, or (fixed point, below) Q15 integers.
+    let mut play = match &spec.play {
+        Some(p) => (le_bytes(&p.thresholds), le_bytes(&p.rest)),
+        None => (Vec::new(), Vec::new()),
+    };
     if precision.is_fixed() {
         // Check the f32 contents first (the same errors as the other precisions).
         parse(
@@ -175,8 +182,8 @@ pub fn encode_with_forcing_range(
         let parts = fixed::quantise(spec, precision, forcing_range)?;
         // Gate rows cover [w_ih | w_hh]; split them back into the two matrices.
         let (mut ih, mut hh) = (Vec::new(), Vec::new());
-        for row in parts.gates.q.chunks(f + l + h) {
-            let (a, b) = row.split_at((f + l).min(row.len()));
+        for row in parts.gates.q.chunks(lstm_in + h) {
+            let (a, b) = row.split_at(lstm_in.min(row.len()));
             ih.extend_from_slice(a);
             hh.extend_from_slice(b);
         }
@@ -190,7 +197,17 @@ pub fn encode_with_forcing_range(
         [mats[2], mats[3], mats[4]] = [head, dec1, dec2];
         [vecs[8], vecs[9], vecs[10]] = [b_head, b_dec1, b_dec2];
         gains = (le_bytes(&parts.forcing_gain), le_bytes(&parts.output_gain));
+        let ints = |v: &[i32]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
+        play = (ints(&parts.play_thresholds), ints(&parts.play_rest));
     }
+    let env = spec.envelope.as_ref().map(|e| {
+        [
+            le_bytes(&e.mean),
+            le_bytes(&e.inv_cov),
+            le_bytes(&e.min),
+            le_bytes(&e.max),
+        ]
+    });
     let [fo, fs, lo, ls, oo, os, zi, b, bh, bd1, bd2] = &vecs;
     let [m_ih, m_hh, m_head, m_d1, m_d2] = &mats;
     fn wm((values, row_scales): &(Vec<u8>, Vec<u8>)) -> WireMatrix<'_> {
@@ -236,7 +253,22 @@ pub fn encode_with_forcing_range(
         forcing_gain: blob(&gains.0),
         output_gain: blob(&gains.1),
     };
-    let bytes = write_file(&file, &ext)?;
+    let ext3 =
+        Extension3 {
+            play: u32::try_from(spec.play_count()).map_err(|_| Error::Encode("play count"))?,
+            play_thresholds: blob(&play.0),
+            play_rest: blob(&play.1),
+            envelope: spec.envelope.as_ref().zip(env.as_ref()).map(
+                |(e, [mean, inv_cov, min, max])| WireEnvelope {
+                    limit: e.limit,
+                    mean: blob(mean),
+                    inv_cov: blob(inv_cov),
+                    min: blob(min),
+                    max: blob(max),
+                },
+            ),
+        };
+    let bytes = write_file(&file, &ext, &ext3)?;
     parse(&bytes, None)?;
     Ok(bytes)
 }
@@ -249,8 +281,12 @@ fn blob(data: &[u8]) -> WireBlob<'_> {
 /// Serialises `file` field by field exactly as postcard serialises `ModelFile` (a struct is the
 /// concatenation of its fields), except that each blob's `pad` is recomputed from the current
 /// offset so that its `data` starts at a multiple of 4; then the version-2 extension (for
-/// `file.version ≥ 2`) and the CRC-32.
-pub(crate) fn write_file(file: &ModelFile<'_>, ext: &Extension<'_>) -> Result<Vec<u8>, Error> {
+/// `file.version ≥ 2`), the version-3 extension (for `file.version ≥ 3`) and the CRC-32.
+pub(crate) fn write_file(
+    file: &ModelFile<'_>,
+    ext: &Extension<'_>,
+    ext3: &Extension3<'_>,
+) -> Result<Vec<u8>, Error> {
     let mut w = Vec::new();
     let put = |w: &mut Vec<u8>, v: &dyn erased::Put| v.put(w);
     put(&mut w, &file.magic)?;
@@ -286,6 +322,22 @@ pub(crate) fn write_file(file: &ModelFile<'_>, ext: &Extension<'_>) -> Result<Ve
     if file.version >= 2 {
         put_blob(&mut w, ext.forcing_gain.data);
         put_blob(&mut w, ext.output_gain.data);
+    }
+    if file.version >= 3 {
+        put_varint(&mut w, ext3.play as usize);
+        put_blob(&mut w, ext3.play_thresholds.data);
+        put_blob(&mut w, ext3.play_rest.data);
+        match &ext3.envelope {
+            None => w.push(0),
+            Some(e) => {
+                // postcard's `Some` tag, then the fields in order.
+                w.push(1);
+                w.extend_from_slice(&e.limit.to_le_bytes());
+                for b in [e.mean, e.inv_cov, e.min, e.max] {
+                    put_blob(&mut w, b.data);
+                }
+            }
+        }
     }
     let crc = crc32(&w);
     w.extend_from_slice(&crc.to_le_bytes());

@@ -14,7 +14,7 @@ use rom_train::tensor::Tensor;
 use ssi_rom_tests::check::{
     self, decoder_bound, deviation, latent_floor, output_floor, Scenario, EQUIV_REL,
 };
-use ssi_rom_tests::host::{rom_from_spec, run_engine, run_host};
+use ssi_rom_tests::host::{rom_from_spec, run_engine_play, run_host};
 
 /// Runs scenario `sc` on a `Model` of the given sizes from a file of `precision`, and on the
 /// host model of the file's weights; checks outputs and latents against [`EQUIV_REL`] and the
@@ -29,6 +29,31 @@ fn engine_matches_host<
     sc: &Scenario,
     precision: Precision,
 ) -> Result<(), TestCaseError> {
+    engine_matches_host_play::<F, L, H, D, O, 0>(sc, precision, false)
+}
+
+/// Relative margin around the envelope's limit (and the bounds) within which the engine's flag
+/// may differ from the host's `Envelope::contains`. The engine's scaled forcing is the host's
+/// rounded to f32 twice (subtraction, division): |Δs| ≤ 2⁻²³·|s|; the quadratic form then
+/// moves by about 2·2⁻²³ of Σ|Σ⁻¹_ij d_i d_j| plus F² f32 roundings of its terms, below 1e-6 of
+/// the distance for the well-conditioned random envelopes here; 1e-5 leaves a factor 10.
+const ENVELOPE_MARGIN: f64 = 1e-5;
+
+/// [`engine_matches_host`] for a model with `P` play operators per channel and, if `envelope`,
+/// a training envelope: additionally the engine's per-step flag equals the host's
+/// `Envelope::contains` except within [`ENVELOPE_MARGIN`] of the boundary.
+fn engine_matches_host_play<
+    const F: usize,
+    const L: usize,
+    const H: usize,
+    const D: usize,
+    const O: usize,
+    const P: usize,
+>(
+    sc: &Scenario,
+    precision: Precision,
+    envelope: bool,
+) -> Result<(), TestCaseError> {
     let dims = Dims {
         forcing: F as u32,
         latent: L as u32,
@@ -36,7 +61,7 @@ fn engine_matches_host<
         dec_hidden: D as u32,
         output: O as u32,
     };
-    let spec = sc.spec(dims);
+    let spec = sc.spec_play(dims, P, envelope);
     let file = encode(&spec, precision).map_err(|e| TestCaseError::fail(e.to_string()))?;
     // The host model gets the weights the file computes with: the spec itself for f32, the
     // dequantised weights for int8 (decode's documented result, `spec.quantised()`).
@@ -51,12 +76,39 @@ fn engine_matches_host<
         "decode(encode(spec)) is not the spec's weights"
     );
     let forcing = sc.forcing(&spec);
-    let engine = run_engine::<F, L, H, D, O>(&file, &forcing)
+    let engine = run_engine_play::<F, L, H, D, O, P>(&file, &forcing)
         .map_err(|e| TestCaseError::fail(e.to_string()))?;
     let rom = rom_from_spec(&weights, sc.model_seed);
     let host = run_host(&rom, &forcing);
     prop_assert_eq!(engine.steps(), sc.steps);
     prop_assert_eq!(host.steps(), sc.steps);
+    prop_assert_eq!(engine.outside.is_some(), envelope);
+    if let (Some(e), Some(h), Some(env)) = (&engine.outside, &host.outside, &rom.envelope) {
+        for (k, (fe, fh)) in e.iter().zip(h).enumerate() {
+            if fe != fh {
+                let s: Vec<f64> = (0..F)
+                    .map(|c| {
+                        (f64::from(forcing[k * F + c]) - rom.load_scaling.offset[c])
+                            / rom.load_scaling.scale[c]
+                    })
+                    .collect();
+                let near_limit =
+                    (env.distance(&s) - env.limit).abs() <= ENVELOPE_MARGIN * env.limit.max(1.0);
+                let near_bound = s
+                    .iter()
+                    .zip(env.min.iter().zip(&env.max))
+                    .any(|(v, (a, b))| {
+                        (v - a).abs().min((v - b).abs()) <= ENVELOPE_MARGIN * a.abs().max(b.abs())
+                    });
+                prop_assert!(
+                    near_limit || near_bound,
+                    "step {k}: engine outside = {fe}, host outside = {fh}, distance {} limit {}",
+                    env.distance(&s),
+                    env.limit
+                );
+            }
+        }
+    }
 
     let dz = deviation(&engine.z, &host.z, L, &latent_floor(&weights));
     prop_assert!(
@@ -115,7 +167,40 @@ proptest! {
 }
 
 proptest! {
+    #![proptest_config(check::config(24))]
+
+    #[test]
+    fn f32_engine_with_eight_play_operators_and_envelope_matches_host_study(
+        sc in check::scenario(300),
+    ) {
+        engine_matches_host_play::<4, 4, 45, 62, 62, 8>(&sc, Precision::F32, true)?;
+    }
+
+    #[test]
+    fn f32_engine_with_four_play_operators_matches_host_study(sc in check::scenario(300)) {
+        engine_matches_host_play::<4, 4, 45, 62, 62, 4>(&sc, Precision::F32, false)?;
+    }
+
+    #[test]
+    fn int8_engine_with_eight_play_operators_and_envelope_matches_dequantised_host_study(
+        sc in check::scenario(300),
+    ) {
+        engine_matches_host_play::<4, 4, 45, 62, 62, 8>(&sc, Precision::Int8, true)?;
+    }
+}
+
+proptest! {
     #![proptest_config(check::config(128))]
+
+    #[test]
+    fn f32_engine_with_play_and_envelope_matches_host_odd(sc in check::scenario(300)) {
+        engine_matches_host_play::<3, 5, 7, 9, 11, 3>(&sc, Precision::F32, true)?;
+    }
+
+    #[test]
+    fn int8_engine_with_play_matches_dequantised_host_all_ones(sc in check::scenario(300)) {
+        engine_matches_host_play::<1, 1, 1, 1, 1, 2>(&sc, Precision::Int8, true)?;
+    }
 
     /// Every size 1: the smallest model the const-generic API admits.
     #[test]
