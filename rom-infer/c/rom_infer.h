@@ -56,16 +56,22 @@
 #define ROM_OUTPUTS 62
 
 /**
+ * Largest number of play operators per forcing channel a model file may have here; the API
+ * runs files with 0, 4 or this many (rom-infer compiles one engine per count).
+ */
+#define ROM_MAX_PLAY 8
+
+/**
  * Required alignment of the model file's first byte, in bytes (its f32 arrays are used in
  * place).
  */
 #define ROM_FILE_ALIGN 4
 
 /**
- * Bytes of a `rom_state_t` (`RomState`): the 640-byte rom-infer state and a 4-byte reset
- * marker.
+ * Bytes of a `rom_state_t` (`RomState`): the rom-infer state of the largest play count the API
+ * runs (8 operators per channel: 772 bytes), its play count and a 4-byte reset marker.
  */
-#define ROM_STATE_BYTES 644
+#define ROM_STATE_BYTES 784
 
 /**
  * Alignment of a `rom_state_t` (`RomState`), in bytes.
@@ -74,11 +80,12 @@
 
 #if defined(ROM_INFER_PTR32)
 /**
- * Bytes of a `rom_model_t` (`RomModel`) on a 32-bit target: the rom-infer model (204 bytes
- * of slices into the file) and a 4-byte initialisation marker, rounded up to 256 so that
- * internal changes to rom-infer do not change the C ABI.
+ * Bytes of a `rom_model_t` (`RomModel`) on a 32-bit target: the rom-infer model (slices into
+ * the file, the play stage's and the envelope's included) with its play count and a 4-byte
+ * initialisation marker, rounded up to 384 so that internal changes to rom-infer do not
+ * change the C ABI.
  */
-#define ROM_MODEL_BYTES 256
+#define ROM_MODEL_BYTES 384
 #endif
 
 #if defined(ROM_INFER_PTR64)
@@ -86,7 +93,7 @@
  * Bytes of a `rom_model_t` (`RomModel`) on a 64-bit target (the 32-bit layout with 8-byte
  * slices), with the same headroom.
  */
-#define ROM_MODEL_BYTES 512
+#define ROM_MODEL_BYTES 768
 #endif
 
 #if defined(ROM_INFER_PTR32)
@@ -106,7 +113,7 @@
 /**
  * Result of a C API call: `ROM_STATUS_OK` (0) or the reason for the failure.
  *
- * Codes 1–19 are argument errors found by the C layer, 20–39 the model-file errors of
+ * Codes 1–19 are argument errors found by the C layer, 20–59 the model-file errors of
  * `rom_model_init` (one per `rom_infer::Error` variant, plus `ROM_STATUS_FILE_OTHER` for a
  * variant added to rom-infer after this version of the API). Values are stable: new codes
  * get new numbers.
@@ -161,6 +168,10 @@ typedef enum {
      * `file + len` wraps).
      */
     ROM_STATUS_FILE_TOO_LARGE = 10,
+    /**
+     * The state was reset for a model with another number of play operators than this one.
+     */
+    ROM_STATUS_STATE_MODEL_MISMATCH = 11,
     /**
      * The model file is shorter than the smallest possible file.
      */
@@ -241,6 +252,11 @@ typedef enum {
      * A fixed-point row of the model file could overflow its 32-bit accumulator.
      */
     ROM_STATUS_FILE_ACCUMULATOR_OVERFLOW = 38,
+    /**
+     * The model file's number of play operators per channel is not one this library runs
+     * (`ROM_PLAY_COUNTS`: 0, 4 or 8).
+     */
+    ROM_STATUS_FILE_UNSUPPORTED_PLAY_COUNT = 39,
 } rom_status;
 
 /**
@@ -272,6 +288,34 @@ typedef enum {
      */
     ROM_PRECISION_OTHER = 255,
 } rom_precision;
+
+/**
+ * Where the last step's forcing lay relative to the model's training envelope, as
+ * `rom_state_envelope` reports it: firmware flags the virtual sensor's output when it is
+ * outside.
+ */
+typedef enum {
+    /**
+     * The model file has no envelope.
+     */
+    ROM_ENVELOPE_NONE = 0,
+    /**
+     * Inside the training envelope (also after a reset, before any step).
+     */
+    ROM_ENVELOPE_INSIDE = 1,
+    /**
+     * Outside the ellipsoid only (Mahalanobis distance above the limit).
+     */
+    ROM_ENVELOPE_OUTSIDE_ELLIPSOID = 2,
+    /**
+     * Outside the per-channel bounds only.
+     */
+    ROM_ENVELOPE_OUTSIDE_BOUNDS = 3,
+    /**
+     * Outside both the ellipsoid and the bounds.
+     */
+    ROM_ENVELOPE_OUTSIDE_BOTH = 4,
+} rom_envelope;
 
 /**
  * Storage for one loaded model, owned by the caller (a `static` or a stack variable).
@@ -415,6 +459,29 @@ rom_status rom_dof_name(const rom_model_t *model,
                         size_t index,
                         char *buf,
                         size_t buf_len);
+
+/**
+ * Number of play operators per forcing channel of the model (0, 4 or 8; 0 is the study's
+ * LSTM on the scaled loads alone), or -1 when `model` is NULL, misaligned or not initialised.
+ *
+ * # Safety
+ * `model`, if non-NULL, points to `ROM_MODEL_BYTES` readable bytes.
+ */
+int32_t rom_model_play_count(const rom_model_t *model);
+
+/**
+ * Writes into `envelope` where the last step's forcing lay relative to the model's training
+ * envelope (`ROM_ENVELOPE_NONE` for a model file without one; `ROM_ENVELOPE_INSIDE` after a
+ * reset): when it is outside, the ROM extrapolates and its output deserves a flag.
+ *
+ * Returns `ROM_STATUS_OK`, `NULL_ARGUMENT`, `MISALIGNED_ARGUMENT`, `STATE_NOT_RESET` or
+ * `OVERLAP` (`envelope` inside the state).
+ *
+ * # Safety
+ * `state` points to `ROM_STATE_BYTES` readable bytes, `envelope` to one writable
+ * `rom_envelope_t`.
+ */
+rom_status rom_state_envelope(const rom_state_t *state, rom_envelope *envelope);
 
 /**
  * A constant, NUL-terminated, one-line description of `status` (any `rom_status_t` value; a

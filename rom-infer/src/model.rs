@@ -528,7 +528,9 @@ fn classify<const FORCING: usize>(env: &EnvelopeView<'_>, s: &[f32; FORCING]) ->
         q += di * acc;
     }
     let q = if q > 0.0 { q } else { 0.0 };
-    let ellipsoid = !(libm::sqrtf(q) <= env.limit);
+    // Inside iff distance ≤ limit, as the host's test; anything else (never NaN here) is outside.
+    use core::cmp::Ordering::{Equal, Less};
+    let ellipsoid = !matches!(libm::sqrtf(q).partial_cmp(&env.limit), Some(Less | Equal));
     let bounds = !s
         .iter()
         .zip(env.min.iter().zip(env.max))

@@ -13,9 +13,9 @@ use core::ffi::c_char;
 use core::mem::{align_of, size_of};
 use core::ptr;
 
-use rom_infer::{StudyModel, StudyState};
+use rom_infer::{StudyPlayModel, StudyPlayState};
 
-use crate::status::{text_of_code, RomPrecision, RomStatus};
+use crate::status::{text_of_code, RomEnvelope, RomPrecision, RomStatus};
 use crate::{RomModel, RomState, ROM_FILE_ALIGN, ROM_FORCING, ROM_LATENT, ROM_OUTPUTS};
 
 /// Marker of an initialised [`ModelSlot`] ("ROMm").
@@ -23,18 +23,103 @@ const MODEL_MARK: u32 = 0x526f_4d6d;
 /// Marker of a reset [`StateSlot`] ("ROMs").
 const STATE_MARK: u32 = 0x526f_4d73;
 
+/// A loaded model of one of the play counts the API runs.
+#[derive(Clone, Copy)]
+pub(crate) enum AnyModel {
+    P0(StudyPlayModel<'static, 0>),
+    P4(StudyPlayModel<'static, 4>),
+    P8(StudyPlayModel<'static, 8>),
+}
+
+/// A state for one of the play counts (no pointer inside: `memcpy` saves and restores it).
+#[derive(Clone)]
+pub(crate) enum AnyState {
+    P0(StudyPlayState<0>),
+    P4(StudyPlayState<4>),
+    P8(StudyPlayState<8>),
+}
+
+/// `$body` with `$m` bound to the model, whatever its play count.
+macro_rules! with_model {
+    ($model:expr, $m:ident => $body:expr) => {
+        match $model {
+            AnyModel::P0($m) => $body,
+            AnyModel::P4($m) => $body,
+            AnyModel::P8($m) => $body,
+        }
+    };
+}
+
+impl AnyModel {
+    /// Loads `bytes` with the engine of its play count.
+    fn load(bytes: &'static [u8]) -> Result<AnyModel, rom_infer::Error> {
+        match StudyPlayModel::<0>::from_bytes(bytes) {
+            Err(rom_infer::Error::DimensionMismatch {
+                field: "play",
+                found: 4,
+                ..
+            }) => StudyPlayModel::<4>::from_bytes(bytes).map(AnyModel::P4),
+            Err(rom_infer::Error::DimensionMismatch {
+                field: "play",
+                found: 8,
+                ..
+            }) => StudyPlayModel::<8>::from_bytes(bytes).map(AnyModel::P8),
+            other => other.map(AnyModel::P0),
+        }
+    }
+
+    fn new_state(&self) -> AnyState {
+        match self {
+            AnyModel::P0(m) => AnyState::P0(m.new_state()),
+            AnyModel::P4(m) => AnyState::P4(m.new_state()),
+            AnyModel::P8(m) => AnyState::P8(m.new_state()),
+        }
+    }
+
+    fn step<'s>(
+        &self,
+        state: &'s mut AnyState,
+        u: &[f32; ROM_FORCING],
+    ) -> Option<&'s [f32; ROM_OUTPUTS]> {
+        match (self, state) {
+            (AnyModel::P0(m), AnyState::P0(s)) => Some(m.step(s, u)),
+            (AnyModel::P4(m), AnyState::P4(s)) => Some(m.step(s, u)),
+            (AnyModel::P8(m), AnyState::P8(s)) => Some(m.step(s, u)),
+            _ => None,
+        }
+    }
+}
+
+impl AnyState {
+    fn latent(&self) -> [f32; ROM_LATENT] {
+        match self {
+            AnyState::P0(s) => *s.latent(),
+            AnyState::P4(s) => *s.latent(),
+            AnyState::P8(s) => *s.latent(),
+        }
+    }
+
+    fn envelope(&self) -> rom_infer::EnvelopeStatus {
+        match self {
+            AnyState::P0(s) => s.envelope(),
+            AnyState::P4(s) => s.envelope(),
+            AnyState::P8(s) => s.envelope(),
+        }
+    }
+}
+
 /// What a [`RomModel`] holds after a successful `rom_model_init`.
 #[repr(C)]
 pub(crate) struct ModelSlot {
     mark: u32,
-    model: StudyModel<'static>,
+    model: AnyModel,
 }
 
 /// What a [`RomState`] holds after `rom_state_reset`.
 #[repr(C)]
 pub(crate) struct StateSlot {
     mark: u32,
-    state: StudyState,
+    state: AnyState,
 }
 
 /// `p` is aligned for `T`: `align_of::<T>()` divides its address.
@@ -52,7 +137,7 @@ fn overlap(a: *const u8, a_len: usize, b: *const u8, b_len: usize) -> bool {
 ///
 /// # Safety
 /// `model`, if non-NULL and aligned, points to `ROM_MODEL_BYTES` readable bytes.
-unsafe fn model_ref<'m>(model: *const RomModel) -> Result<&'m StudyModel<'static>, RomStatus> {
+unsafe fn model_ref<'m>(model: *const RomModel) -> Result<&'m AnyModel, RomStatus> {
     if model.is_null() {
         return Err(RomStatus::NullArgument);
     }
@@ -123,7 +208,7 @@ pub unsafe extern "C" fn rom_model_init(
     // and, as the caller guarantees, not mutated while the model lives, which is what the
     // 'static lifetime stands for here.
     let bytes: &'static [u8] = unsafe { core::slice::from_raw_parts(file, len) };
-    match StudyModel::from_bytes(bytes) {
+    match AnyModel::load(bytes) {
         Ok(m) => {
             // SAFETY: `slot` is aligned and points to ROM_MODEL_BYTES >= size_of::<ModelSlot>()
             // writable bytes that do not overlap the file (checked); `write` does not read or
@@ -250,7 +335,9 @@ pub unsafe extern "C" fn rom_step(
     // (every bit pattern of its f32 arrays is valid anyway); the storage overlaps neither the
     // model nor `out` (checked), so this is the only reference to it.
     let s = unsafe { &mut (*slot).state };
-    let x = m.step(s, &u);
+    let Some(x) = m.step(s, &u) else {
+        return RomStatus::StateModelMismatch;
+    };
     // SAFETY: `out` is non-NULL, aligned, ROM_OUTPUTS writable floats (caller), and overlaps
     // neither the state `x` lives in nor the model (checked).
     unsafe { out.cast::<[f32; ROM_OUTPUTS]>().write(*x) };
@@ -291,7 +378,7 @@ pub unsafe extern "C" fn rom_state_latent(state: *const RomState, latent: *mut f
     }
     // SAFETY: a reset state (marker) is fully written; the copy ends the shared borrow
     // before `latent` is written.
-    let z = *unsafe { &(*slot).state }.latent();
+    let z = unsafe { &(*slot).state }.latent();
     // SAFETY: non-NULL, aligned, ROM_LATENT writable floats (caller), outside the state
     // (checked).
     unsafe { latent.cast::<[f32; ROM_LATENT]>().write(z) };
@@ -307,7 +394,7 @@ pub unsafe extern "C" fn rom_state_latent(state: *const RomState, latent: *mut f
 pub unsafe extern "C" fn rom_model_dt_s(model: *const RomModel) -> f32 {
     // SAFETY: model_ref checks NULL, alignment and the marker; the caller guarantees the size.
     match unsafe { model_ref(model) } {
-        Ok(m) => m.dt_s(),
+        Ok(m) => with_model!(m, m => m.dt_s()),
         Err(_) => 0.0,
     }
 }
@@ -321,7 +408,7 @@ pub unsafe extern "C" fn rom_model_dt_s(model: *const RomModel) -> f32 {
 pub unsafe extern "C" fn rom_model_precision(model: *const RomModel) -> RomPrecision {
     // SAFETY: model_ref checks NULL, alignment and the marker; the caller guarantees the size.
     match unsafe { model_ref(model) } {
-        Ok(m) => RomPrecision::from_precision(m.precision()),
+        Ok(m) => RomPrecision::from_precision(with_model!(m, m => m.precision())),
         Err(_) => RomPrecision::None,
     }
 }
@@ -364,7 +451,7 @@ pub unsafe extern "C" fn rom_dof_name(
         Ok(m) => m,
         Err(s) => return s,
     };
-    let name = match m.dof_name(index) {
+    let name = match with_model!(m, m => m.dof_name(index)) {
         Some(n) => n.as_bytes(),
         None => return RomStatus::IndexOutOfRange,
     };
@@ -385,6 +472,62 @@ pub unsafe extern "C" fn rom_dof_name(
     RomStatus::Ok
 }
 
+/// Number of play operators per forcing channel of the model (0, 4 or 8; 0 is the study's
+/// LSTM on the scaled loads alone), or -1 when `model` is NULL, misaligned or not initialised.
+///
+/// # Safety
+/// `model`, if non-NULL, points to `ROM_MODEL_BYTES` readable bytes.
+#[no_mangle]
+pub unsafe extern "C" fn rom_model_play_count(model: *const RomModel) -> i32 {
+    // SAFETY: model_ref checks NULL, alignment and the marker; the caller guarantees the size.
+    match unsafe { model_ref(model) } {
+        Ok(m) => with_model!(m, m => m.play_count()) as i32,
+        Err(_) => -1,
+    }
+}
+
+/// Writes into `envelope` where the last step's forcing lay relative to the model's training
+/// envelope (`ROM_ENVELOPE_NONE` for a model file without one; `ROM_ENVELOPE_INSIDE` after a
+/// reset): when it is outside, the ROM extrapolates and its output deserves a flag.
+///
+/// Returns `ROM_STATUS_OK`, `NULL_ARGUMENT`, `MISALIGNED_ARGUMENT`, `STATE_NOT_RESET` or
+/// `OVERLAP` (`envelope` inside the state).
+///
+/// # Safety
+/// `state` points to `ROM_STATE_BYTES` readable bytes, `envelope` to one writable
+/// `rom_envelope_t`.
+#[no_mangle]
+pub unsafe extern "C" fn rom_state_envelope(
+    state: *const RomState,
+    envelope: *mut RomEnvelope,
+) -> RomStatus {
+    if state.is_null() || envelope.is_null() {
+        return RomStatus::NullArgument;
+    }
+    let slot = state.cast::<StateSlot>();
+    if !aligned(slot) || !aligned(envelope) {
+        return RomStatus::MisalignedArgument;
+    }
+    if overlap(
+        envelope.cast::<u8>().cast_const(),
+        size_of::<RomEnvelope>(),
+        state.cast::<u8>(),
+        size_of::<RomState>(),
+    ) {
+        return RomStatus::Overlap;
+    }
+    // SAFETY: non-NULL and aligned (checked) with ROM_STATE_BYTES (caller); a plain u32.
+    let mark = unsafe { ptr::addr_of!((*slot).mark).read() };
+    if mark != STATE_MARK {
+        return RomStatus::StateNotReset;
+    }
+    // SAFETY: a reset state (marker) is fully written; the copy ends the shared borrow.
+    let e = RomEnvelope::from_status(unsafe { &(*slot).state }.envelope());
+    // SAFETY: non-NULL, aligned, writable (caller), outside the state (checked).
+    unsafe { envelope.write(e) };
+    RomStatus::Ok
+}
+
 /// A constant, NUL-terminated, one-line description of `status` (any `rom_status_t` value; a
 /// value that is not a status gives "unknown status code"). Never NULL.
 #[no_mangle]
@@ -395,7 +538,9 @@ pub extern "C" fn rom_status_str(status: i32) -> *const c_char {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rom_infer::{encode, random_forcing, Dims, ModelSpec, Precision};
+    use rom_infer::{
+        encode, random_forcing, Dims, EnvelopeStatus, ModelSpec, Precision, StudyModel,
+    };
     use std::vec;
     use std::vec::Vec;
 
@@ -476,6 +621,116 @@ mod tests {
                     assert_eq!(Some(got), reference.dof_name(i));
                 }
             }
+        }
+    }
+
+    #[test]
+    fn play_models_step_as_rom_infer_and_report_the_envelope() {
+        // P = 4 and 8 with an envelope, every precision: the C calls give the bits of
+        // `Model::step` and the envelope status of the Rust state, step by step; a state reset
+        // for another play count is refused; P = 3 is not one the API runs.
+        for play in [4usize, 8] {
+            let spec = ModelSpec::random_with_play(21, Dims::STUDY, play, true);
+            let forcing = random_forcing(22, &spec, 300);
+            for precision in [
+                Precision::F32,
+                Precision::Int8,
+                Precision::Fixed16,
+                Precision::Fixed8,
+            ] {
+                let bytes = encode(&spec, precision).unwrap();
+                let file = File::new(&bytes);
+                let mut model = ZERO_MODEL;
+                let mut state = ZERO_STATE;
+                let (mut outside, mut inside) = (0, 0);
+                // SAFETY: every pointer is to a live, aligned local of the documented size;
+                // the file outlives the model.
+                unsafe {
+                    assert_eq!(
+                        rom_model_init(file.ptr(), file.len, &mut model),
+                        RomStatus::Ok
+                    );
+                    assert_eq!(rom_model_play_count(&model), play as i32);
+                    assert_eq!(rom_state_reset(&model, &mut state), RomStatus::Ok);
+                    let mut e = RomEnvelope::None;
+                    assert_eq!(rom_state_envelope(&state, &mut e), RomStatus::Ok);
+                    assert_eq!(e, RomEnvelope::Inside);
+                    let check =
+                        |x: [f32; ROM_OUTPUTS],
+                         e: RomEnvelope,
+                         want: (&[f32; 62], EnvelopeStatus)| {
+                            assert_eq!(x.map(f32::to_bits), want.0.map(f32::to_bits));
+                            assert_eq!(e, RomEnvelope::from_status(want.1));
+                        };
+                    macro_rules! run {
+                        ($p:literal) => {{
+                            let reference =
+                                rom_infer::StudyPlayModel::<$p>::from_bytes(&bytes).unwrap();
+                            let mut want = reference.new_state();
+                            for u in forcing.chunks_exact(ROM_FORCING) {
+                                let mut x = [0.0f32; ROM_OUTPUTS];
+                                let st = rom_step(&model, &mut state, u.as_ptr(), x.as_mut_ptr());
+                                assert_eq!(st, RomStatus::Ok);
+                                assert_eq!(rom_state_envelope(&state, &mut e), RomStatus::Ok);
+                                let u: [f32; ROM_FORCING] = u.try_into().unwrap();
+                                let x_ref = *reference.step(&mut want, &u);
+                                check(x, e, (&x_ref, want.envelope()));
+                                if want.outside_envelope() {
+                                    outside += 1;
+                                } else {
+                                    inside += 1;
+                                }
+                            }
+                        }};
+                    }
+                    if play == 4 {
+                        run!(4)
+                    } else {
+                        run!(8)
+                    }
+                    // A state of the study model (no play) with this model: refused.
+                    let plain = encode(&ModelSpec::random(21, Dims::STUDY), precision).unwrap();
+                    let plain_file = File::new(&plain);
+                    let mut plain_model = ZERO_MODEL;
+                    assert_eq!(
+                        rom_model_init(plain_file.ptr(), plain_file.len, &mut plain_model),
+                        RomStatus::Ok
+                    );
+                    assert_eq!(rom_model_play_count(&plain_model), 0);
+                    let mut plain_state = ZERO_STATE;
+                    assert_eq!(
+                        rom_state_reset(&plain_model, &mut plain_state),
+                        RomStatus::Ok
+                    );
+                    assert_eq!(rom_state_envelope(&plain_state, &mut e), RomStatus::Ok);
+                    assert_eq!(e, RomEnvelope::None);
+                    let mut x = [0.0f32; ROM_OUTPUTS];
+                    let u = [1.0e6f32, 0.0, 0.0, 1.0e7];
+                    assert_eq!(
+                        rom_step(&model, &mut plain_state, u.as_ptr(), x.as_mut_ptr()),
+                        RomStatus::StateModelMismatch
+                    );
+                }
+                assert!(
+                    outside > 0 && inside > 0,
+                    "{play} {precision:?}: {outside} {inside}"
+                );
+            }
+        }
+        let three = encode(
+            &ModelSpec::random_with_play(1, Dims::STUDY, 3, false),
+            Precision::F32,
+        )
+        .unwrap();
+        let file = File::new(&three);
+        let mut model = ZERO_MODEL;
+        // SAFETY: live, aligned locals; the file outlives the call.
+        unsafe {
+            assert_eq!(
+                rom_model_init(file.ptr(), file.len, &mut model),
+                RomStatus::FileUnsupportedPlayCount
+            );
+            assert_eq!(rom_model_play_count(&model), -1);
         }
     }
 

@@ -48,7 +48,7 @@ extern crate std;
 pub mod ffi;
 pub mod status;
 
-pub use status::{RomPrecision, RomStatus};
+pub use status::{RomEnvelope, RomPrecision, RomStatus};
 
 /// Forcing channels per step: fx, fy (N), mx, my (N·m) at the mudline, in this order.
 pub const ROM_FORCING: usize = 4;
@@ -61,6 +61,9 @@ pub const ROM_DEC_HIDDEN: usize = 62;
 /// Outputs per step: lateral displacements in metres, x1..x31 then y1..y31 (node 1 at the
 /// mudline, node 31 at the pile toe).
 pub const ROM_OUTPUTS: usize = 62;
+/// Largest number of play operators per forcing channel a model file may have here; the API
+/// runs files with 0, 4 or this many (rom-infer compiles one engine per count).
+pub const ROM_MAX_PLAY: usize = 8;
 /// Required alignment of the model file's first byte, in bytes (its f32 arrays are used in
 /// place).
 pub const ROM_FILE_ALIGN: usize = 4;

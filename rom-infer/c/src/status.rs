@@ -3,11 +3,11 @@
 
 use core::ffi::{c_char, CStr};
 
-use rom_infer::{Error, Precision};
+use rom_infer::{EnvelopeStatus, Error, Precision};
 
 /// Result of a C API call: `ROM_STATUS_OK` (0) or the reason for the failure.
 ///
-/// Codes 1–19 are argument errors found by the C layer, 20–39 the model-file errors of
+/// Codes 1–19 are argument errors found by the C layer, 20–59 the model-file errors of
 /// `rom_model_init` (one per `rom_infer::Error` variant, plus `ROM_STATUS_FILE_OTHER` for a
 /// variant added to rom-infer after this version of the API). Values are stable: new codes
 /// get new numbers.
@@ -41,6 +41,8 @@ pub enum RomStatus {
     /// The model file length exceeds the address space (`len` larger than `PTRDIFF_MAX`, or
     /// `file + len` wraps).
     FileTooLarge = 10,
+    /// The state was reset for a model with another number of play operators than this one.
+    StateModelMismatch = 11,
     /// The model file is shorter than the smallest possible file.
     FileTruncated = 20,
     /// The model file does not start with the magic bytes `SSIR`.
@@ -83,11 +85,14 @@ pub enum RomStatus {
     FilePrecisionNeedsVersion = 37,
     /// A fixed-point row of the model file could overflow its 32-bit accumulator.
     FileAccumulatorOverflow = 38,
+    /// The model file's number of play operators per channel is not one this library runs
+    /// (`ROM_PLAY_COUNTS`: 0, 4 or 8).
+    FileUnsupportedPlayCount = 39,
 }
 
 impl RomStatus {
     /// Every status, in code order.
-    pub(crate) const ALL: [RomStatus; 30] = [
+    pub(crate) const ALL: [RomStatus; 32] = [
         RomStatus::Ok,
         RomStatus::NullArgument,
         RomStatus::MisalignedArgument,
@@ -99,6 +104,7 @@ impl RomStatus {
         RomStatus::BufferTooShort,
         RomStatus::FileMisaligned,
         RomStatus::FileTooLarge,
+        RomStatus::StateModelMismatch,
         RomStatus::FileTruncated,
         RomStatus::FileBadMagic,
         RomStatus::FileUnsupportedVersion,
@@ -118,6 +124,7 @@ impl RomStatus {
         RomStatus::FileOther,
         RomStatus::FilePrecisionNeedsVersion,
         RomStatus::FileAccumulatorOverflow,
+        RomStatus::FileUnsupportedPlayCount,
     ];
 
     /// The status of a rejected model file. `Error` is non-exhaustive: a variant added to
@@ -135,6 +142,7 @@ impl RomStatus {
             Error::Misaligned { .. } => RomStatus::FileMisalignedArray,
             Error::TrailingBytes(_) => RomStatus::FileTrailingBytes,
             Error::InvalidDimension { .. } => RomStatus::FileInvalidDimension,
+            Error::DimensionMismatch { field: "play", .. } => RomStatus::FileUnsupportedPlayCount,
             Error::DimensionMismatch { .. } => RomStatus::FileDimensionMismatch,
             Error::BadLength { .. } => RomStatus::FileBadLength,
             Error::NonFinite { .. } => RomStatus::FileNonFinite,
@@ -170,6 +178,9 @@ impl RomStatus {
             RomStatus::BufferTooShort => c"buffer too short",
             RomStatus::FileMisaligned => c"model file is not 4-byte aligned",
             RomStatus::FileTooLarge => c"model file length exceeds the address space",
+            RomStatus::StateModelMismatch => {
+                c"state was reset for a model with another play operator count"
+            }
             RomStatus::FileTruncated => c"model file truncated",
             RomStatus::FileBadMagic => c"not a rom-infer model file (magic bytes SSIR missing)",
             RomStatus::FileUnsupportedVersion => c"model file format version not supported",
@@ -199,6 +210,45 @@ impl RomStatus {
             RomStatus::FileAccumulatorOverflow => {
                 c"a fixed-point row in the model file could overflow its accumulator"
             }
+            RomStatus::FileUnsupportedPlayCount => {
+                c"model file play operator count is not 0, 4 or 8"
+            }
+        }
+    }
+}
+
+/// Where the last step's forcing lay relative to the model's training envelope, as
+/// `rom_state_envelope` reports it: firmware flags the virtual sensor's output when it is
+/// outside.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RomEnvelope {
+    /// The model file has no envelope.
+    None = 0,
+    /// Inside the training envelope (also after a reset, before any step).
+    Inside = 1,
+    /// Outside the ellipsoid only (Mahalanobis distance above the limit).
+    OutsideEllipsoid = 2,
+    /// Outside the per-channel bounds only.
+    OutsideBounds = 3,
+    /// Outside both the ellipsoid and the bounds.
+    OutsideBoth = 4,
+}
+
+impl RomEnvelope {
+    /// The C value of a rom-infer envelope status.
+    pub fn from_status(s: EnvelopeStatus) -> RomEnvelope {
+        match s {
+            EnvelopeStatus::NoEnvelope => RomEnvelope::None,
+            EnvelopeStatus::Inside => RomEnvelope::Inside,
+            EnvelopeStatus::Outside {
+                ellipsoid: true,
+                bounds: true,
+            } => RomEnvelope::OutsideBoth,
+            EnvelopeStatus::Outside {
+                ellipsoid: true, ..
+            } => RomEnvelope::OutsideEllipsoid,
+            EnvelopeStatus::Outside { .. } => RomEnvelope::OutsideBounds,
         }
     }
 }
@@ -340,10 +390,10 @@ mod tests {
             assert_eq!(RomStatus::from_code(s as i32), Some(s));
             assert_eq!(text_of_code(s as i32), s.text().as_ptr());
         }
-        // The codes are 0..=10 and 20..=38 without gaps, so ALL cannot miss a variant.
-        let expected: HashSet<i32> = (0..=10).chain(20..=38).collect();
+        // The codes are 0..=11 and 20..=39 without gaps, so ALL cannot miss a variant.
+        let expected: HashSet<i32> = (0..=11).chain(20..=39).collect();
         assert_eq!(codes, expected);
-        for code in [-1, 11, 19, 39, 255, i32::MIN, i32::MAX] {
+        for code in [-1, 12, 19, 40, 255, i32::MIN, i32::MAX] {
             assert_eq!(RomStatus::from_code(code), None, "{code}");
             assert_eq!(text_of_code(code), UNKNOWN.as_ptr());
         }

@@ -347,8 +347,8 @@ static void bad_files(const char *model_path)
     free(b.bytes);
 
     b = copy_of(&good, good.len);
-    b.bytes[4] = 3; /* one past the newest version this build reads */
-    expect_file_status(&b, ROM_STATUS_FILE_UNSUPPORTED_VERSION, "version 3");
+    b.bytes[4] = 4; /* one past the newest version this build reads */
+    expect_file_status(&b, ROM_STATUS_FILE_UNSUPPORTED_VERSION, "version 4");
     free(b.bytes);
 
     b = copy_of(&good, good.len);
@@ -636,6 +636,8 @@ static void status_texts(void)
         ROM_STATUS_FILE_OTHER,
         ROM_STATUS_FILE_PRECISION_NEEDS_VERSION,
         ROM_STATUS_FILE_ACCUMULATOR_OVERFLOW,
+        ROM_STATUS_STATE_MODEL_MISMATCH,
+        ROM_STATUS_FILE_UNSUPPORTED_PLAY_COUNT,
     };
     const size_t n = sizeof all / sizeof all[0];
     const char *unknown = rom_status_str(-1);

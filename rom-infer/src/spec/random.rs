@@ -134,9 +134,10 @@ impl ModelSpec {
             let kh = 1.5 / (h as f64).sqrt();
             let mut w_ih = Vec::with_capacity(4 * h * (f * (1 + play) + l));
             for row in spec.w_ih.chunks(f + l) {
-                w_ih.extend_from_slice(&row[..f]);
+                let (forcing, latent) = row.split_at(f.min(row.len()));
+                w_ih.extend_from_slice(forcing);
                 w_ih.extend((0..f * play).map(|_| (kh * rng.symmetric()) as f32));
-                w_ih.extend_from_slice(&row[f..]);
+                w_ih.extend_from_slice(latent);
             }
             spec.w_ih = w_ih;
             let thresholds = (0..f)
@@ -155,19 +156,24 @@ impl ModelSpec {
             });
         }
         if envelope {
-            let mut lower = vec![0.0f64; f * f];
-            for i in 0..f {
-                for j in 0..i {
-                    lower[i * f + j] = 0.2 * rng.symmetric();
-                }
-                lower[i * f + i] = 0.5 + 0.4 * rng.unit();
-            }
-            let inv_cov = (0..f * f)
-                .map(|ij| {
-                    let (i, j) = (ij / f, ij % f);
+            // Row i of L: U(±0.2) left of the diagonal, U(0.5, 0.9) on it, zeros right of it.
+            let lower: Vec<Vec<f64>> = (0..f)
+                .map(|i| {
                     (0..f)
-                        .map(|k| lower[i * f + k] * lower[j * f + k])
-                        .sum::<f64>() as f32
+                        .map(|j| match j.cmp(&i) {
+                            core::cmp::Ordering::Less => 0.2 * rng.symmetric(),
+                            core::cmp::Ordering::Equal => 0.5 + 0.4 * rng.unit(),
+                            core::cmp::Ordering::Greater => 0.0,
+                        })
+                        .collect()
+                })
+                .collect();
+            let inv_cov = lower
+                .iter()
+                .flat_map(|ri| {
+                    lower
+                        .iter()
+                        .map(move |rj| ri.iter().zip(rj).map(|(a, b)| a * b).sum::<f64>() as f32)
                 })
                 .collect();
             let mean = (0..f).map(|_| (0.2 * rng.symmetric()) as f32).collect();
