@@ -12,7 +12,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use rom_infer::{encode, random_forcing, Dims, ModelSpec, Precision, StudyModel};
+use rom_infer::{encode, random_forcing, Dims, ModelSpec, Precision, StudyPlayModel};
 
 fn run() -> Result<(), String> {
     let mut args = std::env::args().skip(1);
@@ -51,7 +51,28 @@ fn run() -> Result<(), String> {
     for (precision, tag) in precisions {
         let file = encode(&spec, precision).map_err(|e| e.to_string())?;
         write(&format!("study_{tag}.postcard"), &file)?;
-        let model = StudyModel::from_bytes(&file).map_err(|e| e.to_string())?;
+        let text = expected::<0>(&file, &forcing)?;
+        write(&format!("expected_{tag}.txt"), text.as_bytes())?;
+        println!("{tag}: {} bytes, {steps} steps", file.len());
+    }
+    // The same study sizes with 8 play operators per channel and a training envelope; each
+    // step's line ends with the envelope flag (` | 1` outside, ` | 0` inside).
+    let play = ModelSpec::random_with_play(seed, Dims::STUDY, 8, true);
+    for (precision, tag) in precisions {
+        let file = encode(&play, precision).map_err(|e| e.to_string())?;
+        write(&format!("study_play8_{tag}.postcard"), &file)?;
+        let text = expected::<8>(&file, &forcing)?;
+        write(&format!("expected_play8_{tag}.txt"), text.as_bytes())?;
+        println!("play8_{tag}: {} bytes, {steps} steps", file.len());
+    }
+    Ok(())
+}
+
+/// The lines the firmware prints for `file` over `forcing`: every output and latent bit, and
+/// for a model with an envelope the per-step flag.
+fn expected<const P: usize>(file: &[u8], forcing: &[f32]) -> Result<String, String> {
+    {
+        let model = StudyPlayModel::<P>::from_bytes(file).map_err(|e| e.to_string())?;
         let mut state = model.new_state();
         let mut text = String::new();
         for (k, fk) in forcing.chunks_exact(4).enumerate() {
@@ -65,12 +86,13 @@ fn run() -> Result<(), String> {
             for z in state.latent() {
                 let _ = write!(text, " {:08x}", z.to_bits());
             }
+            if model.has_envelope() {
+                let _ = write!(text, " | {}", u8::from(state.outside_envelope()));
+            }
             text.push('\n');
         }
-        write(&format!("expected_{tag}.txt"), text.as_bytes())?;
-        println!("{tag}: {} bytes, {steps} steps", file.len());
+        Ok(text)
     }
-    Ok(())
 }
 
 fn main() -> ExitCode {

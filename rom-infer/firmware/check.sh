@@ -53,20 +53,26 @@ if command -v python3 >/dev/null 2>&1; then
 else
     echo "python3 not installed: FORMAT.md writer check skipped"
 fi
-# run TARGET MACHINE PRECISION: build, run under QEMU, compare with the host's bits.
+# run TARGET MACHINE PRECISION [play8]: build, run under QEMU, compare with the host's bits
+# (with play8: the model with 8 play operators per channel and an envelope, whose step lines
+# also carry the envelope flag).
 run() {
-    local target=$1 machine=$2 precision=$3 features=() qemu_cpu=()
-    [ "$precision" != f32 ] && features=(--features "$precision")
+    local target=$1 machine=$2 precision=$3 variant=${4:-} features=() qemu_cpu=()
+    local list=""
+    [ "$precision" != f32 ] && list="$precision"
+    [ -n "$variant" ] && list="${list:+$list,}$variant"
+    [ -n "$list" ] && features=(--features "$list")
     [ "$machine" = mps2-an386 ] && qemu_cpu=(-cpu cortex-m4)
-    local tag="$precision on $machine"
+    local name="${variant:+${variant}_}$precision"
+    local tag="$precision${variant:+ $variant} on $machine"
     step "firmware ($tag): build"
     (cd "$FW" && cargo build --quiet --locked --release --target-dir "$FW/target" \
         --target "$target" "${features[@]}")
-    elf="$OUT/firmware_${machine}_$precision.elf"
+    elf="$OUT/firmware_${machine}_$name.elf"
     cp "$FW/target/$target/release/rom-infer-firmware" "$elf"
 
     step "firmware ($tag): run under QEMU (-icount shift=0)"
-    local log="$OUT/qemu_${machine}_$precision.txt"
+    local log="$OUT/qemu_${machine}_$name.txt"
     timeout 600 qemu-system-arm -machine "$machine" "${qemu_cpu[@]}" -nographic \
         -semihosting-config enable=on,target=native -icount shift=0 -kernel "$elf" >"$log" || true
     grep -v '^S[0-9]' "$log" || true
@@ -81,15 +87,15 @@ run() {
         failed=$((failed + 1))
         return
     fi
-    grep '^S[0-9]' "$log" >"$OUT/steps_${machine}_$precision.txt" || true
+    grep '^S[0-9]' "$log" >"$OUT/steps_${machine}_$name.txt" || true
     local steps
-    steps=$(wc -l <"$MODELS/expected_$precision.txt")
-    if cmp -s "$OUT/steps_${machine}_$precision.txt" "$MODELS/expected_$precision.txt"; then
-        echo "OK ($tag): $steps steps × (62 outputs + 4 latents) bit-identical to host rom-infer"
+    steps=$(wc -l <"$MODELS/expected_$name.txt")
+    if cmp -s "$OUT/steps_${machine}_$name.txt" "$MODELS/expected_$name.txt"; then
+        echo "OK ($tag): $steps steps × (62 outputs + 4 latents${variant:+ + envelope flag}) bit-identical to host rom-infer"
         passed=$((passed + 1))
     else
         echo "FAIL ($tag): QEMU output differs from host rom-infer:"
-        diff "$OUT/steps_${machine}_$precision.txt" "$MODELS/expected_$precision.txt" | head -n 6 | cut -c1-160
+        diff "$OUT/steps_${machine}_$name.txt" "$MODELS/expected_$name.txt" | head -n 6 | cut -c1-160
         status=1
         failed=$((failed + 1))
     fi
@@ -103,6 +109,9 @@ run() {
 
 for precision in f32 int8 fixed16 fixed8; do
     run thumbv7em-none-eabihf mps2-an386 "$precision"
+done
+for precision in f32 fixed16 fixed8; do
+    run thumbv7em-none-eabihf mps2-an386 "$precision" play8
 done
 
 step "Cortex-M4F fixed16: the step's code uses SMLAD (two 16-bit multiply-accumulates)"

@@ -19,17 +19,50 @@ use core::fmt::{self, Write};
 use cortex_m::peripheral::{syst::SystClkSource, SYST};
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hio};
-use rom_infer::{Aligned, StudyModel, StudyState};
+use rom_infer::{Aligned, StudyPlayModel, StudyPlayState};
 
-// `Aligned`: the model is used in place, and its f32 arrays need 4-byte alignment.
+/// Play operators per forcing channel of the embedded model: 8 with feature `play8` (the model
+/// with play operators and a training envelope), else the study's 0.
+#[cfg(feature = "play8")]
+const PLAY: usize = 8;
+#[cfg(not(feature = "play8"))]
+const PLAY: usize = 0;
+type Model<'a> = StudyPlayModel<'a, PLAY>;
+type State = StudyPlayState<PLAY>;
+
+/// The model file's name stem: `study` or, with play operators, `study_play8`.
+macro_rules! model_file {
+    ($precision:literal) => {
+        if cfg!(feature = "play8") {
+            include_bytes!(concat!("../models/study_play8_", $precision, ".postcard")).as_slice()
+        } else {
+            include_bytes!(concat!("../models/study_", $precision, ".postcard")).as_slice()
+        }
+    };
+}
+
+/// The embedded model file, copied into a 4-byte-aligned static (its f32 arrays are used in
+/// place). Both stems are embedded by the macro above, only the selected one is kept.
+const fn aligned<const N: usize>(bytes: &[u8]) -> Aligned<[u8; N]> {
+    let mut out = [0u8; N];
+    let mut i = 0;
+    while i < N {
+        out[i] = bytes[i];
+        i += 1;
+    }
+    Aligned(out)
+}
+
 #[cfg(not(any(feature = "int8", feature = "fixed16", feature = "fixed8")))]
-static MODEL: &Aligned<[u8]> = &Aligned(*include_bytes!("../models/study_f32.postcard"));
+const FILE: &[u8] = model_file!("f32");
 #[cfg(feature = "int8")]
-static MODEL: &Aligned<[u8]> = &Aligned(*include_bytes!("../models/study_int8.postcard"));
+const FILE: &[u8] = model_file!("int8");
 #[cfg(feature = "fixed16")]
-static MODEL: &Aligned<[u8]> = &Aligned(*include_bytes!("../models/study_fixed16.postcard"));
+const FILE: &[u8] = model_file!("fixed16");
 #[cfg(feature = "fixed8")]
-static MODEL: &Aligned<[u8]> = &Aligned(*include_bytes!("../models/study_fixed8.postcard"));
+const FILE: &[u8] = model_file!("fixed8");
+static MODEL_ALIGNED: Aligned<[u8; FILE.len()]> = aligned(FILE);
+static MODEL: &Aligned<[u8]> = &MODEL_ALIGNED;
 /// Forcing, `[step][fx, fy, mx, my]` as little-endian f32 (N, N, N·m, N·m).
 static FORCING: &[u8] = include_bytes!("../models/forcing.bin");
 
@@ -69,8 +102,8 @@ fn fail(out: &mut hio::HostStream, what: fmt::Arguments<'_>) -> ! {
 #[no_mangle]
 #[inline(never)]
 pub fn rom_step<'s>(
-    model: &StudyModel<'_>,
-    state: &'s mut StudyState,
+    model: &Model<'_>,
+    state: &'s mut State,
     forcing: &[f32; 4],
 ) -> &'s [f32; 62] {
     model.step(state, forcing)
@@ -155,7 +188,7 @@ fn main() -> ! {
         Some(c) => c,
         None => fail(&mut out, format_args!("peripherals taken twice")),
     };
-    let model = match StudyModel::from_bytes(&MODEL.0) {
+    let model = match Model::from_bytes(&MODEL.0) {
         Ok(m) => m,
         Err(e) => fail(&mut out, format_args!("model rejected: {e}")),
     };
@@ -170,7 +203,7 @@ fn main() -> ! {
     );
 
     // 1. Every step of the forcing sequence, as bits.
-    let mut state: StudyState = model.new_state();
+    let mut state: State = model.new_state();
     for (k, chunk) in FORCING.chunks_exact(16).enumerate() {
         let x = rom_step(&model, &mut state, &forcing_at(chunk));
         let mut line = Line {
@@ -184,6 +217,9 @@ fn main() -> ! {
         let _ = write!(line, " |");
         for z in state.latent() {
             let _ = write!(line, " {:08x}", z.to_bits());
+        }
+        if model.has_envelope() {
+            let _ = write!(line, " | {}", u8::from(state.outside_envelope()));
         }
         let _ = writeln!(line);
         let _ = out.write_all(line.buf.get(..line.len).unwrap_or(&[]));
@@ -235,8 +271,8 @@ fn main() -> ! {
     let _ = writeln!(
         out,
         "SIZE State {} bytes, Model {} bytes",
-        core::mem::size_of::<StudyState>(),
-        core::mem::size_of::<StudyModel<'static>>()
+        core::mem::size_of::<State>(),
+        core::mem::size_of::<Model<'static>>()
     );
     debug::exit(debug::EXIT_SUCCESS);
     loop {

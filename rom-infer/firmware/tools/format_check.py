@@ -58,8 +58,8 @@ def read(path):
         return list(struct.unpack("<%df" % (len(d) // 4), d))
 
     version, precision = varint(), varint()
-    if version != 2 or precision not in (0, 2, 3):
-        sys.exit("%s: expected version 2, precision f32 or fixed point" % path)
+    if version != 3 or precision not in (0, 2, 3):
+        sys.exit("%s: expected version 3, precision f32 or fixed point" % path)
     dims = [varint() for _ in range(5)]
     if [varint(), varint()] != [1, 0]:
         sys.exit("%s: activations are not tanh, identity" % path)
@@ -91,11 +91,30 @@ def read(path):
         return [values[i:i + cols] for i in range(0, len(values), cols)], exps
 
     bias = (lambda d: floats(d)) if precision == 0 else (lambda d: ints(d, 4))
-    (m["w_ih"], m["e_gate"]), (m["w_hh"], e_hh), m["b"] = matrix(f + l), matrix(h), bias(blob())
+    # w_ih's width depends on the play count, which follows the layers (field 26a): read it
+    # one column wide and reshape below.
+    (w_ih, m["e_gate"]), (m["w_hh"], e_hh), m["b"] = matrix(1), matrix(h), bias(blob())
     (m["w_head"], m["e_head"]), m["b_head"] = matrix(h), bias(blob())
     (m["w_dec1"], m["e_dec1"]), m["b_dec1"] = matrix(l), bias(blob())
     (m["w_dec2"], m["e_dec2"]), m["b_dec2"] = matrix(d), bias(blob())
     m["forcing_gain"], m["output_gain"] = floats(blob()), floats(blob())
+    p = varint()
+    thresholds, rest = blob(), blob()
+    values = floats if precision == 0 else (lambda d: ints(d, 4))
+    if p:
+        t = values(thresholds)
+        m["play"] = {"thresholds": [t[c * p:(c + 1) * p] for c in range(f)], "rest": values(rest)}
+    elif thresholds or rest:
+        sys.exit("%s: play values without a play count" % path)
+    if varint():
+        limit = struct.unpack("<f", b[pos:pos + 4])[0]
+        pos += 4
+        mean, inv, lo, hi = (floats(blob()) for _ in range(4))
+        m["envelope"] = {"limit": limit, "mean": mean, "min": lo, "max": hi,
+                         "inv_cov": [inv[i * f:(i + 1) * f] for i in range(f)]}
+    cols = f * (1 + p) + l
+    flat = [v for row in w_ih for v in row]
+    m["w_ih"] = [flat[i:i + cols] for i in range(0, len(flat), cols)]
     if precision != 0:
         if e_hh:
             sys.exit("%s: w_hh has row exponents (the gate rows share w_ih's)" % path)
