@@ -80,6 +80,30 @@ impl EnvelopeStatus {
     pub fn is_outside(self) -> bool {
         matches!(self, EnvelopeStatus::Outside { .. })
     }
+
+    /// As the state stores it: one u32 (0 none, 1 inside, 2 | ellipsoid · 4 | bounds · 8
+    /// outside), so that [`State`] has no padding bytes and a byte-wise copy or comparison of
+    /// it (C firmware's `memcpy`/`memcmp`) sees only initialised bytes.
+    const fn code(self) -> u32 {
+        match self {
+            EnvelopeStatus::NoEnvelope => 0,
+            EnvelopeStatus::Inside => 1,
+            EnvelopeStatus::Outside { ellipsoid, bounds } => {
+                2 | if ellipsoid { 4 } else { 0 } | if bounds { 8 } else { 0 }
+            }
+        }
+    }
+
+    fn from_code(code: u32) -> EnvelopeStatus {
+        match code {
+            0 => EnvelopeStatus::NoEnvelope,
+            1 => EnvelopeStatus::Inside,
+            c => EnvelopeStatus::Outside {
+                ellipsoid: c & 4 != 0,
+                bounds: c & 8 != 0,
+            },
+        }
+    }
 }
 
 /// Everything that changes from step to step: LSTM hidden and cell state, the fed-back latent,
@@ -111,7 +135,8 @@ pub struct State<
     play: [[f32; PLAY]; FORCING],
     /// Physical output of the last step, metres.
     x: [f32; OUTPUT],
-    envelope: EnvelopeStatus,
+    /// [`EnvelopeStatus::code`] of the last step.
+    envelope: u32,
 }
 
 impl<
@@ -133,7 +158,7 @@ impl<
             z: [0.0; LATENT],
             play: [[0.0; PLAY]; FORCING],
             x: [0.0; OUTPUT],
-            envelope: EnvelopeStatus::NoEnvelope,
+            envelope: EnvelopeStatus::NoEnvelope.code(),
         }
     }
 
@@ -174,12 +199,12 @@ impl<
 
     /// Whether the last step's forcing lay inside the model's training envelope.
     pub fn envelope(&self) -> EnvelopeStatus {
-        self.envelope
+        EnvelopeStatus::from_code(self.envelope)
     }
 
     /// Shorthand for `self.envelope().is_outside()`: the last step extrapolated.
     pub fn outside_envelope(&self) -> bool {
-        self.envelope.is_outside()
+        self.envelope().is_outside()
     }
 }
 
@@ -302,7 +327,8 @@ impl<
             EnvelopeStatus::Inside
         } else {
             EnvelopeStatus::NoEnvelope
-        };
+        }
+        .code();
         copy(&mut state.z, self.p.z_init);
         match self.p.weights {
             Weights::Fixed(w) => {
@@ -366,7 +392,7 @@ impl<
             Weights::Fixed(w) => {
                 if let Some(env) = &self.p.envelope {
                     let s = scaled(&self.p, forcing);
-                    state.envelope = classify(env, &s);
+                    state.envelope = classify(env, &s).code();
                 }
                 let st = StateMut {
                     h: &mut state.h,
@@ -404,7 +430,7 @@ impl<
         //    the fed-back latent is state.z_fed.
         let s = scaled(p, forcing);
         if let Some(env) = &p.envelope {
-            state.envelope = classify(env, &s);
+            state.envelope = classify(env, &s).code();
         }
         if PLAY > 0 {
             let thresholds = p.play_thresholds.chunks_exact(PLAY);

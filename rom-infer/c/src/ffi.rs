@@ -13,7 +13,9 @@ use core::ffi::c_char;
 use core::mem::{align_of, size_of};
 use core::ptr;
 
-use rom_infer::{StudyPlayModel, StudyPlayState};
+use core::mem::ManuallyDrop;
+
+use rom_infer::{EnvelopeStatus, StudyPlayModel, StudyPlayState};
 
 use crate::status::{text_of_code, RomEnvelope, RomPrecision, RomStatus};
 use crate::{RomModel, RomState, ROM_FILE_ALIGN, ROM_FORCING, ROM_LATENT, ROM_OUTPUTS};
@@ -29,14 +31,6 @@ pub(crate) enum AnyModel {
     P0(StudyPlayModel<'static, 0>),
     P4(StudyPlayModel<'static, 4>),
     P8(StudyPlayModel<'static, 8>),
-}
-
-/// A state for one of the play counts (no pointer inside: `memcpy` saves and restores it).
-#[derive(Clone)]
-pub(crate) enum AnyState {
-    P0(StudyPlayState<0>),
-    P4(StudyPlayState<4>),
-    P8(StudyPlayState<8>),
 }
 
 /// `$body` with `$m` bound to the model, whatever its play count.
@@ -68,42 +62,11 @@ impl AnyModel {
         }
     }
 
-    fn new_state(&self) -> AnyState {
+    fn play_count(&self) -> u32 {
         match self {
-            AnyModel::P0(m) => AnyState::P0(m.new_state()),
-            AnyModel::P4(m) => AnyState::P4(m.new_state()),
-            AnyModel::P8(m) => AnyState::P8(m.new_state()),
-        }
-    }
-
-    fn step<'s>(
-        &self,
-        state: &'s mut AnyState,
-        u: &[f32; ROM_FORCING],
-    ) -> Option<&'s [f32; ROM_OUTPUTS]> {
-        match (self, state) {
-            (AnyModel::P0(m), AnyState::P0(s)) => Some(m.step(s, u)),
-            (AnyModel::P4(m), AnyState::P4(s)) => Some(m.step(s, u)),
-            (AnyModel::P8(m), AnyState::P8(s)) => Some(m.step(s, u)),
-            _ => None,
-        }
-    }
-}
-
-impl AnyState {
-    fn latent(&self) -> [f32; ROM_LATENT] {
-        match self {
-            AnyState::P0(s) => *s.latent(),
-            AnyState::P4(s) => *s.latent(),
-            AnyState::P8(s) => *s.latent(),
-        }
-    }
-
-    fn envelope(&self) -> rom_infer::EnvelopeStatus {
-        match self {
-            AnyState::P0(s) => s.envelope(),
-            AnyState::P4(s) => s.envelope(),
-            AnyState::P8(s) => s.envelope(),
+            AnyModel::P0(_) => 0,
+            AnyModel::P4(_) => 4,
+            AnyModel::P8(_) => 8,
         }
     }
 }
@@ -115,11 +78,62 @@ pub(crate) struct ModelSlot {
     model: AnyModel,
 }
 
-/// What a [`RomState`] holds after `rom_state_reset`.
+/// What a [`RomState`] holds after `rom_state_reset`: the play count `play` says which member
+/// of `states` is the state. Reset zeroes the whole storage first and every state type is
+/// free of padding, so all `ROM_STATE_BYTES` bytes are initialised (C may `memcpy` and
+/// `memcmp` them).
 #[repr(C)]
 pub(crate) struct StateSlot {
     mark: u32,
-    state: AnyState,
+    play: u32,
+    states: States,
+}
+
+/// The state of each play count the API runs, in the same storage.
+#[repr(C)]
+pub(crate) union States {
+    p0: ManuallyDrop<StudyPlayState<0>>,
+    p4: ManuallyDrop<StudyPlayState<4>>,
+    p8: ManuallyDrop<StudyPlayState<8>>,
+}
+
+/// The `P`-operator state in `slot`.
+///
+/// # Safety
+/// `slot` is aligned, points to a reset `StateSlot` whose `play` is `P`, and no other
+/// reference to it exists for `'s`.
+unsafe fn state_mut<'s, const P: usize>(slot: *mut StateSlot) -> &'s mut StudyPlayState<P> {
+    // SAFETY: the caller's guarantees; every member of the repr(C) union starts at its start.
+    unsafe { &mut *ptr::addr_of_mut!((*slot).states).cast::<StudyPlayState<P>>() }
+}
+
+/// The latent and the envelope status of the reset state in `slot`, `None` for an unknown
+/// play count (storage not written by `rom_state_reset`).
+///
+/// # Safety
+/// `slot` is aligned and points to a `StateSlot` whose marker says it is reset.
+unsafe fn state_view(slot: *const StateSlot) -> Option<([f32; ROM_LATENT], EnvelopeStatus)> {
+    // SAFETY: a plain u32 of an initialised slot (caller).
+    let play = unsafe { ptr::addr_of!((*slot).play).read() };
+    let base = unsafe { ptr::addr_of!((*slot).states) };
+    // SAFETY: `play` names the member `rom_state_reset` wrote.
+    unsafe {
+        match play {
+            0 => {
+                let s = &*base.cast::<StudyPlayState<0>>();
+                Some((*s.latent(), s.envelope()))
+            }
+            4 => {
+                let s = &*base.cast::<StudyPlayState<4>>();
+                Some((*s.latent(), s.envelope()))
+            }
+            8 => {
+                let s = &*base.cast::<StudyPlayState<8>>();
+                Some((*s.latent(), s.envelope()))
+            }
+            _ => None,
+        }
+    }
 }
 
 /// `p` is aligned for `T`: `align_of::<T>()` divides its address.
@@ -264,10 +278,15 @@ pub unsafe extern "C" fn rom_state_reset(
     // size_of::<StateSlot>() writable bytes (caller) that do not overlap the model storage
     // (checked); `write` neither reads nor drops the old, possibly uninitialised, contents.
     unsafe {
-        slot.write(StateSlot {
-            mark: STATE_MARK,
-            state: m.new_state(),
-        })
+        ptr::write_bytes(state.cast::<u8>(), 0, size_of::<RomState>());
+        ptr::addr_of_mut!((*slot).play).write(m.play_count());
+        let states = ptr::addr_of_mut!((*slot).states);
+        match m {
+            AnyModel::P0(m) => states.cast::<StudyPlayState<0>>().write(m.new_state()),
+            AnyModel::P4(m) => states.cast::<StudyPlayState<4>>().write(m.new_state()),
+            AnyModel::P8(m) => states.cast::<StudyPlayState<8>>().write(m.new_state()),
+        }
+        ptr::addr_of_mut!((*slot).mark).write(STATE_MARK);
     };
     RomStatus::Ok
 }
@@ -334,9 +353,14 @@ pub unsafe extern "C" fn rom_step(
     // SAFETY: the marker is written only by `rom_state_reset` together with a complete state
     // (every bit pattern of its f32 arrays is valid anyway); the storage overlaps neither the
     // model nor `out` (checked), so this is the only reference to it.
-    let s = unsafe { &mut (*slot).state };
-    let Some(x) = m.step(s, &u) else {
-        return RomStatus::StateModelMismatch;
+    let play = unsafe { ptr::addr_of!((*slot).play).read() };
+    // SAFETY (each arm): `play` equals the model's count, so it names the member
+    // `rom_state_reset` wrote; the storage overlaps neither the model nor `out` (checked).
+    let x = match (m, play) {
+        (AnyModel::P0(m), 0) => m.step(unsafe { state_mut::<0>(slot) }, &u),
+        (AnyModel::P4(m), 4) => m.step(unsafe { state_mut::<4>(slot) }, &u),
+        (AnyModel::P8(m), 8) => m.step(unsafe { state_mut::<8>(slot) }, &u),
+        _ => return RomStatus::StateModelMismatch,
     };
     // SAFETY: `out` is non-NULL, aligned, ROM_OUTPUTS writable floats (caller), and overlaps
     // neither the state `x` lives in nor the model (checked).
@@ -378,7 +402,9 @@ pub unsafe extern "C" fn rom_state_latent(state: *const RomState, latent: *mut f
     }
     // SAFETY: a reset state (marker) is fully written; the copy ends the shared borrow
     // before `latent` is written.
-    let z = unsafe { &(*slot).state }.latent();
+    let Some((z, _)) = (unsafe { state_view(slot) }) else {
+        return RomStatus::StateNotReset;
+    };
     // SAFETY: non-NULL, aligned, ROM_LATENT writable floats (caller), outside the state
     // (checked).
     unsafe { latent.cast::<[f32; ROM_LATENT]>().write(z) };
@@ -522,7 +548,10 @@ pub unsafe extern "C" fn rom_state_envelope(
         return RomStatus::StateNotReset;
     }
     // SAFETY: a reset state (marker) is fully written; the copy ends the shared borrow.
-    let e = RomEnvelope::from_status(unsafe { &(*slot).state }.envelope());
+    let Some((_, status)) = (unsafe { state_view(slot) }) else {
+        return RomStatus::StateNotReset;
+    };
+    let e = RomEnvelope::from_status(status);
     // SAFETY: non-NULL, aligned, writable (caller), outside the state (checked).
     unsafe { envelope.write(e) };
     RomStatus::Ok

@@ -30,39 +30,26 @@ const PLAY: usize = 0;
 type Model<'a> = StudyPlayModel<'a, PLAY>;
 type State = StudyPlayState<PLAY>;
 
-/// The model file's name stem: `study` or, with play operators, `study_play8`.
-macro_rules! model_file {
-    ($precision:literal) => {
-        if cfg!(feature = "play8") {
-            include_bytes!(concat!("../models/study_play8_", $precision, ".postcard")).as_slice()
-        } else {
-            include_bytes!(concat!("../models/study_", $precision, ".postcard")).as_slice()
-        }
-    };
+/// The embedded model file (`Aligned`: it is used in place, and its f32 arrays need 4-byte
+/// alignment): `models/study_<precision>.postcard`, or with feature `play8`
+/// `models/study_play8_<precision>.postcard`. Only the selected file is read, so the others
+/// need not exist.
+macro_rules! model {
+    ($($precision:literal if $cfg:meta;)*) => {$(
+        #[cfg(all($cfg, not(feature = "play8")))]
+        static MODEL: &Aligned<[u8]> =
+            &Aligned(*include_bytes!(concat!("../models/study_", $precision, ".postcard")));
+        #[cfg(all($cfg, feature = "play8"))]
+        static MODEL: &Aligned<[u8]> =
+            &Aligned(*include_bytes!(concat!("../models/study_play8_", $precision, ".postcard")));
+    )*};
 }
-
-/// The embedded model file, copied into a 4-byte-aligned static (its f32 arrays are used in
-/// place). Both stems are embedded by the macro above, only the selected one is kept.
-const fn aligned<const N: usize>(bytes: &[u8]) -> Aligned<[u8; N]> {
-    let mut out = [0u8; N];
-    let mut i = 0;
-    while i < N {
-        out[i] = bytes[i];
-        i += 1;
-    }
-    Aligned(out)
+model! {
+    "f32" if not(any(feature = "int8", feature = "fixed16", feature = "fixed8"));
+    "int8" if feature = "int8";
+    "fixed16" if feature = "fixed16";
+    "fixed8" if feature = "fixed8";
 }
-
-#[cfg(not(any(feature = "int8", feature = "fixed16", feature = "fixed8")))]
-const FILE: &[u8] = model_file!("f32");
-#[cfg(feature = "int8")]
-const FILE: &[u8] = model_file!("int8");
-#[cfg(feature = "fixed16")]
-const FILE: &[u8] = model_file!("fixed16");
-#[cfg(feature = "fixed8")]
-const FILE: &[u8] = model_file!("fixed8");
-static MODEL_ALIGNED: Aligned<[u8; FILE.len()]> = aligned(FILE);
-static MODEL: &Aligned<[u8]> = &MODEL_ALIGNED;
 /// Forcing, `[step][fx, fy, mx, my]` as little-endian f32 (N, N, N·m, N·m).
 static FORCING: &[u8] = include_bytes!("../models/forcing.bin");
 

@@ -429,6 +429,87 @@ mod tests {
     }
 
     #[test]
+    fn play_and_envelope_round_trip_and_bad_values_are_refused_by_field() {
+        let dims = Dims {
+            forcing: 3,
+            latent: 5,
+            hidden: 7,
+            dec_hidden: 9,
+            output: 11,
+        };
+        let spec = ModelSpec::random_with_play(17, dims, 3, true);
+        let f = encode(&spec, Precision::F32).unwrap();
+        assert_eq!(
+            decode(&f).unwrap(),
+            (spec.clone(), Precision::F32),
+            "lossless"
+        );
+        let q = encode(&spec, Precision::Int8).unwrap();
+        assert_eq!(decode(&q).unwrap(), (spec.quantised(), Precision::Int8));
+        // Fixed point: thresholds and rest come back rounded to the Q15 grid of s / R (R = 8).
+        let (back, _) = decode(&encode(&spec, Precision::Fixed16).unwrap()).unwrap();
+        let (a, b) = (spec.play.as_ref().unwrap(), back.play.as_ref().unwrap());
+        for (x, y) in a
+            .thresholds
+            .iter()
+            .zip(&b.thresholds)
+            .chain(a.rest.iter().zip(&b.rest))
+        {
+            assert!((x - y).abs() <= 0.5 * 8.0 / 32768.0 + 1e-6, "{x} {y}");
+        }
+        assert_eq!(
+            back.envelope, spec.envelope,
+            "the envelope is f32 in every precision"
+        );
+        let bad = |edit: &dyn Fn(&mut ModelSpec)| {
+            let mut s = spec.clone();
+            edit(&mut s);
+            encode(&s, Precision::F32).unwrap_err()
+        };
+        let field = |e: Error| match e {
+            Error::OutOfRange { field, index } | Error::NonFinite { field, index } => {
+                (field, index)
+            }
+            other => panic!("{other:?}"),
+        };
+        let p = |s: &mut ModelSpec| s.play.as_mut().unwrap().thresholds[4] = -0.1;
+        assert_eq!(field(bad(&p)), ("play_thresholds", 4));
+        let e = |s: &mut ModelSpec| {
+            let env = s.envelope.as_mut().unwrap();
+            env.min[1] = env.max[1] + 1.0;
+        };
+        assert_eq!(field(bad(&e)), ("envelope_max", 1));
+        let l = |s: &mut ModelSpec| s.envelope.as_mut().unwrap().limit = f32::NAN;
+        assert_eq!(field(bad(&l)), ("envelope_limit", 0));
+        let l = |s: &mut ModelSpec| s.envelope.as_mut().unwrap().limit = -1.0;
+        assert_eq!(field(bad(&l)), ("envelope_limit", 0));
+        let c = |s: &mut ModelSpec| s.envelope.as_mut().unwrap().inv_cov[8] = f32::INFINITY;
+        assert_eq!(field(bad(&c)), ("envelope_inv_cov", 8));
+        let w = |s: &mut ModelSpec| {
+            s.w_ih.truncate(4 * 7 * 8);
+        };
+        assert!(matches!(bad(&w), Error::BadLength { field: "w_ih", .. }));
+        let z = |s: &mut ModelSpec| s.play.as_mut().unwrap().per_channel = 0;
+        assert_eq!(
+            bad(&z),
+            Error::InvalidDimension {
+                field: "play",
+                value: 0
+            }
+        );
+        // A model type compiled for another play count says so.
+        assert_eq!(
+            crate::Model::<3, 5, 7, 9, 11, 2>::from_bytes(&f).unwrap_err(),
+            Error::DimensionMismatch {
+                field: "play",
+                expected: 2,
+                found: 3
+            }
+        );
+        assert!(crate::Model::<3, 5, 7, 9, 11, 3>::from_bytes(&f).is_ok());
+    }
+
+    #[test]
     fn an_all_zero_row_quantises_to_zeros_with_scale_one() {
         let (q, s) = quantise(&[0.0, 0.0, 1.0, -0.5], 2);
         assert_eq!(q, vec![0, 0, 127, (-64i8) as u8]);

@@ -14,7 +14,7 @@ use proptest::test_runner::TestCaseError;
 use rom_infer::{decode_fixed, encode, encode_with_forcing_range, Dims, Precision};
 use ssi_rom_tests::check::{self, Scenario};
 use ssi_rom_tests::fixed_ref::FixedReference;
-use ssi_rom_tests::host::run_engine;
+use ssi_rom_tests::host::{run_engine, run_engine_play};
 
 /// An engine run of `file` against the reference over `forcing`: every output and latent bit.
 fn bit_exact<
@@ -27,7 +27,23 @@ fn bit_exact<
     file: &[u8],
     forcing: &[f32],
 ) -> Result<(), TestCaseError> {
-    let run = run_engine::<FORCING, LATENT, HIDDEN, DEC_HIDDEN, OUTPUT>(file, forcing)
+    bit_exact_play::<FORCING, LATENT, HIDDEN, DEC_HIDDEN, OUTPUT, 0>(file, forcing)
+}
+
+/// [`bit_exact`] for a model with `PLAY` play operators per channel: the engine's integer play
+/// stage against the reference's, written from FORMAT.md.
+fn bit_exact_play<
+    const FORCING: usize,
+    const LATENT: usize,
+    const HIDDEN: usize,
+    const DEC_HIDDEN: usize,
+    const OUTPUT: usize,
+    const PLAY: usize,
+>(
+    file: &[u8],
+    forcing: &[f32],
+) -> Result<(), TestCaseError> {
+    let run = run_engine_play::<FORCING, LATENT, HIDDEN, DEC_HIDDEN, OUTPUT, PLAY>(file, forcing)
         .map_err(|e| TestCaseError::fail(e.to_string()))?;
     let spec = decode_fixed(file).map_err(|e| TestCaseError::fail(e.to_string()))?;
     let mut reference = FixedReference::new(&spec);
@@ -107,6 +123,21 @@ proptest! {
         let spec = sc.spec(Dims::STUDY);
         let file = encode(&spec, Precision::Fixed8).map_err(|e| TestCaseError::fail(e.to_string()))?;
         bit_exact::<4, 4, 45, 62, 62>(&file, &sc.forcing(&spec))?;
+    }
+
+    #[test]
+    fn fixed_study_with_eight_play_operators_equals_the_integer_reference(
+        sc in check::scenario(200),
+        eight in any::<bool>(),
+    ) {
+        let p = if eight { Precision::Fixed8 } else { Precision::Fixed16 };
+        let spec = sc.spec_play(Dims::STUDY, 8, true);
+        let file = encode(&spec, p).map_err(|e| TestCaseError::fail(e.to_string()))?;
+        bit_exact_play::<4, 4, 45, 62, 62, 8>(&file, &sc.forcing(&spec))?;
+        // Adversarial: a narrow input range saturates s_q, the play outputs follow to the rails.
+        let file = encode_with_forcing_range(&spec, p, &[0.5; 4])
+            .map_err(|e| TestCaseError::fail(e.to_string()))?;
+        bit_exact_play::<4, 4, 45, 62, 62, 8>(&file, &sc.forcing(&spec))?;
     }
 
     #[test]
