@@ -115,6 +115,7 @@ unsafe fn state_mut<'s, const P: usize>(slot: *mut StateSlot) -> &'s mut StudyPl
 unsafe fn state_view(slot: *const StateSlot) -> Option<([f32; ROM_LATENT], EnvelopeStatus)> {
     // SAFETY: a plain u32 of an initialised slot (caller).
     let play = unsafe { ptr::addr_of!((*slot).play).read() };
+    // SAFETY: aligned, valid `slot` (caller); only the address is taken.
     let base = unsafe { ptr::addr_of!((*slot).states) };
     // SAFETY: `play` names the member `rom_state_reset` wrote.
     unsafe {
@@ -354,11 +355,16 @@ pub unsafe extern "C" fn rom_step(
     // (every bit pattern of its f32 arrays is valid anyway); the storage overlaps neither the
     // model nor `out` (checked), so this is the only reference to it.
     let play = unsafe { ptr::addr_of!((*slot).play).read() };
-    // SAFETY (each arm): `play` equals the model's count, so it names the member
-    // `rom_state_reset` wrote; the storage overlaps neither the model nor `out` (checked).
     let x = match (m, play) {
-        (AnyModel::P0(m), 0) => m.step(unsafe { state_mut::<0>(slot) }, &u),
+        // `play` equals the model's count, so it names the member `rom_state_reset` wrote; the
+        // storage overlaps neither the model nor `out` (checked): the only reference to it.
+        (AnyModel::P0(m), 0) => {
+            // SAFETY: as just said.
+            m.step(unsafe { state_mut::<0>(slot) }, &u)
+        }
+        // SAFETY: as above.
         (AnyModel::P4(m), 4) => m.step(unsafe { state_mut::<4>(slot) }, &u),
+        // SAFETY: as above.
         (AnyModel::P8(m), 8) => m.step(unsafe { state_mut::<8>(slot) }, &u),
         _ => return RomStatus::StateModelMismatch,
     };
