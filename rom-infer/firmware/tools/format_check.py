@@ -140,14 +140,24 @@ def read(path):
 
 def main():
     format_md, f32_path, int8_path = sys.argv[1:4]
+    w = writer_from(format_md)
+    ok = True
     for path in sys.argv[4:]:
+        if path.endswith("_f32.postcard"):
+            # An f32 file with play operators and an envelope: the writer reproduces it too.
+            want, model = read(path)
+            same = w["write_model"](model, w["F32"]) == want
+            ok &= same
+            print("%s: FORMAT.md writer %s (%d bytes, %d play operators per channel, envelope %s)" % (
+                path.split("/")[-1], "reproduces rom-infer byte for byte" if same else "DIFFERS",
+                len(want), len(model.get("play", {"thresholds": [[]]})["thresholds"][0]),
+                "yes" if "envelope" in model else "no"))
+            continue
         _, fixed = read(path)
         worst = max(max(abs(q) for q in row) for row in fixed["w_hh"])
         print("%s: fixed-point layout as FORMAT.md says, every row within the accumulator "
               "bound (largest |q| in w_hh: %d)" % (path.split("/")[-1], worst))
-    w = writer_from(format_md)
     f32_bytes, model = read(f32_path)
-    ok = True
     for precision, path, want in ((w["F32"], f32_path, f32_bytes),
                                   (w["INT8"], int8_path, open(int8_path, "rb").read())):
         got = w["write_model"](model, precision)
