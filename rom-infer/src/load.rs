@@ -984,6 +984,29 @@ mod tests {
         }
 
         #[test]
+        fn mutated_play_and_envelope_files_never_panic_and_keep_play_outputs_finite(
+            which in 0usize..4,
+            edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..4),
+        ) {
+            // Edits anywhere, the play and envelope fields at the end included.
+            let spec = ModelSpec::random_with_play(9, SMALL, 2, true);
+            let mut bytes = encode(&spec, ALL[which]).unwrap();
+            let body_len = bytes.len() - CRC_LEN;
+            for (at, value) in edits {
+                bytes[5 + at % (body_len - 5)] = value;
+            }
+            let bytes = reseal(bytes);
+            if let Ok(model) = Model::<2, 2, 3, 3, 2, 2>::from_bytes(&bytes) {
+                let mut state = model.new_state();
+                for k in 0..5 {
+                    model.step(&mut state, &[k as f32 * 1.0e6, -2.0e7]);
+                    prop_assert!(state.play().iter().flatten().all(|y| y.is_finite()));
+                    let _ = state.envelope();
+                }
+            }
+        }
+
+        #[test]
         fn mutated_valid_files_never_panic_and_keep_the_latent_clamped(
             which in 0usize..4,
             edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..4),
