@@ -3,33 +3,48 @@
 //! and reports, per precision and seed, the largest output difference relative to each DOF's
 //! range over the run, the RMS of that relative difference, and the largest latent difference.
 //!
+//! With `PLAY` = 8 the models are `ModelSpec::random_with_play(seed, STUDY, 8, true)`: 8 play
+//! operators per channel and an envelope.
+//!
 //! ```text
-//! cargo run --release -p rom-infer --features std --example accuracy -- [SEEDS] [STEPS]
+//! cargo run --release -p rom-infer --features std --example accuracy -- [SEEDS] [STEPS] [PLAY]
 //! ```
 
-use rom_infer::{encode, random_forcing, Dims, ModelSpec, Precision, StudyModel};
+use rom_infer::{encode, random_forcing, Dims, ModelSpec, Precision, StudyPlayModel};
 
 fn main() -> Result<(), rom_infer::Error> {
     let mut args = std::env::args().skip(1).map(|a| a.parse::<usize>().ok());
     let seeds = args.next().flatten().unwrap_or(8);
     let steps = args.next().flatten().unwrap_or(20_000);
+    let play = args.next().flatten().unwrap_or(0);
     for precision in [Precision::Int8, Precision::Fixed16, Precision::Fixed8] {
-        compare(precision, seeds, steps)?;
+        match play {
+            0 => compare::<0>(precision, seeds, steps)?,
+            8 => compare::<8>(precision, seeds, steps)?,
+            p => {
+                eprintln!("accuracy: PLAY {p}: this example runs 0 or 8");
+                std::process::exit(2);
+            }
+        }
     }
     Ok(())
 }
 
-fn compare(precision: Precision, seeds: usize, steps: usize) -> Result<(), rom_infer::Error> {
-    println!("{precision:?} against F32 ({steps} steps, free run)");
+fn compare<const P: usize>(
+    precision: Precision,
+    seeds: usize,
+    steps: usize,
+) -> Result<(), rom_infer::Error> {
+    println!("{precision:?} against F32 ({steps} steps, free run, {P} play operators per channel)");
     println!("seed  max|Δx|/range  rms(Δx/range)  max|Δz|");
     let mut worst = 0.0f64;
     let mut rms_all = Vec::new();
     for seed in 0..seeds as u64 {
-        let spec = ModelSpec::random(seed, Dims::STUDY);
+        let spec = ModelSpec::random_with_play(seed, Dims::STUDY, P, P > 0);
         let f_file = encode(&spec, Precision::F32)?;
         let q_file = encode(&spec, precision)?;
-        let f = StudyModel::from_bytes(&f_file)?;
-        let q = StudyModel::from_bytes(&q_file)?;
+        let f = StudyPlayModel::<P>::from_bytes(&f_file)?;
+        let q = StudyPlayModel::<P>::from_bytes(&q_file)?;
         let (mut fs, mut qs) = (f.new_state(), q.new_state());
         let forcing = random_forcing(1000 + seed, &spec, steps);
         let mut lo = [f64::MAX; 62];
