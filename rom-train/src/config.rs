@@ -80,6 +80,29 @@ impl AeConfig {
     }
 }
 
+/// Play operators on the scaled loads as extra LSTM inputs (TOML section `[lstm.play]`).
+///
+/// Each load channel gets one operator per fraction; its threshold is `fraction · (max − min)
+/// / 2` of that channel's scaled training loads ([`crate::model::play::PlayBank::from_range`]),
+/// and every operator starts at the scaled loads of the structure at rest. The LSTM's forcing
+/// is then `channels × (1 + fractions)` wide ([`crate::model::rom::forcing`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlayInputs {
+    /// Threshold fractions (default eight, log-spaced from 0.01 to 1: `0.01 · 100^(i/7)`,
+    /// i = 0…7, the static map's [`crate::baseline::PlayConfig`] default: a Masing soil is a
+    /// continuum of dead bands, from the smallest load reversals to the whole swing).
+    pub fractions: Vec<f64>,
+}
+
+impl Default for PlayInputs {
+    fn default() -> Self {
+        Self {
+            fractions: crate::baseline::PlayConfig::default().fractions,
+        }
+    }
+}
+
 /// LSTM hyperparameters (TOML section `[lstm]`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -118,6 +141,10 @@ pub struct LstmConfig {
     pub validate_every: usize,
     /// Stop after this many validations without improvement (default 6).
     pub patience: usize,
+    /// Play-operator inputs (default none: the forcing is the scaled loads alone, as in the
+    /// study).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub play: Option<PlayInputs>,
 }
 
 impl Default for LstmConfig {
@@ -137,6 +164,7 @@ impl Default for LstmConfig {
             validation_fraction: 0.1,
             validate_every: 1,
             patience: 6,
+            play: None,
         }
     }
 }
@@ -162,6 +190,14 @@ impl LstmConfig {
         }
         if self.feedback_noise.is_nan() || self.feedback_noise < 0.0 {
             return bad("feedback_noise must be ≥ 0");
+        }
+        if let Some(p) = &self.play {
+            if p.fractions.is_empty() {
+                return bad("play.fractions is empty (leave out [lstm.play] for no play inputs)");
+            }
+            if let Some(f) = p.fractions.iter().find(|f| !(f.is_finite() && **f >= 0.0)) {
+                return bad(&format!("play.fractions: {f} is not a finite value ≥ 0"));
+            }
         }
         Ok(())
     }
@@ -224,7 +260,17 @@ impl Default for Config {
     }
 }
 
+/// The shipped default configuration of the hysteretic suite (`configs/hysteretic.toml`).
+pub const HYSTERETIC_TOML: &str = include_str!("../configs/hysteretic.toml");
+
 impl Config {
+    /// The hysteretic suite's default configuration ([`HYSTERETIC_TOML`]): play-operator
+    /// inputs, one training stream per case, the static map with play inputs.
+    pub fn hysteretic() -> Self {
+        // The shipped file is checked by a unit test; a failure here is a build defect.
+        toml::from_str(HYSTERETIC_TOML).unwrap_or_default()
+    }
+
     /// Reads and validates a TOML file.
     pub fn read(path: &Path) -> Result<Self, Error> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
@@ -273,6 +319,32 @@ mod tests {
             (cfg.autoencoder, cfg.eval, cfg.seed),
             (AeConfig::default(), EvalConfig::default(), 1)
         );
+    }
+
+    #[test]
+    fn the_shipped_hysteretic_configuration_parses_with_play_everywhere() {
+        let cfg: Config = toml::from_str(HYSTERETIC_TOML).unwrap();
+        cfg.validate().unwrap();
+        assert_eq!(cfg, Config::hysteretic());
+        assert_eq!(cfg.lstm.streams_per_case, 1);
+        assert_eq!(cfg.lstm.play, Some(PlayInputs::default()));
+        assert_eq!(cfg.lstm.play.unwrap().fractions.len(), 8);
+        assert!(cfg.baselines.poly.play.is_some());
+        // The study setup keeps the study's forcing: the scaled loads alone.
+        let study: Config = toml::from_str(include_str!("../configs/study.toml")).unwrap();
+        assert_eq!(study.lstm.play, None);
+    }
+
+    #[test]
+    fn empty_play_fractions_are_refused() {
+        let cfg: Config = toml::from_str("[lstm.play]\nfractions = []\n").unwrap();
+        assert!(cfg
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("play.fractions"));
+        let cfg: Config = toml::from_str("[lstm.play]\nfractions = [0.1, -1.0]\n").unwrap();
+        assert!(cfg.validate().unwrap_err().to_string().contains("-1"));
     }
 
     #[test]

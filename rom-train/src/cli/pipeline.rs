@@ -46,7 +46,8 @@ pub struct Args {
     /// Synthetic case duration (s).
     #[arg(long, default_value_t = 500.0)]
     synthetic_duration: f64,
-    /// TOML configuration (defaults when omitted; see `rom-train config`).
+    /// TOML configuration (when omitted: the defaults, see `rom-train config`, or with
+    /// `--suite hysteretic` the shipped rom-train/configs/hysteretic.toml).
     #[arg(long)]
     config: Option<PathBuf>,
     /// Skip the ablation of the free-run measures (saves three LSTM trainings).
@@ -56,7 +57,12 @@ pub struct Args {
 
 /// Runs the pipeline and prints its headline.
 pub fn run(args: Args, progress: Progress) -> anyhow::Result<()> {
-    let cfg = super::load_config(args.config.as_deref())?;
+    let cfg = match (&args.config, args.suite) {
+        (None, Suite::Hysteretic) if args.data.is_none() && !args.synthetic => {
+            rom_train::Config::hysteretic()
+        }
+        (path, _) => super::load_config(path.as_deref())?,
+    };
     let mut suite = None;
     let source = match (args.data, args.synthetic) {
         (Some(dir), _) => Source::Dir(dir),

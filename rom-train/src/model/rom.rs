@@ -52,6 +52,30 @@ pub struct Rom {
     pub envelope: Option<Envelope>,
 }
 
+/// The LSTM's forcing for *scaled* loads `scaled` (`load channels × steps`): the loads, then,
+/// with a play bank, its operators' outputs from rest, channel-major. Training builds its
+/// inputs through this function and [`Rom::lstm_forcing`] calls it, so the features a model
+/// is trained on are the ones it predicts with.
+///
+/// # Panics
+/// If `play` has another number of channels than `scaled`.
+pub fn forcing(play: Option<&PlayBank>, scaled: &Tensor) -> Tensor {
+    match play {
+        None => scaled.clone(),
+        Some(bank) => {
+            let p = bank.transform(scaled);
+            let (nf, np) = (scaled.rows(), p.rows());
+            Tensor::from_fn(nf + np, scaled.cols(), |r, k| {
+                if r < nf {
+                    scaled.col(k)[r]
+                } else {
+                    p.col(k)[r - nf]
+                }
+            })
+        }
+    }
+}
+
 impl Rom {
     /// Output DOFs.
     pub fn dofs(&self) -> usize {
@@ -86,22 +110,10 @@ impl Rom {
 
     /// The LSTM's forcing input for *scaled* loads (`load channels × steps`): the scaled
     /// loads, followed (without [`Rom::play`], nothing follows) by the play operators'
-    /// outputs from rest, channel-major; `(load channels + operators) × steps`.
+    /// outputs from rest, channel-major; `(load channels + operators) × steps`
+    /// ([`forcing`], the one definition training uses too).
     pub fn lstm_forcing(&self, scaled: &Tensor) -> Tensor {
-        match &self.play {
-            None => scaled.clone(),
-            Some(bank) => {
-                let p = bank.transform(scaled);
-                let (nf, np) = (scaled.rows(), p.rows());
-                Tensor::from_fn(nf + np, scaled.cols(), |r, k| {
-                    if r < nf {
-                        scaled.col(k)[r]
-                    } else {
-                        p.col(k)[r - nf]
-                    }
-                })
-            }
-        }
+        forcing(self.play.as_ref(), scaled)
     }
 
     /// Fraction of the samples of `loads` (`load channels × steps`, SI) outside the training

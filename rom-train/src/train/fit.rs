@@ -7,13 +7,15 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use crate::config::{Config, LstmConfig};
-use crate::data::case::{Case, LOAD_CHANNELS};
+use crate::data::case::Case;
 use crate::data::dataset::check_agree;
+use crate::data::envelope::Envelope;
 use crate::data::scaling::Scaling;
 use crate::error::Error;
 use crate::model::autoencoder::Autoencoder;
 use crate::model::latent_lstm::LatentLstm;
-use crate::model::rom::{Rom, HOST_FORMAT};
+use crate::model::play::PlayBank;
+use crate::model::rom::{forcing, Rom, HOST_FORMAT};
 use crate::tensor::Tensor;
 use crate::timing::{Elapsed, Stopwatch};
 use crate::train::autoencoder::{self as ae_stage, AeState, EpochLoss};
@@ -162,8 +164,28 @@ pub struct LatentData {
     pub latent: Scaling,
     /// Rest latent (raw).
     pub z_init: Vec<f64>,
-    /// Scaled sequences.
+    /// Scaled sequences (`seq.loads`: the scaled loads alone; [`fit_lstm`] adds the play
+    /// outputs its configuration asks for).
     pub seq: SeqData,
+}
+
+impl LatentData {
+    /// The play operators `lcfg` asks for, on these scaled training loads (thresholds from
+    /// their range, every operator starting at the scaled loads of the structure at rest), or
+    /// `None`.
+    ///
+    /// # Errors
+    /// As [`PlayBank::from_range`].
+    pub fn play_bank(&self, lcfg: &LstmConfig) -> Result<Option<PlayBank>, Error> {
+        let Some(p) = &lcfg.play else {
+            return Ok(None);
+        };
+        let rest = self
+            .load_scaling
+            .normalise(&Tensor::zeros(self.load_scaling.len(), 1));
+        let loads: Vec<&Tensor> = self.seq.loads.iter().collect();
+        PlayBank::from_range(&loads, rest.data(), &p.fractions).map(Some)
+    }
 }
 
 /// Encodes the training cases and fits the loads' and the latent scalings.
@@ -202,6 +224,8 @@ pub fn latent_data(ae: &Autoencoder, output: &Scaling, cases: &[Case]) -> Latent
 pub struct LstmRun {
     /// The final state (its `best` is the LSTM used).
     pub state: LstmState,
+    /// The play operators whose outputs the LSTM was trained on (part of its forcing).
+    pub play: Option<PlayBank>,
     /// Time spent in this process.
     pub elapsed: Elapsed,
 }
@@ -220,22 +244,34 @@ pub fn fit_lstm(
     name: &str,
 ) -> Result<LstmRun, Error> {
     let t0 = Stopwatch::start();
+    lcfg.validate()?;
+    let play = data.play_bank(lcfg)?;
+    // The forcing through the same function the model predicts with.
+    let seq = SeqData {
+        loads: data
+            .seq
+            .loads
+            .iter()
+            .map(|s| forcing(play.as_ref(), s))
+            .collect(),
+        ..data.seq.clone()
+    };
+    let width = seq.loads.first().map_or(0, Tensor::rows);
     let fp = format!("{fp}/{}", toml::to_string(lcfg).unwrap_or_default());
     let mut state = match ckpt_path {
         Some(p) => checkpoint::load(p, &fp)?,
         None => None,
     }
-    .unwrap_or_else(|| {
-        LstmState::new(
-            lcfg,
-            LOAD_CHANNELS,
-            data.latent.clone(),
-            seed.wrapping_add(17),
-        )
-    });
+    .unwrap_or_else(|| LstmState::new(lcfg, width, data.latent.clone(), seed.wrapping_add(17)));
     let pb = bar(progress, lcfg.epochs, name);
     pb.set_position(state.epoch as u64);
-    lstm_stage::train(lcfg, seed, &data.seq, &mut state, &mut |s| {
+    if state.model.load_channels() != width {
+        return Err(Error::Model(format!(
+            "lstm checkpoint: forcing width {}, the configuration gives {width}",
+            state.model.load_channels()
+        )));
+    }
+    lstm_stage::train(lcfg, seed, &seq, &mut state, &mut |s| {
         if let Some(p) = ckpt_path {
             checkpoint::save(p, &fp, s)?;
         }
@@ -251,19 +287,26 @@ pub fn fit_lstm(
     pb.finish();
     Ok(LstmRun {
         state,
+        play,
         elapsed: t0.elapsed(),
     })
 }
 
-/// The model assembled from a trained autoencoder and LSTM.
+/// The model assembled from a trained autoencoder and LSTM (with the play operators its
+/// forcing was built with), carrying the envelope of the scaled training loads.
+///
+/// # Errors
+/// As [`Envelope::fit`] (training loads with a channel that never varies).
 pub fn assemble(
     cases: &[Case],
     output: Scaling,
     ae: Autoencoder,
     data: &LatentData,
     lstm: LatentLstm,
-) -> Rom {
-    Rom {
+    play: Option<PlayBank>,
+) -> Result<Rom, Error> {
+    let envelope = Envelope::fit(&data.seq.loads.iter().collect::<Vec<_>>())?;
+    Ok(Rom {
         format: HOST_FORMAT.to_string(),
         dt_s: cases[0].dt,
         dof_names: cases[0].dof_names.clone(),
@@ -272,9 +315,9 @@ pub fn assemble(
         autoencoder: ae,
         lstm,
         z_init: data.z_init.clone(),
-        play: None,
-        envelope: None,
-    }
+        play,
+        envelope: Some(envelope),
+    })
 }
 
 /// Everything [`fit`] hands back for reports and ablations.
@@ -319,6 +362,7 @@ pub fn fit(
     };
     let LstmRun {
         state: lstm_state,
+        play,
         elapsed: lstm_time,
     } = fit_lstm(
         &cfg.lstm,
@@ -335,7 +379,8 @@ pub fn fit(
         ae_state.best.clone(),
         &latent,
         lstm_state.best.clone(),
-    );
+        play,
+    )?;
     Ok(Fitted {
         rom,
         summary: TrainSummary {

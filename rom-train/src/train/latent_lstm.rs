@@ -115,7 +115,7 @@ pub fn train(
 ) -> Result<(), Error> {
     cfg.validate()?;
     let model0 = &state.model;
-    let (nf, nl) = (model0.load_channels(), model0.latent());
+    let (nf, nl, nh) = (model0.load_channels(), model0.latent(), model0.hidden());
     let s = cfg.streams_per_case;
     let t_len = cfg.window;
     let train_len: Vec<usize> = data
@@ -123,23 +123,31 @@ pub fn train(
         .iter()
         .map(|z| ((z.cols() as f64) * (1.0 - cfg.validation_fraction)).floor() as usize)
         .collect();
-    let stream_len = train_len.iter().map(|n| n / s).min().unwrap_or(0);
-    let windows = stream_len / t_len;
-    if windows == 0 {
-        return Err(Error::Data(format!(
-            "lstm: training cases too short: {stream_len} steps per stream, window {t_len}"
-        )));
+    // Each case is cut into `s` streams of equal length that run through it window by window,
+    // so with one stream per case the LSTM state runs along the whole training part of every
+    // history from rest, as in the free run. Cases of different lengths give streams of
+    // different lengths: the longest run first in the batch, and a stream leaves the batch
+    // after its last whole window (the batch shrinks from the end, so the carried state of
+    // the others stays in place).
+    let mut streams: Vec<(usize, usize, usize)> = Vec::new(); // (case, start, windows)
+    for (c, n) in train_len.iter().enumerate() {
+        let stream_len = n / s;
+        let windows = stream_len / t_len;
+        if windows == 0 {
+            return Err(Error::Data(format!(
+                "lstm: training case {c} too short: {stream_len} steps per stream, window {t_len}"
+            )));
+        }
+        streams.extend((0..s).map(|k| (c, k * stream_len, windows)));
     }
+    streams.sort_by(|a, b| b.2.cmp(&a.2));
+    let windows = streams.first().map_or(0, |st| st.2);
     let from: Vec<usize> = if cfg.validation_fraction > 0.0 {
         train_len.clone()
     } else {
         vec![0; data.latent.len()]
     };
-    // (case, start) of each stream.
-    let streams: Vec<(usize, usize)> = (0..data.latent.len())
-        .flat_map(|c| (0..s).map(move |k| (c, k * stream_len)))
-        .collect();
-    let b = streams.len();
+    let b_max = streams.len();
     let true_prev = |c: usize, k: usize, l: usize| {
         if k == 0 {
             data.z0[l]
@@ -148,10 +156,13 @@ pub fn train(
         }
     };
     let adam_cfg = AdamConfig::default();
-    let tb = t_len * b;
-    let (mut loads, mut teacher, mut target) =
-        (vec![0.0; nf * tb], vec![0.0; nl * tb], vec![0.0; nl * tb]);
-    let mut own = vec![false; tb];
+    let tb_max = t_len * b_max;
+    let (mut loads, mut teacher, mut target) = (
+        vec![0.0; nf * tb_max],
+        vec![0.0; nl * tb_max],
+        vec![0.0; nl * tb_max],
+    );
+    let mut own = vec![false; tb_max];
     while !state.done && state.epoch < cfg.epochs {
         let e = state.epoch;
         let lr = cosine_lr(cfg.lr, cfg.lr_final_factor, e, cfg.epochs);
@@ -163,14 +174,19 @@ pub fn train(
         let mut grad = model.zeros_like();
         let z_start: Vec<f64> = streams
             .iter()
-            .flat_map(|&(c, k)| (0..nl).map(move |l| (c, k, l)))
+            .flat_map(|&(c, k, _)| (0..nl).map(move |l| (c, k, l)))
             .map(|(c, k, l)| true_prev(c, k, l))
             .collect();
-        let mut carry = model.carry(b, z_start);
-        let mut sum = 0.0;
+        let mut carry = model.carry(b_max, z_start);
+        let (mut sum, mut updates) = (0.0, 0usize);
         for wi in 0..windows {
+            let b = streams.iter().take_while(|st| st.2 > wi).count();
+            carry.h.truncate(nh * b);
+            carry.c.truncate(nh * b);
+            carry.z_prev.truncate(nl * b);
+            let tb = t_len * b;
             for t in 0..t_len {
-                for (jb, &(c, start)) in streams.iter().enumerate() {
+                for (jb, &(c, start, _)) in streams[..b].iter().enumerate() {
                     let k = start + wi * t_len + t;
                     let j = t * b + jb;
                     loads[j * nf..(j + 1) * nf].copy_from_slice(data.loads[c].col(k));
@@ -192,10 +208,10 @@ pub fn train(
                 }
             }
             let w = Window {
-                loads: &loads,
-                teacher: &teacher,
-                target: &target,
-                own: &own,
+                loads: &loads[..nf * tb],
+                teacher: &teacher[..nl * tb],
+                target: &target[..nl * tb],
+                own: &own[..tb],
                 batch: b,
             };
             grad.fill_zero();
@@ -224,8 +240,9 @@ pub fn train(
                 }
             }
             adam.update(&adam_cfg, lr, &mut model, &grad);
+            updates += 1;
         }
-        let train_loss = sum / windows as f64;
+        let train_loss = sum / updates.max(1) as f64;
         let validate = (e + 1) % cfg.validate_every == 0 || e + 1 == cfg.epochs;
         let val = if validate {
             free_run_mse(&model, data, &from)
