@@ -25,7 +25,7 @@ use crate::export::{self, Embedded};
 use crate::io::write_atomic;
 use crate::report::figures::write_figures;
 use crate::report::markdown::markdown;
-use crate::report::metrics::{EmbeddedResult, Metrics, VariantResult};
+use crate::report::metrics::{CaseNmse, EmbeddedResult, Metrics, VariantResult};
 use crate::timing::Stopwatch;
 use crate::train::ablation::ablation_variants;
 use crate::train::fit::{assemble, fit, fit_lstm, Checkpoints};
@@ -151,26 +151,46 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
                 run.play.clone(),
             )?;
             // Only the free-run NMSE: the autoencoder and its decoder bound are the main run's.
-            let pred = vrom.predict(&test.loads);
+            let free_run = |c: &crate::data::case::Case| {
+                window_nmse(&cfg.eval, &c.response, &vrom.predict(&c.loads), c.dt)
+            };
             ablation.push(VariantResult {
                 name: v.name,
                 description: v.description,
-                rom: window_nmse(&cfg.eval, &test.response, &pred, test.dt),
+                rom: free_run(test),
                 lstm_seconds: run.elapsed.wall_s,
                 lstm_cpu_seconds: run.elapsed.cpu_s,
                 best_epoch: run.state.best_epoch,
+                other_held_out: ds.test[1..]
+                    .iter()
+                    .map(|c| CaseNmse {
+                        case: c.name.clone(),
+                        nmse: free_run(c),
+                    })
+                    .collect(),
             });
         }
         ablation.push(VariantResult {
             name: "default".into(),
             description: format!(
-                "this crate: noise {} + scheduled sampling to p = {} over {} epochs (rollouts \
-                 restart from truth each window: {})",
+                "this run: noise {} + scheduled sampling to p = {} over {} epochs (rollouts \
+                 restart from truth each window: {}), {} play operators per load channel, {} \
+                 stream(s) per case, {} epochs",
                 cfg.lstm.feedback_noise,
                 cfg.lstm.rollout_probability,
                 cfg.lstm.rollout_ramp_epochs,
-                cfg.lstm.restart_from_truth
+                cfg.lstm.restart_from_truth,
+                cfg.lstm.play.as_ref().map_or(0, |p| p.fractions.len()),
+                cfg.lstm.streams_per_case,
+                cfg.lstm.epochs
             ),
+            other_held_out: other_held_out
+                .iter()
+                .map(|c| CaseNmse {
+                    case: c.case.clone(),
+                    nmse: c.rom.clone(),
+                })
+                .collect(),
             rom: held_out.scores.rom.clone(),
             lstm_seconds: fitted.summary.lstm_seconds,
             lstm_cpu_seconds: fitted.summary.lstm_cpu_seconds,

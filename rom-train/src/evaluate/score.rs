@@ -37,6 +37,11 @@ pub struct CaseEval {
     /// The baselines' free runs on the same case and windows (empty when none were given).
     #[serde(default)]
     pub baselines: Vec<ModelScore>,
+    /// Fraction of the case's load samples outside the model's training envelope
+    /// ([`Rom::outside_envelope`]; `None` for a model without one): how much of the history
+    /// the ROM extrapolates on.
+    #[serde(default)]
+    pub outside_envelope: Option<f64>,
 }
 
 /// A named model's NMSE on a case.
@@ -150,6 +155,7 @@ pub fn evaluate(
         predict_seconds,
         predict_cpu_seconds,
         duration_s: case.duration_s(),
+        outside_envelope: rom.outside_envelope(&case.loads),
         baselines: baselines
             .iter()
             .map(|b| {

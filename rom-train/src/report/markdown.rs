@@ -77,6 +77,15 @@ pub fn markdown(m: &Metrics, figures: &[Figure]) -> String {
         "\nLowest steady-state NMSE among the ROM (host f64) and the baselines: **{best}** ({}).",
         pct(best_v)
     );
+    if let Some(f) = h.outside_envelope {
+        let _ = writeln!(
+            s,
+            "\n{} of the held-out loads' samples lie outside the model's training envelope \
+             (Mahalanobis distance beyond the training maximum, or a channel beyond its \
+             training range): there the ROM extrapolates.",
+            pct(100.0 * f)
+        );
+    }
     let _ = writeln!(
         s,
         "\nStudy (Keras, its own data): 1.87 % steady state. Target here: ≤ 0.5 %.\n"
@@ -100,7 +109,10 @@ pub fn markdown(m: &Metrics, figures: &[Figure]) -> String {
             header += &format!(" {} |", b.model);
             rule += "---|";
         }
-        let _ = writeln!(s, "{header} lowest steady |\n{rule}---|");
+        let _ = writeln!(
+            s,
+            "{header} lowest steady | outside envelope |\n{rule}---|---|"
+        );
         for c in &m.other_held_out {
             let both = |w: &WindowNmse| {
                 format!(
@@ -118,8 +130,16 @@ pub fn markdown(m: &Metrics, figures: &[Figure]) -> String {
             for b in &c.baselines {
                 line += &format!(" {} |", both(&b.nmse));
             }
-            let _ = writeln!(s, "{line} {} |", c.winner().0);
+            let env = c
+                .outside_envelope
+                .map_or_else(|| "–".to_string(), |f| pct(100.0 * f));
+            let _ = writeln!(s, "{line} {} | {env} |", c.winner().0);
         }
+        let _ = writeln!(
+            s,
+            "\n*outside envelope*: share of the case's load samples outside the ROM's training \
+             envelope, where the ROM extrapolates; the baselines are fitted on the same loads."
+        );
         let _ = writeln!(s);
     }
     let _ = writeln!(s, "## Cost\n");
@@ -205,26 +225,63 @@ pub fn markdown(m: &Metrics, figures: &[Figure]) -> String {
     if !m.ablation.is_empty() {
         let _ = writeln!(
             s,
-            "\n## Free-run measures (same autoencoder, same epochs)\n"
+            "\n## Ablation: what each training measure buys (same autoencoder)\n"
         );
+        let others: Vec<&str> = m.other_held_out.iter().map(|c| c.case.as_str()).collect();
+        let mut header = format!(
+            "| LSTM training | {} steady | transient | after the onset |",
+            h.case
+        );
+        let mut rule = "|---|---|---|---|".to_string();
+        for c in &others {
+            header += &format!(" {c} steady |");
+            rule += "---|";
+        }
         let _ = writeln!(
             s,
-            "| LSTM training | steady NMSE | transient NMSE | after the onset | best epoch | wall | on-CPU |"
+            "{header} best epoch | wall | on-CPU |\n{rule}---|---|---|"
         );
-        let _ = writeln!(s, "|---|---|---|---|---|---|---|");
         for v in &m.ablation {
-            let _ = writeln!(
-                s,
-                "| {}: {} | {} | {} | {} | {} | {:.1} s | {:.1} s |",
+            let mut line = format!(
+                "| {}: {} | {} | {} | {} |",
                 v.name,
                 v.description,
                 pct(v.rom.steady.mean_percent),
                 pct(v.rom.transient.mean_percent),
                 pct(v.rom.after_onset.mean_percent),
+            );
+            for c in &others {
+                let cell = v
+                    .other_held_out
+                    .iter()
+                    .find(|o| o.case == *c)
+                    .map_or_else(|| "–".to_string(), |o| pct(o.nmse.steady.mean_percent));
+                line += &format!(" {cell} |");
+            }
+            let _ = writeln!(
+                s,
+                "{line} {} | {:.1} s | {:.1} s |",
                 v.best_epoch + 1,
                 v.lstm_seconds,
                 v.lstm_cpu_seconds
             );
+        }
+        for (i, b) in h.baselines.iter().enumerate() {
+            let mut row = format!(
+                "| baseline: {} | {} | {} | {} |",
+                b.model,
+                pct(b.nmse.steady.mean_percent),
+                pct(b.nmse.transient.mean_percent),
+                pct(b.nmse.after_onset.mean_percent)
+            );
+            for c in &m.other_held_out {
+                let cell = c
+                    .baselines
+                    .get(i)
+                    .map_or_else(|| "–".to_string(), |o| pct(o.nmse.steady.mean_percent));
+                row += &format!(" {cell} |");
+            }
+            let _ = writeln!(s, "{row} | | |");
         }
     }
     let _ = writeln!(s, "\n## Figures\n");

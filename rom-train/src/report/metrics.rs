@@ -9,7 +9,7 @@ use crate::evaluate::score::CaseEval;
 use crate::evaluate::windows::WindowNmse;
 use crate::train::fit::TrainSummary;
 
-/// Result of one ablation variant on the held-out case.
+/// Result of one ablation variant on the held-out cases.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct VariantResult {
     /// Variant name.
@@ -24,6 +24,19 @@ pub struct VariantResult {
     pub lstm_cpu_seconds: f64,
     /// Best epoch (0-based).
     pub best_epoch: usize,
+    /// Free-run NMSE on the other held-out cases (the out-of-distribution set), in the order
+    /// of [`Metrics::other_held_out`].
+    #[serde(default)]
+    pub other_held_out: Vec<CaseNmse>,
+}
+
+/// A model's free-run NMSE on one named case.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CaseNmse {
+    /// Case name.
+    pub case: String,
+    /// NMSE in the three windows.
+    pub nmse: WindowNmse,
 }
 
 /// The embedded engine on the held-out case.

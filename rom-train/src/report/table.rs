@@ -7,7 +7,8 @@ use crate::evaluate::windows::WindowNmse;
 
 /// A plain-text table of evaluations: per case a row for the free-running ROM, the
 /// autoencoder alone, the decoder bound and each baseline (percent, the mean over DOFs), then
-/// the model with the lowest steady-state NMSE among the ROM and the baselines.
+/// the model with the lowest steady-state NMSE among the ROM and the baselines, and the
+/// share of the case's load samples outside the model's training envelope (when it has one).
 pub fn table(evals: &[CaseEval], cfg: &EvalConfig) -> String {
     let mut s = format!(
         "NMSE, mean over DOFs (%): steady t >= {} s, transient t < {} s, after onset {} <= t < {} s\n",
@@ -35,7 +36,14 @@ pub fn table(evals: &[CaseEval], cfg: &EvalConfig) -> String {
             row(&b.model, &b.nmse);
         }
         let (best, v) = e.winner();
-        s += &format!("{:<16} best steady: {best} ({v:.6} %)\n", e.case);
+        s += &format!("{:<16} best steady: {best} ({v:.6} %)", e.case);
+        if let Some(f) = e.outside_envelope {
+            s += &format!(
+                "; outside the training envelope: {:.2} % of samples",
+                100.0 * f
+            );
+        }
+        s += "\n";
     }
     s
 }
@@ -103,10 +111,12 @@ mod tests {
                     nmse: windows(0.5),
                 },
             ],
+            outside_envelope: None,
         };
         let rom_wins = CaseEval {
             case: "prod-11".into(),
             rom: windows(0.001),
+            outside_envelope: Some(0.0312),
             ..e.clone()
         };
         let t = table(&[e, rom_wins], &EvalConfig::default());
@@ -125,6 +135,11 @@ mod tests {
             lines[7].ends_with("best steady: static cubic (0.002700 %)"),
             "{t}"
         );
-        assert!(lines[13].ends_with("best steady: ROM (0.001000 %)"), "{t}");
+        assert!(
+            lines[13].ends_with(
+                "best steady: ROM (0.001000 %); outside the training envelope: 3.12 % of samples"
+            ),
+            "{t}"
+        );
     }
 }

@@ -18,42 +18,106 @@ pub struct Variant {
     pub lstm: LstmConfig,
 }
 
-/// The study's setup and one step towards ours, derived from `base`.
+/// The study's setup and the steps towards `base`, each a variant unless it is `base`
+/// itself: the study's pure teacher forcing (`configs/study.toml`), this crate's free-run
+/// training on the loads alone with three streams per case (`before`), then with play-operator
+/// inputs (`play`), with one stream per case (`stream`), and with both (`play+stream`).
 pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
+    let defaults = LstmConfig::default();
+    let play = base
+        .play
+        .clone()
+        .or_else(|| Some(crate::config::PlayInputs::default()));
+    let n_play = play.as_ref().map_or(0, |p| p.fractions.len());
     let teacher = LstmConfig {
         feedback_noise: 0.0,
         rollout_probability: 0.0,
+        play: None,
+        streams_per_case: defaults.streams_per_case,
         ..base.clone()
     };
-    let noise = LstmConfig {
-        rollout_probability: 0.0,
+    let before = LstmConfig {
+        play: None,
+        streams_per_case: defaults.streams_per_case,
         ..base.clone()
     };
-    let half = LstmConfig {
-        rollout_probability: 0.5,
-        ..base.clone()
+    let with_play = LstmConfig {
+        play: play.clone(),
+        ..before.clone()
     };
-    let mut v = vec![
-        Variant {
-            name: "teacher-forcing".into(),
-            description: "study: pure teacher forcing, no noise, no own-prediction feeds".into(),
-            lstm: teacher,
-        },
-        Variant {
-            name: "noise".into(),
-            description: format!(
-                "teacher forcing + N(0, {}²) noise on the fed latent",
-                base.feedback_noise
+    let stream = LstmConfig {
+        streams_per_case: 1,
+        ..before.clone()
+    };
+    let both = LstmConfig {
+        play,
+        ..stream.clone()
+    };
+    let candidates = [
+        (
+            "teacher-forcing",
+            "study: pure teacher forcing, no noise, no own-prediction feeds, loads alone, \
+             3 streams per case"
+                .to_string(),
+            teacher,
+        ),
+        (
+            "before",
+            format!(
+                "noise {} + scheduled sampling to p = {}, loads alone, {} streams per case",
+                base.feedback_noise, base.rollout_probability, defaults.streams_per_case
             ),
-            lstm: noise,
-        },
+            before,
+        ),
+        (
+            "play",
+            format!("before + {n_play} play operators per load channel as inputs"),
+            with_play,
+        ),
+        (
+            "stream",
+            "before + one stream per case (state along the whole history)".to_string(),
+            stream,
+        ),
+        (
+            "play+stream",
+            format!("before + {n_play} play operators per channel + one stream per case"),
+            both,
+        ),
     ];
-    if base.rollout_probability != 0.5 {
-        v.push(Variant {
-            name: "sampling-0.5".into(),
-            description: "noise + scheduled sampling to p = 0.5".into(),
-            lstm: half,
-        });
+    candidates
+        .into_iter()
+        .filter(|(_, _, l)| l != base)
+        .map(|(name, description, lstm)| Variant {
+            name: name.into(),
+            description,
+            lstm,
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_base_is_never_its_own_variant_and_the_study_row_is_always_there() {
+        let d = LstmConfig::default();
+        let names = |b: &LstmConfig| -> Vec<String> {
+            ablation_variants(b).into_iter().map(|v| v.name).collect()
+        };
+        assert_eq!(
+            names(&d),
+            ["teacher-forcing", "play", "stream", "play+stream"]
+        );
+        let hyst = crate::config::Config::hysteretic().lstm;
+        assert_eq!(
+            names(&hyst),
+            ["teacher-forcing", "before", "play", "stream"]
+        );
+        for v in ablation_variants(&hyst) {
+            assert_ne!(v.lstm, hyst);
+            assert_eq!(v.lstm.epochs, hyst.epochs);
+        }
     }
-    v
 }

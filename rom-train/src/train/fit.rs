@@ -397,3 +397,73 @@ pub fn fit(
         fingerprint: fp,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::PlayInputs;
+    use crate::data::synthetic::{dataset, SyntheticSpec};
+    use crate::train::latent_lstm::free_run_mse;
+
+    #[test]
+    fn a_play_model_is_trained_on_the_forcing_it_predicts_with_and_carries_its_envelope() {
+        let spec = SyntheticSpec {
+            nodes: 3,
+            cases: 3,
+            duration_s: 30.0,
+            dt_s: 0.02,
+        };
+        let ds = dataset(&spec, 4);
+        let mut cfg = Config::default();
+        cfg.autoencoder.epochs = 2;
+        cfg.lstm.epochs = 2;
+        cfg.lstm.hidden = 6;
+        cfg.lstm.window = 50;
+        cfg.lstm.streams_per_case = 1;
+        cfg.lstm.play = Some(PlayInputs {
+            fractions: vec![0.05, 0.3],
+        });
+        let f = fit(&cfg, &ds.train, &Checkpoints::Off, Progress::Hide).unwrap();
+        let rom = &f.rom;
+        let bank = rom.play.as_ref().unwrap();
+        assert_eq!(bank.operators(), 4 * 2);
+        assert_eq!(rom.lstm.load_channels(), 4 * (1 + 2));
+        // Thresholds are the fractions of half each scaled channel's training range.
+        let scaled: Vec<&Tensor> = f.latent.seq.loads.iter().collect();
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for t in &scaled {
+            for k in 0..t.cols() {
+                lo = lo.min(t.get(0, k));
+                hi = hi.max(t.get(0, k));
+            }
+        }
+        assert!((bank.thresholds[0][1] - 0.3 * 0.5 * (hi - lo)).abs() < 1e-12);
+        // Second implementation of the free run: the trained LSTM on the training forcing
+        // built here by hand (loads, then each channel's operators run from rest) scores the
+        // same as the model's own prediction path, case by case.
+        for (c, case) in ds.train.iter().enumerate() {
+            let s = rom.load_scaling.normalise(&case.loads);
+            let mut state = bank.rest_state();
+            let mut by_hand = Tensor::zeros(4 + 8, s.cols());
+            for k in 0..s.cols() {
+                bank.step(&mut state, s.col(k));
+                let col = by_hand.col_mut(k);
+                col[..4].copy_from_slice(s.col(k));
+                col[4..].copy_from_slice(&state);
+            }
+            let z = rom.predict_latent(&case.loads);
+            let data = SeqData {
+                loads: vec![by_hand],
+                latent: vec![rom.lstm.latent_scaling.normalise(&z)],
+                z0: rom.z0(),
+            };
+            let mse = free_run_mse(&rom.lstm, &data, &[0]);
+            assert!(mse < 1e-24, "case {c}: {mse}");
+            // Every training sample lies inside the envelope fitted on them.
+            assert_eq!(rom.outside_envelope(&case.loads), Some(0.0));
+        }
+        // Far beyond the training loads: outside.
+        let far = Tensor::from_fn(4, 10, |c, _| 1e3 * rom.load_scaling.scale[c]);
+        assert_eq!(rom.outside_envelope(&far), Some(1.0));
+    }
+}

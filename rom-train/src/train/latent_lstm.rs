@@ -140,7 +140,7 @@ pub fn train(
         }
         streams.extend((0..s).map(|k| (c, k * stream_len, windows)));
     }
-    streams.sort_by(|a, b| b.2.cmp(&a.2));
+    streams.sort_by_key(|st| std::cmp::Reverse(st.2));
     let windows = streams.first().map_or(0, |st| st.2);
     let from: Vec<usize> = if cfg.validation_fraction > 0.0 {
         train_len.clone()
