@@ -21,7 +21,9 @@ pub struct Variant {
 /// The study's setup and the steps towards `base`, each a variant unless it is `base`
 /// itself: the study's pure teacher forcing (`configs/study.toml`), this crate's free-run
 /// training on the loads alone with three streams per case (`before`), then with play-operator
-/// inputs (`play`), with one stream per case (`stream`), and with both (`play+stream`).
+/// inputs (`play`), with one stream per case (`stream`), and with both (`play+stream`). Every
+/// variant trains for the default epochs and patience, so where `base` trains longer, `base`
+/// itself is the row that shows what the extra epochs buy.
 pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
     let defaults = LstmConfig::default();
     let play = base
@@ -29,17 +31,17 @@ pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
         .clone()
         .or_else(|| Some(crate::config::PlayInputs::default()));
     let n_play = play.as_ref().map_or(0, |p| p.fractions.len());
-    let teacher = LstmConfig {
-        feedback_noise: 0.0,
-        rollout_probability: 0.0,
-        play: None,
-        streams_per_case: defaults.streams_per_case,
-        ..base.clone()
-    };
     let before = LstmConfig {
         play: None,
         streams_per_case: defaults.streams_per_case,
+        epochs: defaults.epochs,
+        patience: defaults.patience,
         ..base.clone()
+    };
+    let teacher = LstmConfig {
+        feedback_noise: 0.0,
+        rollout_probability: 0.0,
+        ..before.clone()
     };
     let with_play = LstmConfig {
         play: play.clone(),
@@ -113,11 +115,21 @@ mod tests {
         let hyst = crate::config::Config::hysteretic().lstm;
         assert_eq!(
             names(&hyst),
-            ["teacher-forcing", "before", "play", "stream"]
+            ["teacher-forcing", "before", "play", "stream", "play+stream"]
         );
         for v in ablation_variants(&hyst) {
             assert_ne!(v.lstm, hyst);
-            assert_eq!(v.lstm.epochs, hyst.epochs);
+            assert_eq!((v.lstm.epochs, v.lstm.patience), (d.epochs, d.patience));
         }
+        // The last variant is the hysteretic configuration at the default epochs.
+        let last = ablation_variants(&hyst).pop().unwrap().lstm;
+        assert_eq!(
+            LstmConfig {
+                epochs: hyst.epochs,
+                patience: hyst.patience,
+                ..last
+            },
+            hyst
+        );
     }
 }
