@@ -113,7 +113,11 @@ pub struct LstmConfig {
     pub window: usize,
     /// Maximum number of epochs (default 30).
     pub epochs: usize,
-    /// Parallel streams per training case; batch size = streams × cases (default 3).
+    /// Parallel streams per training case; batch size = streams × cases (default 1: the state
+    /// runs from rest along each whole history, as in the free run). On the study suite
+    /// (seed 1, held-out `prod-13`, the pipeline's ablation) one stream per case gave 0.012 %
+    /// steady-state NMSE where the earlier three gave 0.025 %, and lower errors on all five
+    /// out-of-distribution cases.
     pub streams_per_case: usize,
     /// Adam step size at epoch 0 (default 4e-3).
     pub lr: f64,
@@ -153,7 +157,7 @@ impl Default for LstmConfig {
             hidden: 45,
             window: 100,
             epochs: 30,
-            streams_per_case: 3,
+            streams_per_case: 1,
             lr: 4e-3,
             lr_final_factor: 0.03,
             clip_norm: 1.0,

@@ -6,6 +6,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::LstmConfig;
 
+/// Streams per case of the `before` and `teacher-forcing` variants: three streams per case, the
+/// earlier default, two of which start mid-history from a zero state.
+pub const BEFORE_STREAMS: usize = 3;
+
 /// A variant of the LSTM stage trained on the same autoencoder, to show what each free-run
 /// measure buys.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -33,7 +37,7 @@ pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
     let n_play = play.as_ref().map_or(0, |p| p.fractions.len());
     let before = LstmConfig {
         play: None,
-        streams_per_case: defaults.streams_per_case,
+        streams_per_case: BEFORE_STREAMS,
         epochs: defaults.epochs,
         patience: defaults.patience,
         ..base.clone()
@@ -67,7 +71,7 @@ pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
             "before",
             format!(
                 "noise {} + scheduled sampling to p = {}, loads alone, {} streams per case",
-                base.feedback_noise, base.rollout_probability, defaults.streams_per_case
+                base.feedback_noise, base.rollout_probability, BEFORE_STREAMS
             ),
             before,
         ),
@@ -110,7 +114,7 @@ mod tests {
         };
         assert_eq!(
             names(&d),
-            ["teacher-forcing", "play", "stream", "play+stream"]
+            ["teacher-forcing", "before", "play", "play+stream"]
         );
         let hyst = crate::config::Config::hysteretic().lstm;
         assert_eq!(
