@@ -2,7 +2,7 @@
 //! windows by [`crate::evaluate::nmse`]:
 //!
 //! - [`StaticPoly`] — a polynomial of the current loads (degree 3: 35 terms for 4 channels),
-//!   without memory; optionally with [`play`](crate::model::play)-operator inputs, a rate-independent hysteretic
+//!   without memory; optionally with play-operator inputs ([`crate::model::play`]), a rate-independent hysteretic
 //!   map;
 //! - [`Arx`] — a linear dynamic model on the leading principal components of the
 //!   displacements, free-running from rest.
