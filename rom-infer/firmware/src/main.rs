@@ -19,17 +19,37 @@ use core::fmt::{self, Write};
 use cortex_m::peripheral::{syst::SystClkSource, SYST};
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hio};
-use rom_infer::{Aligned, StudyModel, StudyState};
+use rom_infer::{Aligned, StudyPlayModel, StudyPlayState};
 
-// `Aligned`: the model is used in place, and its f32 arrays need 4-byte alignment.
-#[cfg(not(any(feature = "int8", feature = "fixed16", feature = "fixed8")))]
-static MODEL: &Aligned<[u8]> = &Aligned(*include_bytes!("../models/study_f32.postcard"));
-#[cfg(feature = "int8")]
-static MODEL: &Aligned<[u8]> = &Aligned(*include_bytes!("../models/study_int8.postcard"));
-#[cfg(feature = "fixed16")]
-static MODEL: &Aligned<[u8]> = &Aligned(*include_bytes!("../models/study_fixed16.postcard"));
-#[cfg(feature = "fixed8")]
-static MODEL: &Aligned<[u8]> = &Aligned(*include_bytes!("../models/study_fixed8.postcard"));
+/// Play operators per forcing channel of the embedded model: 8 with feature `play8` (the model
+/// with play operators and a training envelope), else the study's 0.
+#[cfg(feature = "play8")]
+const PLAY: usize = 8;
+#[cfg(not(feature = "play8"))]
+const PLAY: usize = 0;
+type Model<'a> = StudyPlayModel<'a, PLAY>;
+type State = StudyPlayState<PLAY>;
+
+/// The embedded model file (`Aligned`: it is used in place, and its f32 arrays need 4-byte
+/// alignment): `models/study_<precision>.postcard`, or with feature `play8`
+/// `models/study_play8_<precision>.postcard`. Only the selected file is read, so the others
+/// need not exist.
+macro_rules! model {
+    ($($precision:literal if $cfg:meta;)*) => {$(
+        #[cfg(all($cfg, not(feature = "play8")))]
+        static MODEL: &Aligned<[u8]> =
+            &Aligned(*include_bytes!(concat!("../models/study_", $precision, ".postcard")));
+        #[cfg(all($cfg, feature = "play8"))]
+        static MODEL: &Aligned<[u8]> =
+            &Aligned(*include_bytes!(concat!("../models/study_play8_", $precision, ".postcard")));
+    )*};
+}
+model! {
+    "f32" if not(any(feature = "int8", feature = "fixed16", feature = "fixed8"));
+    "int8" if feature = "int8";
+    "fixed16" if feature = "fixed16";
+    "fixed8" if feature = "fixed8";
+}
 /// Forcing, `[step][fx, fy, mx, my]` as little-endian f32 (N, N, N·m, N·m).
 static FORCING: &[u8] = include_bytes!("../models/forcing.bin");
 
@@ -69,8 +89,8 @@ fn fail(out: &mut hio::HostStream, what: fmt::Arguments<'_>) -> ! {
 #[no_mangle]
 #[inline(never)]
 pub fn rom_step<'s>(
-    model: &StudyModel<'_>,
-    state: &'s mut StudyState,
+    model: &Model<'_>,
+    state: &'s mut State,
     forcing: &[f32; 4],
 ) -> &'s [f32; 62] {
     model.step(state, forcing)
@@ -155,7 +175,7 @@ fn main() -> ! {
         Some(c) => c,
         None => fail(&mut out, format_args!("peripherals taken twice")),
     };
-    let model = match StudyModel::from_bytes(&MODEL.0) {
+    let model = match Model::from_bytes(&MODEL.0) {
         Ok(m) => m,
         Err(e) => fail(&mut out, format_args!("model rejected: {e}")),
     };
@@ -170,7 +190,7 @@ fn main() -> ! {
     );
 
     // 1. Every step of the forcing sequence, as bits.
-    let mut state: StudyState = model.new_state();
+    let mut state: State = model.new_state();
     for (k, chunk) in FORCING.chunks_exact(16).enumerate() {
         let x = rom_step(&model, &mut state, &forcing_at(chunk));
         let mut line = Line {
@@ -184,6 +204,9 @@ fn main() -> ! {
         let _ = write!(line, " |");
         for z in state.latent() {
             let _ = write!(line, " {:08x}", z.to_bits());
+        }
+        if model.has_envelope() {
+            let _ = write!(line, " | {}", u8::from(state.outside_envelope()));
         }
         let _ = writeln!(line);
         let _ = out.write_all(line.buf.get(..line.len).unwrap_or(&[]));
@@ -235,8 +258,8 @@ fn main() -> ! {
     let _ = writeln!(
         out,
         "SIZE State {} bytes, Model {} bytes",
-        core::mem::size_of::<StudyState>(),
-        core::mem::size_of::<StudyModel<'static>>()
+        core::mem::size_of::<State>(),
+        core::mem::size_of::<Model<'static>>()
     );
     debug::exit(debug::EXIT_SUCCESS);
     loop {
