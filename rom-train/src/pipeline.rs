@@ -98,13 +98,7 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
 
     let mut embedded = Vec::new();
     let study = export::spec(rom).dims == rom_infer::Dims::STUDY;
-    // rom-infer's file format has no play stage yet: such a model is not exported rather than
-    // exported without the inputs it was trained on.
-    let exportable = rom.play.is_none();
     for (precision, file) in [(Precision::F32, files::F32), (Precision::Int8, files::INT8)] {
-        if !exportable {
-            break;
-        }
         let bytes = export::encode(rom, precision)?;
         write_atomic(&out.join(file), &bytes)?;
         if !study {

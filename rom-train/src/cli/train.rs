@@ -31,14 +31,8 @@ pub fn run(args: Args, progress: Progress) -> anyhow::Result<()> {
     let checkpoints = Checkpoints::In(args.out.join(files::CHECKPOINTS));
     let fitted = fit(&cfg, &ds.train, &checkpoints, progress).context("training")?;
     fitted.rom.save(&args.out.join(files::HOST))?;
-    if fitted.rom.play.is_none() {
-        export::write(&fitted.rom, Precision::F32, &args.out.join(files::F32))?;
-        export::write(&fitted.rom, Precision::Int8, &args.out.join(files::INT8))?;
-    } else {
-        // rom-infer's file format has no play stage yet; a file without it would run the
-        // LSTM on inputs it was not trained on.
-        eprintln!("model with play-operator inputs: no rom-infer files written");
-    }
+    export::write(&fitted.rom, Precision::F32, &args.out.join(files::F32))?;
+    export::write(&fitted.rom, Precision::Int8, &args.out.join(files::INT8))?;
     for b in fit_all(&ds.train, &cfg.baselines).context("fitting the baselines")? {
         b.save(&args.out.join(b.file_name()))?;
     }

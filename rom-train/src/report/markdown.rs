@@ -71,13 +71,7 @@ pub fn markdown(m: &Metrics, figures: &[Figure]) -> String {
             &b.nmse,
         );
     }
-    if m.embedded.is_empty() && m.config.lstm.play.is_some() {
-        let _ = writeln!(
-            s,
-            "\nNot exported to rom-infer: its model file has no play-operator stage yet, and \
-             without one the LSTM would run on inputs it was not trained on."
-        );
-    }
+
     let (best, best_v) = h.winner();
     let _ = writeln!(
         s,
