@@ -20,6 +20,20 @@ pub struct Args {
     repeat: usize,
 }
 
+/// rom-infer's f32 steps over `loads` without building the output, for a model file with `P`
+/// play operators per channel.
+fn steps_only<const P: usize>(file: &[u8], loads: &rom_train::Tensor) -> anyhow::Result<()> {
+    let model = rom_infer::StudyPlayModel::<P>::from_bytes(file)
+        .map_err(|e| anyhow::anyhow!("rom-infer: {e}"))?;
+    let mut state = model.new_state();
+    for k in 0..loads.cols() {
+        let c = loads.col(k);
+        let f = std::array::from_fn(|i| c[i] as f32);
+        std::hint::black_box(model.step(&mut state, &f));
+    }
+    Ok(())
+}
+
 /// Prints the fastest wall and on-CPU time of each engine.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let repeat = args.repeat.max(1);
@@ -28,8 +42,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let f32_file = export::encode(&rom, Precision::F32)?;
     let int8_file = export::encode(&rom, Precision::Int8)?;
     let (f32_model, int8_model) = (Embedded::parse(&f32_file)?, Embedded::parse(&int8_file)?);
-    let steps_only = rom_infer::StudyModel::from_bytes(&f32_file)
-        .map_err(|e| anyhow::anyhow!("rom-infer: {e}"))?;
+    let per_channel = rom
+        .play
+        .as_ref()
+        .map_or(0, |b| b.operators() / b.channels().max(1));
     type Run<'a> = Box<dyn Fn() -> anyhow::Result<()> + 'a>;
     let runs: [(&str, Run<'_>); 4] = [
         (
@@ -49,14 +65,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         (
             // The same steps without building the output: what the output costs.
             "rom-infer f32, steps only",
-            Box::new(|| {
-                let mut state = steps_only.new_state();
-                for k in 0..loads.cols() {
-                    let c = loads.col(k);
-                    let f = std::array::from_fn(|i| c[i] as f32);
-                    std::hint::black_box(steps_only.step(&mut state, &f));
+            Box::new(|| match per_channel {
+                0 => steps_only::<0>(&f32_file, &loads),
+                4 => steps_only::<4>(&f32_file, &loads),
+                8 => steps_only::<8>(&f32_file, &loads),
+                p => {
+                    anyhow::bail!("bench: no steps-only engine for {p} play operators per channel")
                 }
-                Ok(())
             }),
         ),
         (
@@ -67,6 +82,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             }),
         ),
     ];
+    println!(
+        "model files: f32 {} B, int8 {} B ({} play operators per channel)",
+        f32_file.len(),
+        int8_file.len(),
+        per_channel
+    );
     println!(
         "ROM prediction of {} steps (500 s), best of {repeat}:",
         loads.cols()
