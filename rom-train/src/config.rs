@@ -116,8 +116,8 @@ pub struct LstmConfig {
     /// Parallel streams per training case; batch size = streams × cases (default 1: the state
     /// runs from rest along each whole history, as in the free run). On the study suite
     /// (seed 1, held-out `prod-13`, the pipeline's ablation) one stream per case gave 0.012 %
-    /// steady-state NMSE where the earlier three gave 0.025 %, and lower errors on all five
-    /// out-of-distribution cases.
+    /// steady-state NMSE where the earlier three gave 0.025 %, and lower errors on four of the
+    /// five out-of-distribution cases (`ood-bimodal` rose from 0.077 % to 0.161 %).
     pub streams_per_case: usize,
     /// Adam step size at epoch 0 (default 4e-3).
     pub lr: f64,
