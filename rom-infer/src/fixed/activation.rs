@@ -72,8 +72,10 @@ fn tanh_frac(x: i32, frac_bits: u32) -> i16 {
     let shift = frac_bits - STEP_BITS;
     let a = x.unsigned_abs();
     let idx = (a >> shift) as usize;
-    let y = match (TANH_Q15.get(idx), TANH_Q15.get(idx + 1)) {
-        (Some(&t0), Some(&t1)) => {
+    // One bounds test for both entries.
+    let pair = TANH_Q15.get(idx..idx + 2).map(<&[i16; 2]>::try_from);
+    let y = match pair {
+        Some(Ok(&[t0, t1])) => {
             let fr = (a & ((1 << shift) - 1)) as i32;
             // |t1 − t0| ≤ 512 and fr < 2^shift ≤ 2^11: the product fits easily.
             let d = (i32::from(t1) - i32::from(t0)) * fr;

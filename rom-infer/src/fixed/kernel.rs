@@ -38,6 +38,17 @@ impl QMatrix<'_> {
         }
     }
 
+    /// `mul_acc` for an input split in two adjacent column ranges: `xa` from column `col0`,
+    /// `xb` right after it. Two four-column parts (the forcing and the latent of a model
+    /// without play operators) become one eight-column product per row.
+    #[inline(always)]
+    pub fn mul_acc2(&self, acc: &mut [i32], cols: usize, col0: usize, xa: &[i16], xb: &[i16]) {
+        match *self {
+            QMatrix::I16(q) => rows2_i16(acc, q, cols, col0, xa, xb),
+            QMatrix::I8(q) => rows2_i8(acc, q, cols, col0, xa, xb),
+        }
+    }
+
     /// Weight `q[r][k]` widened, for the host decoder and the load-time bound.
     pub fn get(&self, index: usize) -> Option<i32> {
         match *self {
@@ -65,6 +76,36 @@ fn rows_i8(acc: &mut [i32], q: &[i8], cols: usize, col0: usize, x: &[i16]) {
     rows(acc, q, cols, col0, x, |v: &i8| i32::from(*v));
 }
 
+#[inline(never)]
+fn rows2_i16(acc: &mut [i32], q: &[i16], cols: usize, col0: usize, xa: &[i16], xb: &[i16]) {
+    rows2(acc, q, cols, col0, xa, xb, |v: &i16| i32::from(*v));
+}
+
+#[inline(never)]
+fn rows2_i8(acc: &mut [i32], q: &[i8], cols: usize, col0: usize, xa: &[i16], xb: &[i16]) {
+    rows2(acc, q, cols, col0, xa, xb, |v: &i8| i32::from(*v));
+}
+
+#[inline(always)]
+fn rows2<T>(
+    acc: &mut [i32],
+    q: &[T],
+    cols: usize,
+    col0: usize,
+    xa: &[i16],
+    xb: &[i16],
+    get: impl Fn(&T) -> i32 + Copy,
+) {
+    if let (Ok(&[a0, a1, a2, a3]), Ok(&[b0, b1, b2, b3])) =
+        (<&[i16; 4]>::try_from(xa), <&[i16; 4]>::try_from(xb))
+    {
+        rows_short(acc, q, cols, col0, &[a0, a1, a2, a3, b0, b1, b2, b3], get);
+    } else {
+        rows(acc, q, cols, col0, xa, get);
+        rows(acc, q, cols, col0 + xa.len(), xb, get);
+    }
+}
+
 #[inline(always)]
 fn rows<T>(
     acc: &mut [i32],
@@ -74,12 +115,85 @@ fn rows<T>(
     x: &[i16],
     get: impl Fn(&T) -> i32 + Copy,
 ) {
-    for (r, a) in acc.iter_mut().enumerate() {
-        let start = r * cols + col0;
-        if let Some(row) = q.get(start..start + x.len()) {
+    // Four-column inputs (the forcing, the latent): the input stays in registers and each row
+    // is straight-line code, without the loop set-up that costs more than its four products.
+    if let Ok(x4) = <&[i16; 4]>::try_from(x) {
+        rows_short(acc, q, cols, col0, x4, get);
+        return;
+    }
+    let n = x.len();
+    let mut blocks = acc.chunks_exact_mut(2);
+    let mut start = col0;
+    for a in &mut blocks {
+        let (r0, r1) = (
+            q.get(start..start + n),
+            q.get(start + cols..start + cols + n),
+        );
+        if let (Some(w0), Some(w1), [a0, a1]) = (r0, r1, a) {
+            let (d0, d1) = dot2(w0, w1, x, get);
+            *a0 = a0.wrapping_add(d0);
+            *a1 = a1.wrapping_add(d1);
+        }
+        start += 2 * cols;
+    }
+    for a in blocks.into_remainder() {
+        if let Some(row) = q.get(start..start + n) {
             *a = a.wrapping_add(dot(row, x, get));
         }
     }
+}
+
+/// `rows` for an input of exactly `N` columns, unrolled.
+#[inline(always)]
+fn rows_short<T, const N: usize>(
+    acc: &mut [i32],
+    q: &[T],
+    cols: usize,
+    col0: usize,
+    x: &[i16; N],
+    get: impl Fn(&T) -> i32 + Copy,
+) {
+    let mut start = col0;
+    for a in acc.iter_mut() {
+        if let Some(Ok(row)) = q.get(start..start + N).map(<&[T; N]>::try_from) {
+            let mut s = 0i32;
+            for (w, &xv) in row.iter().zip(x) {
+                s = s.wrapping_add(get(w) * i32::from(xv));
+            }
+            *a = a.wrapping_add(s);
+        }
+        start += cols;
+    }
+}
+
+/// Two rows at once: each input pair feeds both.
+#[inline(always)]
+fn dot2<T>(w0: &[T], w1: &[T], x: &[i16], get: impl Fn(&T) -> i32 + Copy) -> (i32, i32) {
+    let (mut s0, mut s1) = (0i32, 0i32);
+    let mut ac = w0.chunks_exact(2);
+    let mut bc = w1.chunks_exact(2);
+    let mut xc = x.chunks_exact(2);
+    for ((ap, bp), xp) in (&mut ac).zip(&mut bc).zip(&mut xc) {
+        if let (Ok([a0, a1]), Ok([b0, b1]), Ok([x0, x1])) = (
+            <&[T; 2]>::try_from(ap),
+            <&[T; 2]>::try_from(bp),
+            <&[i16; 2]>::try_from(xp),
+        ) {
+            let (x0, x1) = (i32::from(*x0), i32::from(*x1));
+            s0 = s0.wrapping_add((get(a0) * x0).wrapping_add(get(a1) * x1));
+            s1 = s1.wrapping_add((get(b0) * x0).wrapping_add(get(b1) * x1));
+        }
+    }
+    for ((av, bv), xv) in ac
+        .remainder()
+        .iter()
+        .zip(bc.remainder())
+        .zip(xc.remainder())
+    {
+        s0 = s0.wrapping_add(get(av) * i32::from(*xv));
+        s1 = s1.wrapping_add(get(bv) * i32::from(*xv));
+    }
+    (s0, s1)
 }
 
 /// `Σ_k w[k] · x[k]` in wrapping i32 arithmetic, columns in pairs.
@@ -148,6 +262,92 @@ mod tests {
             let mut acc = [-5i32];
             QMatrix::I8(&w8).mul_acc(&mut acc, n, 0, &x);
             assert_eq!(i64::from(acc[0]), want8 - 5, "i8, n = {n}");
+        }
+    }
+
+    #[test]
+    fn every_row_count_and_offset_equals_the_i64_sum() {
+        // The four-row blocks and the leftover rows, against plain indexing in i64, for row
+        // counts around multiples of four, odd and even column counts and offsets. The weights
+        // here exceed the loader's accumulator bound, so the sums are compared modulo 2³²
+        // (wrapping addition is exact modulo 2³² in any order).
+        for rows in 0..11usize {
+            for cols in 1..8usize {
+                for col0 in 0..cols {
+                    let n = cols - col0;
+                    let w16: Vec<i16> = (0..rows * cols)
+                        .map(|k| {
+                            if k % 5 == 2 {
+                                i16::MIN
+                            } else {
+                                (k as i16).wrapping_mul(-2711)
+                            }
+                        })
+                        .collect();
+                    let w8: Vec<i8> = (0..rows * cols)
+                        .map(|k| (k as i8).wrapping_mul(53))
+                        .collect();
+                    let x: Vec<i16> = (0..n)
+                        .map(|k| {
+                            if k % 2 == 0 {
+                                i16::MIN
+                            } else {
+                                (k as i16 * 1013) ^ 0x155
+                            }
+                        })
+                        .collect();
+                    let want = |w: &dyn Fn(usize) -> i64, r: usize| -> i64 {
+                        (0..n)
+                            .map(|k| w(r * cols + col0 + k) * i64::from(x[k]))
+                            .sum::<i64>()
+                            + r as i64
+                    };
+                    let mut a16: Vec<i32> = (0..rows as i32).collect();
+                    QMatrix::I16(&w16).mul_acc(&mut a16, cols, col0, &x);
+                    let mut a8: Vec<i32> = (0..rows as i32).collect();
+                    QMatrix::I8(&w8).mul_acc(&mut a8, cols, col0, &x);
+                    for r in 0..rows {
+                        let tag = format!("{rows} rows, {cols} cols, col0 {col0}, row {r}");
+                        assert_eq!(a16[r], want(&|i| i64::from(w16[i]), r) as i32, "i16 {tag}");
+                        assert_eq!(a8[r], want(&|i| i64::from(w8[i]), r) as i32, "i8 {tag}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn split_inputs_equal_one_product_over_the_joined_input() {
+        // mul_acc2 against mul_acc over the concatenated input, for the eight-column path
+        // (4 + 4) and the general one, i16 and i8 weights, 0..9 rows.
+        for (na, nb, col0) in [
+            (4usize, 4usize, 0usize),
+            (4, 4, 3),
+            (3, 5, 1),
+            (4, 2, 0),
+            (1, 4, 2),
+        ] {
+            let cols = col0 + na + nb + 2;
+            for rows in 0..9usize {
+                let w16: Vec<i16> = (0..rows * cols)
+                    .map(|k| (k as i16).wrapping_mul(-3001) | 1)
+                    .collect();
+                let w8: Vec<i8> = (0..rows * cols)
+                    .map(|k| (k as i8).wrapping_mul(29) ^ 0x41)
+                    .collect();
+                let x: Vec<i16> = (0..na + nb).map(|k| (k as i16 * 4099) ^ -0x3b1).collect();
+                let (xa, xb) = x.split_at(na);
+                let mut want: Vec<i32> = (0..rows as i32).map(|r| 7 * r).collect();
+                let mut got = want.clone();
+                QMatrix::I16(&w16).mul_acc(&mut want, cols, col0, &x);
+                QMatrix::I16(&w16).mul_acc2(&mut got, cols, col0, xa, xb);
+                assert_eq!(got, want, "i16 {na} + {nb} at {col0}, {rows} rows");
+                let mut want: Vec<i32> = (0..rows as i32).collect();
+                let mut got = want.clone();
+                QMatrix::I8(&w8).mul_acc(&mut want, cols, col0, &x);
+                QMatrix::I8(&w8).mul_acc2(&mut got, cols, col0, xa, xb);
+                assert_eq!(got, want, "i8 {na} + {nb} at {col0}, {rows} rows");
+            }
         }
     }
 

@@ -177,11 +177,12 @@ pub(crate) fn step<
     let mut gates = [[0i32; HIDDEN]; 4];
     let a = gates.as_flattened_mut();
     copy(a, w.b);
-    w.w_ih.mul_acc(a, lstm_in, 0, &s);
     if PLAY > 0 {
-        w.w_ih.mul_acc(a, lstm_in, FORCING, y.as_flattened());
+        w.w_ih.mul_acc(a, lstm_in, 0, &s);
+        w.w_ih.mul_acc2(a, lstm_in, FORCING, y.as_flattened(), &z);
+    } else {
+        w.w_ih.mul_acc2(a, lstm_in, 0, &s, &z);
     }
-    w.w_ih.mul_acc(a, lstm_in, FORCING * (1 + PLAY), &z);
     w.w_hh.mul_acc(a, HIDDEN, 0, &h);
     requantise(a, w.e_gate, 1);
 
