@@ -121,10 +121,30 @@ fn rows<T>(
         rows_short(acc, q, cols, col0, x4, get);
         return;
     }
+    // Longer inputs: rows in pairs, each input pair feeding both (LLVM forms SMLAD for the
+    // first row; it pairs each 16-bit load only once, so the second row gets SMLABB/SMLABT on
+    // the same input word). Blocks of four rows as two such pairs: one loop test per four
+    // rows, measured 1 080 fewer instructions per step than pairs alone; one loop over the four
+    // rows sharing each input word measured 9 000 more (no SMLAD, spills).
     let n = x.len();
-    let mut blocks = acc.chunks_exact_mut(2);
+    let mut blocks = acc.chunks_exact_mut(4);
     let mut start = col0;
     for a in &mut blocks {
+        let row = |i: usize| q.get(start + i * cols..start + i * cols + n);
+        if let (Some(w0), Some(w1), Some(w2), Some(w3), [a0, a1, a2, a3]) =
+            (row(0), row(1), row(2), row(3), a)
+        {
+            let (d0, d1) = dot2(w0, w1, x, get);
+            let (d2, d3) = dot2(w2, w3, x, get);
+            *a0 = a0.wrapping_add(d0);
+            *a1 = a1.wrapping_add(d1);
+            *a2 = a2.wrapping_add(d2);
+            *a3 = a3.wrapping_add(d3);
+        }
+        start += 4 * cols;
+    }
+    let mut rest = blocks.into_remainder().chunks_exact_mut(2);
+    for a in &mut rest {
         let (r0, r1) = (
             q.get(start..start + n),
             q.get(start + cols..start + cols + n),
@@ -136,7 +156,7 @@ fn rows<T>(
         }
         start += 2 * cols;
     }
-    for a in blocks.into_remainder() {
+    for a in rest.into_remainder() {
         if let Some(row) = q.get(start..start + n) {
             *a = a.wrapping_add(dot(row, x, get));
         }
