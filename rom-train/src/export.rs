@@ -328,6 +328,15 @@ impl Predictor for Embedded<'_> {
     }
 }
 
+/// Every precision rom-infer runs, in the order the pipeline writes and reports them (f32
+/// first: the others are compared with it).
+pub const PRECISIONS: [Precision; 4] = [
+    Precision::F32,
+    Precision::Int8,
+    Precision::Fixed16,
+    Precision::Fixed8,
+];
+
 /// The precision's name as the report and `metrics.json` write it (`f32`, `int8`, `fixed16`,
 /// `fixed8`; `unknown` for a precision newer than this build names).
 pub fn precision_name(p: Precision) -> &'static str {

@@ -12,8 +12,6 @@
 use std::path::Path;
 use std::time::Instant;
 
-use rom_infer::Precision;
-
 use crate::baseline::fit_all;
 use crate::config::Config;
 use crate::data::dataset::Dataset;
@@ -39,6 +37,10 @@ pub mod files {
     pub const F32: &str = "model-f32.rom";
     /// rom-infer model file, int8 weights.
     pub const INT8: &str = "model-int8.rom";
+    /// rom-infer model file, int16 weights and fixed-point arithmetic.
+    pub const FIXED16: &str = "model-fixed16.rom";
+    /// rom-infer model file, int8 weights and fixed-point arithmetic.
+    pub const FIXED8: &str = "model-fixed8.rom";
     /// Metrics.
     pub const METRICS: &str = "metrics.json";
     /// Human-readable report.
@@ -48,6 +50,19 @@ pub mod files {
     /// The baselines, one JSON file each ([`crate::baseline::Baseline::save`]), named by
     /// [`crate::baseline::Baseline::file_name`].
     pub const BASELINES: [&str; 2] = ["baseline-static.json", "baseline-arx.json"];
+
+    /// The rom-infer model file of `precision` (`model-<name>.rom`; `None` for a precision
+    /// this build does not name).
+    pub fn model(precision: rom_infer::Precision) -> Option<&'static str> {
+        use rom_infer::Precision;
+        match precision {
+            Precision::F32 => Some(F32),
+            Precision::Int8 => Some(INT8),
+            Precision::Fixed16 => Some(FIXED16),
+            Precision::Fixed8 => Some(FIXED8),
+            _ => None,
+        }
+    }
 }
 
 /// Pipeline options.
@@ -98,14 +113,17 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
 
     let mut embedded = Vec::new();
     let study = export::spec(rom).dims == rom_infer::Dims::STUDY;
-    for (precision, file) in [(Precision::F32, files::F32), (Precision::Int8, files::INT8)] {
+    for precision in export::PRECISIONS {
+        let file = files::model(precision)
+            .ok_or_else(|| Error::Model(format!("no file name for precision {precision:?}")))?;
         let bytes = export::encode(rom, precision)?;
         write_atomic(&out.join(file), &bytes)?;
         if !study {
             // rom-infer's engine is compiled for the study's sizes only.
             continue;
         }
-        let scored = evaluate::score::score(&Embedded::parse(&bytes)?, test, &cfg.eval)?;
+        let engine = Embedded::parse(&bytes)?;
+        let scored = evaluate::score::score(&engine, test, &cfg.eval)?;
         let max_abs = scored
             .prediction
             .data()
@@ -113,6 +131,15 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
             .zip(preds.rom.data())
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
+        let other = ds.test[1..]
+            .iter()
+            .map(|c| {
+                Ok(CaseNmse {
+                    case: c.name.clone(),
+                    nmse: evaluate::score::score(&engine, c, &cfg.eval)?.nmse,
+                })
+            })
+            .collect::<Result<Vec<_>, Error>>()?;
         embedded.push(EmbeddedResult {
             precision: export::precision_name(precision).into(),
             bytes: bytes.len(),
@@ -120,6 +147,7 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
             max_abs_diff_vs_host_m: max_abs,
             predict_seconds: scored.elapsed.wall_s,
             predict_cpu_seconds: scored.elapsed.cpu_s,
+            other_held_out: other,
         });
     }
 

@@ -7,6 +7,7 @@ use anyhow::Context;
 use rom_train::baseline::loo::leave_one_out;
 use rom_train::baseline::Baseline;
 use rom_train::evaluate::score::evaluate_cases;
+use rom_train::export::{self, Embedded};
 use rom_train::io::write_atomic;
 use rom_train::pipeline::files;
 use rom_train::report::table::{loo_table, table};
@@ -46,6 +47,10 @@ pub struct Args {
     /// it. The ROM is not retrained per fold.
     #[arg(long)]
     leave_one_out: bool,
+    /// Also score rom-infer's engine on the host model exported at this precision
+    /// (repeatable; a column beside the baselines, named `ROM, rom-infer <precision>`).
+    #[arg(long, value_enum)]
+    precision: Vec<super::PrecisionArg>,
 }
 
 /// Prints the table (and writes the JSON).
@@ -90,7 +95,28 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         };
         load_baselines(&dir, &rom)?
     };
-    let refs: Vec<&dyn Predictor> = baselines.iter().map(|b| b as &dyn Predictor).collect();
+    // The files first: each engine borrows its bytes.
+    let exported = args
+        .precision
+        .iter()
+        .map(|p| export::encode(&rom, (*p).into()))
+        .collect::<Result<Vec<_>, _>>()
+        .with_context(|| format!("exporting {}", args.model.display()))?;
+    let engines = exported
+        .iter()
+        .map(|bytes| Embedded::parse(bytes))
+        .collect::<Result<Vec<_>, _>>()
+        .with_context(|| {
+            format!(
+                "loading the export of {} in rom-infer",
+                args.model.display()
+            )
+        })?;
+    let refs: Vec<&dyn Predictor> = baselines
+        .iter()
+        .map(|b| b as &dyn Predictor)
+        .chain(engines.iter().map(|e| e as &dyn Predictor))
+        .collect();
     let evals = evaluate_cases(&rom, &refs, &cases, &cfg.eval)
         .with_context(|| format!("evaluating {}", args.model.display()))?;
     let folds = if args.leave_one_out {

@@ -11,7 +11,8 @@ mod train;
 
 use std::path::Path;
 
-use clap::{Parser, Subcommand};
+use clap::{Parser, Subcommand, ValueEnum};
+use rom_infer::Precision;
 use rom_train::{Config, Progress};
 
 /// Autoencoder + LSTM reduced-order model of a monopile in nonlinear soil.
@@ -69,4 +70,83 @@ fn load_config(path: Option<&Path>) -> anyhow::Result<Config> {
         Some(p) => Config::read(p)?,
         None => Config::default(),
     })
+}
+
+/// The precision of an exported rom-infer file, as `--precision` names it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum PrecisionArg {
+    /// f32 weights and arithmetic (the reference for the others).
+    F32,
+    /// int8 weights, one scale per row, dequantised to f32 arithmetic.
+    Int8,
+    /// int16 weights, Q15 activations, i32 accumulators: integer arithmetic only.
+    Fixed16,
+    /// int8 weights, Q15 activations, i32 accumulators: the smallest file.
+    Fixed8,
+}
+
+impl From<PrecisionArg> for Precision {
+    fn from(p: PrecisionArg) -> Self {
+        match p {
+            PrecisionArg::F32 => Precision::F32,
+            PrecisionArg::Int8 => Precision::Int8,
+            PrecisionArg::Fixed16 => Precision::Fixed16,
+            PrecisionArg::Fixed8 => Precision::Fixed8,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rom_train::export::{precision_name, PRECISIONS};
+
+    #[test]
+    fn precision_names_parse_to_their_precision() {
+        // Every name the report writes parses back to the same precision, so a file name
+        // or a `metrics.json` row can be fed to `--precision`.
+        for p in PRECISIONS {
+            let arg = PrecisionArg::from_str(precision_name(p), false).unwrap();
+            assert_eq!(Precision::from(arg), p);
+        }
+        assert_eq!(PrecisionArg::value_variants().len(), PRECISIONS.len());
+        assert_eq!(
+            Precision::from(PrecisionArg::from_str("FIXED16", true).unwrap()),
+            Precision::Fixed16
+        );
+        for bad in ["int16", "f64", "", "fixed"] {
+            assert!(PrecisionArg::from_str(bad, true).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn predict_parses_the_precision_flag() {
+        let cli = Cli::try_parse_from([
+            "rom-train",
+            "predict",
+            "--model",
+            "m.json",
+            "--loads",
+            "l.csv",
+            "--out",
+            "o.csv",
+            "--precision",
+            "fixed8",
+        ])
+        .unwrap();
+        assert!(matches!(cli.command, Command::Predict(_)));
+        let err = Cli::try_parse_from([
+            "rom-train",
+            "predict",
+            "--model",
+            "m.json",
+            "--loads",
+            "l.csv",
+            "--out",
+            "o.csv",
+            "--precision",
+            "int4",
+        ]);
+        assert!(err.is_err());
+    }
 }

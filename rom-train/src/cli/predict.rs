@@ -16,7 +16,8 @@ use rom_train::{Predictor, Rom};
 enum Engine {
     /// rom-train's f64 host model (needs `model-host.json`).
     Host,
-    /// rom-infer's f32/int8 engine (a `.rom` file, or a host model exported to f32 on the fly).
+    /// rom-infer's engine (a `.rom` file as it is, or a host model exported on the fly at
+    /// `--precision`).
     Embedded,
 }
 
@@ -42,6 +43,10 @@ pub struct Args {
     /// dt already.
     #[arg(long)]
     resample: bool,
+    /// Precision of the file the embedded engine runs when `--model` is a host model
+    /// (default f32). A `.rom` file runs at its own precision; naming another is an error.
+    #[arg(long, value_enum)]
+    precision: Option<super::PrecisionArg>,
 }
 
 /// The model, parsed once: the engine that predicts, its time step and its DOF names.
@@ -80,9 +85,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else {
         None
     };
-    // The embedded engine runs the `.rom` file as it is, or the host model exported to f32.
+    let precision = args.precision.map(Precision::from);
+    if engine == Engine::Host && precision.is_some() {
+        bail!("--precision is for the embedded engine; the host engine runs the model in f64");
+    }
+    // The embedded engine runs the `.rom` file as it is, or the host model exported at the
+    // chosen precision.
     let file = match (&host, engine) {
-        (Some(rom), Engine::Embedded) => export::encode(rom, Precision::F32)?,
+        (Some(rom), Engine::Embedded) => export::encode(rom, precision.unwrap_or(Precision::F32))?,
         _ => bytes,
     };
     let model = match (host, engine) {
@@ -93,6 +103,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         },
         _ => {
             let e = Embedded::parse(&file).with_context(|| path.display().to_string())?;
+            if let Some(p) = precision.filter(|p| *p != e.precision()) {
+                bail!(
+                    "{}: the file holds {} weights, --precision asks for {}; export the host \
+                     model instead, or drop --precision",
+                    path.display(),
+                    precision_name(e.precision()),
+                    precision_name(p)
+                );
+            }
             eprintln!("rom-infer model, {} weights", precision_name(e.precision()));
             Model {
                 dt_s: e.dt_s(),

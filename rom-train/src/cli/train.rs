@@ -3,7 +3,6 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use rom_infer::Precision;
 use rom_train::baseline::fit_all;
 use rom_train::pipeline::files;
 use rom_train::{export, fit, Checkpoints, Dataset, Progress};
@@ -22,7 +21,8 @@ pub struct Args {
     config: Option<PathBuf>,
 }
 
-/// Trains and writes `model-host.json`, `model-f32.rom` and `model-int8.rom`, and fits the
+/// Trains and writes `model-host.json` and one rom-infer file per precision (`model-f32.rom`,
+/// `model-int8.rom`, `model-fixed16.rom`, `model-fixed8.rom`), and fits the
 /// baselines on the same training cases (`baseline-static.json`, `baseline-arx.json`).
 pub fn run(args: Args, progress: Progress) -> anyhow::Result<()> {
     let cfg = super::load_config(args.config.as_deref())?;
@@ -31,8 +31,11 @@ pub fn run(args: Args, progress: Progress) -> anyhow::Result<()> {
     let checkpoints = Checkpoints::In(args.out.join(files::CHECKPOINTS));
     let fitted = fit(&cfg, &ds.train, &checkpoints, progress).context("training")?;
     fitted.rom.save(&args.out.join(files::HOST))?;
-    export::write(&fitted.rom, Precision::F32, &args.out.join(files::F32))?;
-    export::write(&fitted.rom, Precision::Int8, &args.out.join(files::INT8))?;
+    for precision in export::PRECISIONS {
+        let file = files::model(precision)
+            .with_context(|| format!("no file name for precision {precision:?}"))?;
+        export::write(&fitted.rom, precision, &args.out.join(file))?;
+    }
     for b in fit_all(&ds.train, &cfg.baselines).context("fitting the baselines")? {
         b.save(&args.out.join(b.file_name()))?;
     }

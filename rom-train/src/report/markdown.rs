@@ -91,6 +91,7 @@ pub fn markdown(m: &Metrics, figures: &[Figure]) -> String {
         s,
         "\nStudy (Keras, its own data): 1.87 % steady state. Target here: ≤ 0.5 %.\n"
     );
+    precision_section(&mut s, m);
     if !m.other_held_out.is_empty() {
         let _ = writeln!(
             s,
@@ -300,6 +301,95 @@ pub fn markdown(m: &Metrics, figures: &[Figure]) -> String {
     s
 }
 
+/// The accuracy target for a fixed-point or int8 file: its steady-state NMSE at most this many
+/// percentage points above the f32 file's, on every held-out case.
+pub const PRECISION_TARGET_POINTS: f64 = 0.05;
+
+/// Per precision: the largest steady-state excess over the f32 file (percentage points) over
+/// the held-out case and the other held-out cases, and whether it meets
+/// [`PRECISION_TARGET_POINTS`]. Empty when the f32 file was not scored. A case missing from
+/// one file's results (a `metrics.json` of an older run) is not compared.
+pub fn precision_excess(m: &Metrics) -> Vec<(String, f64, bool)> {
+    let Some(f32_run) = m.embedded.iter().find(|e| e.precision == "f32") else {
+        return Vec::new();
+    };
+    m.embedded
+        .iter()
+        .filter(|e| e.precision != "f32")
+        .map(|e| {
+            let mut worst = e.rom.steady.mean_percent - f32_run.rom.steady.mean_percent;
+            for (c, f) in e.other_held_out.iter().filter_map(|c| {
+                f32_run
+                    .other_held_out
+                    .iter()
+                    .find(|f| f.case == c.case)
+                    .map(|f| (c, f))
+            }) {
+                let d = c.nmse.steady.mean_percent - f.nmse.steady.mean_percent;
+                // NaN propagates as a miss rather than vanishing in `max`.
+                worst = if d.is_nan() || d > worst { d } else { worst };
+            }
+            (e.precision.clone(), worst, worst <= PRECISION_TARGET_POINTS)
+        })
+        .collect()
+}
+
+/// The table of the exported files by precision: steady-state NMSE on each held-out case,
+/// file size, and the accuracy target against f32.
+fn precision_section(s: &mut String, m: &Metrics) {
+    if m.embedded.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        s,
+        "## rom-infer by precision (steady-state NMSE)
+"
+    );
+    let _ = writeln!(
+        s,
+        "Each exported file run by rom-infer's engine on the host (the same arithmetic as the          target, bit for bit). Instructions per step are not measured here: they come from          the QEMU check (`rom-infer/firmware/check.sh`, figures in rom-infer's README).\n"
+    );
+    let mut header = format!("| precision | file size | `{}` |", m.held_out.case);
+    let mut rule = "|---|---|---|".to_string();
+    for c in &m.other_held_out {
+        header += &format!(" `{}` |", c.case);
+        rule += "---|";
+    }
+    let _ = writeln!(s, "{header}\n{rule}");
+    for e in &m.embedded {
+        let mut row = format!(
+            "| {} | {} B | {} |",
+            e.precision,
+            e.bytes,
+            pct(e.rom.steady.mean_percent)
+        );
+        for c in &m.other_held_out {
+            let v = e
+                .other_held_out
+                .iter()
+                .find(|o| o.case == c.case)
+                .map_or("–".to_string(), |o| pct(o.nmse.steady.mean_percent));
+            row += &format!(" {v} |");
+        }
+        let _ = writeln!(s, "{row}");
+    }
+    let excess = precision_excess(m);
+    if !excess.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nTarget: steady-state NMSE at most {PRECISION_TARGET_POINTS} points above f32 on              every held-out case."
+        );
+        for (name, worst, met) in excess {
+            let _ = writeln!(
+                s,
+                "- {name}: worst excess over f32 {worst:+.4} points — {}",
+                if met { "met" } else { "**missed**" }
+            );
+        }
+    }
+    let _ = writeln!(s);
+}
+
 /// The one-paragraph headline printed at the end of the pipeline.
 pub fn headline(m: &Metrics) -> String {
     let h = &m.held_out;
@@ -329,6 +419,13 @@ pub fn headline(m: &Metrics) -> String {
             e.predict_seconds * 1e3,
             e.predict_cpu_seconds * 1e3,
             e.rom.steady.mean_percent
+        );
+    }
+    for (name, worst, met) in precision_excess(m) {
+        let _ = write!(
+            s,
+            "; {name} vs f32 (≤ {PRECISION_TARGET_POINTS} points): {worst:+.4} points, {}",
+            if met { "met" } else { "missed" }
         );
     }
     if let Some(f) = m.fom_seconds {

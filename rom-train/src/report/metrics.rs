@@ -39,10 +39,10 @@ pub struct CaseNmse {
     pub nmse: WindowNmse,
 }
 
-/// The embedded engine on the held-out case.
+/// The embedded engine on the held-out cases.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EmbeddedResult {
-    /// `f32` or `int8`.
+    /// `f32`, `int8`, `fixed16` or `fixed8` ([`crate::export::precision_name`]).
     pub precision: String,
     /// File size (bytes).
     pub bytes: usize,
@@ -54,6 +54,10 @@ pub struct EmbeddedResult {
     pub predict_seconds: f64,
     /// The same, on-CPU time (s).
     pub predict_cpu_seconds: f64,
+    /// NMSE against the FOM on the other held-out cases (the out-of-distribution set), in
+    /// the order of [`Metrics::other_held_out`].
+    #[serde(default)]
+    pub other_held_out: Vec<CaseNmse>,
 }
 
 /// Everything the pipeline measured (`metrics.json`).

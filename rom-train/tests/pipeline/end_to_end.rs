@@ -1,8 +1,10 @@
 //! The whole job on a synthetic system of the study's sizes.
 
 use rom_train::data::synthetic::SyntheticSpec;
-use rom_train::evaluate::score::evaluate;
+use rom_train::evaluate::score::{evaluate, score};
+use rom_train::export::{self, Embedded};
 use rom_train::pipeline::{self, files};
+use rom_train::report::markdown::{headline, precision_excess, PRECISION_TARGET_POINTS};
 use rom_train::Rom;
 
 use crate::{quiet_options, small_with};
@@ -94,11 +96,53 @@ fn end_to_end_on_a_synthetic_system() {
         files::HOST,
         files::F32,
         files::INT8,
+        files::FIXED16,
+        files::FIXED8,
         files::METRICS,
         files::REPORT,
     ] {
         assert!(dir.path().join(f).exists(), "{f}");
     }
+    // One file per precision, in the pipeline's order: each loads in rom-infer at its own
+    // precision, is the size the metrics state, and runs the held-out case to a finite
+    // prediction whose NMSE is the one reported.
+    let names: Vec<&str> = m.embedded.iter().map(|e| e.precision.as_str()).collect();
+    assert_eq!(names, ["f32", "int8", "fixed16", "fixed8"]);
+    for (precision, e) in export::PRECISIONS.into_iter().zip(&m.embedded) {
+        let bytes = std::fs::read(dir.path().join(files::model(precision).unwrap())).unwrap();
+        assert_eq!(bytes.len(), e.bytes, "{}", e.precision);
+        let engine = Embedded::parse(&bytes).unwrap();
+        assert_eq!(engine.precision(), precision);
+        let scored = score(&engine, &ds.test[0], &cfg.eval).unwrap();
+        assert!(scored.prediction.data().iter().all(|v| v.is_finite()));
+        assert_eq!(scored.nmse, e.rom, "{}", e.precision);
+        for w in [&e.rom.steady, &e.rom.transient, &e.rom.after_onset] {
+            assert!(w.mean_percent.is_finite(), "{}: {w:?}", e.precision);
+        }
+        assert_eq!(e.other_held_out.len(), m.other_held_out.len());
+        assert!(
+            report.contains(&format!("| {} | {} B |", e.precision, e.bytes)),
+            "{report}"
+        );
+    }
+    // The 8-bit files are smaller than the 16-bit one, which is smaller than f32.
+    assert!(m.embedded[3].bytes < m.embedded[2].bytes && m.embedded[2].bytes < m.embedded[0].bytes);
+    // The report and the headline state the accuracy target against f32 for each of the
+    // three other precisions.
+    let excess = precision_excess(&m);
+    assert_eq!(excess.len(), 3);
+    for (name, worst, met) in &excess {
+        assert!(worst.is_finite(), "{name}");
+        assert_eq!(*met, *worst <= PRECISION_TARGET_POINTS);
+        assert!(report.contains(&format!(
+            "- {name}: worst excess over f32 {worst:+.4} points"
+        )));
+        assert!(headline(&m).contains(&format!("{name} vs f32")));
+    }
+    // metrics.json holds the same results.
+    let json = std::fs::read_to_string(dir.path().join(files::METRICS)).unwrap();
+    let back: rom_train::report::metrics::Metrics = serde_json::from_str(&json).unwrap();
+    assert_eq!(back.embedded, m.embedded);
     // The host model file reloads to the same predictions.
     let rom = Rom::load(&dir.path().join(files::HOST)).unwrap();
     let again = evaluate(&rom, &[], &ds.test[0], &cfg.eval).unwrap().scores;
