@@ -139,6 +139,75 @@ fn end_to_end_on_a_synthetic_system() {
         )));
         assert!(headline(&m).contains(&format!("{name} vs f32")));
     }
+    // `predict --precision` exports the host model at that precision and runs it: the same
+    // displacements as the pipeline's file of that precision. A `.rom` file of another
+    // precision is refused with the reason.
+    let loads = dir.path().join("loads.csv");
+    ds.test[0].load_history().write_csv(&loads).unwrap();
+    let out_csv = dir.path().join("fixed8.csv");
+    let run = |args: &[&std::ffi::OsStr]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_rom-train"))
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let host = dir.path().join(files::HOST);
+    let ok = run(&[
+        "predict".as_ref(),
+        "--model".as_ref(),
+        host.as_os_str(),
+        "--loads".as_ref(),
+        loads.as_os_str(),
+        "--out".as_ref(),
+        out_csv.as_os_str(),
+        "--engine".as_ref(),
+        "embedded".as_ref(),
+        "--precision".as_ref(),
+        "fixed8".as_ref(),
+    ]);
+    let stderr = String::from_utf8_lossy(&ok.stderr);
+    assert!(ok.status.success(), "{stderr}");
+    assert!(stderr.contains("fixed8 weights"), "{stderr}");
+    let fixed8 = std::fs::read(dir.path().join(files::FIXED8)).unwrap();
+    let want = Embedded::parse(&fixed8)
+        .unwrap()
+        .run(&ds.test[0].loads)
+        .unwrap();
+    let text = std::fs::read_to_string(&out_csv).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').skip(1).map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), want.cols());
+    for (k, row) in rows.iter().enumerate() {
+        assert_eq!(row.len(), want.rows());
+        for (d, v) in row.iter().enumerate() {
+            let w = want.get(d, k);
+            assert!(
+                (v - w).abs() <= 1e-12 * w.abs().max(1e-12),
+                "{d} {k}: {v} vs {w}"
+            );
+        }
+    }
+    let f8 = dir.path().join(files::FIXED8);
+    let refused = run(&[
+        "predict".as_ref(),
+        "--model".as_ref(),
+        f8.as_os_str(),
+        "--loads".as_ref(),
+        loads.as_os_str(),
+        "--out".as_ref(),
+        out_csv.as_os_str(),
+        "--precision".as_ref(),
+        "f32".as_ref(),
+    ]);
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(!refused.status.success());
+    assert!(
+        stderr.contains("holds fixed8 weights, --precision asks for f32"),
+        "{stderr}"
+    );
     // metrics.json holds the same results.
     let json = std::fs::read_to_string(dir.path().join(files::METRICS)).unwrap();
     let back: rom_train::report::metrics::Metrics = serde_json::from_str(&json).unwrap();
