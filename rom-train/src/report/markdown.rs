@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 
 use crate::evaluate::windows::WindowNmse;
 use crate::report::figures::Figure;
-use crate::report::metrics::Metrics;
+use crate::report::metrics::{EmbeddedResult, Metrics};
 
 /// A percentage with three decimals, or two significant digits below 0.01 %.
 fn pct(v: f64) -> String {
@@ -317,21 +317,26 @@ pub fn precision_excess(m: &Metrics) -> Vec<(String, f64, bool)> {
         .iter()
         .filter(|e| e.precision != "f32")
         .map(|e| {
-            let mut worst = e.rom.steady.mean_percent - f32_run.rom.steady.mean_percent;
-            for (c, f) in e.other_held_out.iter().filter_map(|c| {
-                f32_run
-                    .other_held_out
-                    .iter()
-                    .find(|f| f.case == c.case)
-                    .map(|f| (c, f))
-            }) {
-                let d = c.nmse.steady.mean_percent - f.nmse.steady.mean_percent;
-                // NaN propagates as a miss rather than vanishing in `max`.
-                worst = if d.is_nan() || d > worst { d } else { worst };
-            }
+            let worst = worst_excess(f32_run, e);
             (e.precision.clone(), worst, worst <= PRECISION_TARGET_POINTS)
         })
         .collect()
+}
+
+/// The largest steady-state NMSE of `e` minus that of `reference` (percentage points) over
+/// the held-out case and the other held-out cases both were scored on; NaN if any is NaN.
+fn worst_excess(reference: &EmbeddedResult, e: &EmbeddedResult) -> f64 {
+    let mut worst = e.rom.steady.mean_percent - reference.rom.steady.mean_percent;
+    for c in &e.other_held_out {
+        if let Some(r) = reference.other_held_out.iter().find(|r| r.case == c.case) {
+            let d = c.nmse.steady.mean_percent - r.nmse.steady.mean_percent;
+            // NaN propagates as a miss rather than vanishing in `max`.
+            if !worst.is_nan() && (d.is_nan() || d > worst) {
+                worst = d;
+            }
+        }
+    }
+    worst
 }
 
 /// The table of the exported files by precision: steady-state NMSE on each held-out case,
@@ -482,5 +487,58 @@ mod tests {
         assert_eq!(pct(0.0042), "0.0042 %");
         assert_eq!(pct(0.0), "0.000 %");
         assert_eq!(pct(f64::NAN), "NaN %");
+    }
+
+    /// An embedded result with the given steady-state NMSE on the held-out case and on
+    /// named other cases.
+    fn run(steady: f64, others: &[(&str, f64)]) -> EmbeddedResult {
+        let n = |v: f64| crate::evaluate::nmse::Nmse {
+            mean_percent: v,
+            per_dof_percent: vec![Some(v)],
+            start: 0,
+            end: 1,
+        };
+        let w = |v: f64| WindowNmse {
+            steady: n(v),
+            transient: n(99.0),
+            after_onset: n(99.0),
+        };
+        EmbeddedResult {
+            precision: "x".into(),
+            bytes: 1,
+            rom: w(steady),
+            max_abs_diff_vs_host_m: 0.0,
+            predict_seconds: 0.0,
+            predict_cpu_seconds: 0.0,
+            other_held_out: others
+                .iter()
+                .map(|(c, v)| crate::report::metrics::CaseNmse {
+                    case: (*c).into(),
+                    nmse: w(*v),
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn the_excess_over_f32_is_the_worst_case_and_nan_is_a_miss() {
+        let f32_run = run(0.10, &[("a", 0.20), ("b", 0.30)]);
+        // Held-out +0.01, a +0.04, b −0.1: the worst is case a, steady windows only.
+        let e = run(0.11, &[("a", 0.24), ("b", 0.20)]);
+        assert!((worst_excess(&f32_run, &e) - 0.04).abs() < 1e-12);
+        // Better than f32 everywhere: negative.
+        let e = run(0.05, &[("a", 0.10), ("b", 0.10)]);
+        assert!((worst_excess(&f32_run, &e) + 0.05).abs() < 1e-12);
+        // A case the reference lacks is not compared; one only the reference has is ignored.
+        let e = run(0.10, &[("c", 5.0), ("a", 0.21)]);
+        assert!((worst_excess(&f32_run, &e) - 0.01).abs() < 1e-12);
+        // NaN anywhere, first or later, is NaN (so `met`, a `<=`, is false).
+        for e in [
+            run(f64::NAN, &[("a", 0.20)]),
+            run(0.10, &[("a", f64::NAN), ("b", 0.30)]),
+        ] {
+            let w = worst_excess(&f32_run, &e);
+            assert!(w.is_nan(), "{w}");
+        }
     }
 }
