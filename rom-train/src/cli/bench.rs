@@ -1,5 +1,5 @@
 //! `rom-train bench`: time ROM predictions of a 500 s operational load history with the host
-//! f64 model and rom-infer's engine (f32 and int8), best of several repetitions.
+//! f64 model and rom-infer's engine (f32, int8, fixed16, fixed8), best of several repetitions.
 
 use std::path::PathBuf;
 
@@ -41,13 +41,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let loads = loads_tensor(&fom_sim::loads::operational_loads(500.0, rom.dt_s, 7));
     let f32_file = export::encode(&rom, Precision::F32)?;
     let int8_file = export::encode(&rom, Precision::Int8)?;
+    let fixed16_file = export::encode(&rom, Precision::Fixed16)?;
+    let fixed8_file = export::encode(&rom, Precision::Fixed8)?;
     let (f32_model, int8_model) = (Embedded::parse(&f32_file)?, Embedded::parse(&int8_file)?);
+    let (fixed16_model, fixed8_model) = (
+        Embedded::parse(&fixed16_file)?,
+        Embedded::parse(&fixed8_file)?,
+    );
     let per_channel = rom
         .play
         .as_ref()
         .map_or(0, |b| b.operators() / b.channels().max(1));
     type Run<'a> = Box<dyn Fn() -> anyhow::Result<()> + 'a>;
-    let runs: [(&str, Run<'_>); 4] = [
+    let runs: [(&str, Run<'_>); 6] = [
         (
             "host f64",
             Box::new(|| {
@@ -81,11 +87,28 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 Ok(())
             }),
         ),
+        (
+            "rom-infer fixed16",
+            Box::new(|| {
+                std::hint::black_box(fixed16_model.run(&loads)?);
+                Ok(())
+            }),
+        ),
+        (
+            "rom-infer fixed8",
+            Box::new(|| {
+                std::hint::black_box(fixed8_model.run(&loads)?);
+                Ok(())
+            }),
+        ),
     ];
     println!(
-        "model files: f32 {} B, int8 {} B ({} play operators per channel)",
+        "model files: f32 {} B, int8 {} B, fixed16 {} B, fixed8 {} B ({} play operators per \
+         channel)",
         f32_file.len(),
         int8_file.len(),
+        fixed16_file.len(),
+        fixed8_file.len(),
         per_channel
     );
     println!(
