@@ -208,6 +208,45 @@ fn end_to_end_on_a_synthetic_system() {
         stderr.contains("holds fixed8 weights, --precision asks for f32"),
         "{stderr}"
     );
+    // `evaluate --precision` scores the engine at that precision beside the host model:
+    // the same NMSE as the pipeline's file of that precision.
+    let data = dir.path().join("data");
+    ds.write_dir(&data).unwrap();
+    let toml = dir.path().join("cfg.toml");
+    std::fs::write(&toml, cfg.to_toml()).unwrap();
+    let json = dir.path().join("eval.json");
+    let ok = run(&[
+        "evaluate".as_ref(),
+        "--model".as_ref(),
+        host.as_os_str(),
+        "--data".as_ref(),
+        data.as_os_str(),
+        "--config".as_ref(),
+        toml.as_os_str(),
+        "--no-baselines".as_ref(),
+        "--precision".as_ref(),
+        "fixed16".as_ref(),
+        "--precision".as_ref(),
+        "int8".as_ref(),
+        "--json".as_ref(),
+        json.as_os_str(),
+    ]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let evals: Vec<rom_train::evaluate::score::CaseEval> =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(evals[0].case, ds.test[0].name);
+    let labels: Vec<&str> = evals[0]
+        .baselines
+        .iter()
+        .map(|b| b.model.as_str())
+        .collect();
+    assert_eq!(labels, ["ROM, rom-infer fixed16", "ROM, rom-infer int8"]);
+    assert_eq!(evals[0].baselines[0].nmse, m.embedded[2].rom);
+    assert_eq!(evals[0].baselines[1].nmse, m.embedded[1].rom);
     // metrics.json holds the same results.
     let json = std::fs::read_to_string(dir.path().join(files::METRICS)).unwrap();
     let back: rom_train::report::metrics::Metrics = serde_json::from_str(&json).unwrap();
