@@ -345,14 +345,13 @@ fn precision_section(s: &mut String, m: &Metrics) {
     if m.embedded.is_empty() {
         return;
     }
+    let _ = writeln!(s, "## rom-infer by precision (steady-state NMSE)\n");
     let _ = writeln!(
         s,
-        "## rom-infer by precision (steady-state NMSE)
-"
-    );
-    let _ = writeln!(
-        s,
-        "Each exported file run by rom-infer's engine on the host (the same arithmetic as the          target, bit for bit). Instructions per step are not measured here: they come from          the QEMU check (`rom-infer/firmware/check.sh`, figures in rom-infer's README).\n"
+        "Each exported file run by rom-infer's engine on the host; for fixed16 and fixed8 \
+         that is the target's integer arithmetic bit for bit (rom-infer's QEMU check). \
+         Instructions per step are not measured here: they come from the QEMU check \
+         (`rom-infer/firmware/check.sh`, figures in rom-infer's README).\n"
     );
     let mut header = format!("| precision | file size | `{}` |", m.held_out.case);
     let mut rule = "|---|---|---|".to_string();
@@ -382,7 +381,8 @@ fn precision_section(s: &mut String, m: &Metrics) {
     if !excess.is_empty() {
         let _ = writeln!(
             s,
-            "\nTarget: steady-state NMSE at most {PRECISION_TARGET_POINTS} points above f32 on              every held-out case."
+            "\nTarget: steady-state NMSE at most {PRECISION_TARGET_POINTS} points above f32 on \
+             every held-out case."
         );
         for (name, worst, met) in excess {
             let _ = writeln!(
