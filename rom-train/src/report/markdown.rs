@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 
 use crate::evaluate::windows::WindowNmse;
 use crate::report::figures::Figure;
-use crate::report::metrics::Metrics;
+use crate::report::metrics::{EmbeddedResult, Metrics};
 
 /// A percentage with three decimals, or two significant digits below 0.01 %.
 fn pct(v: f64) -> String {
@@ -91,6 +91,7 @@ pub fn markdown(m: &Metrics, figures: &[Figure]) -> String {
         s,
         "\nStudy (Keras, its own data): 1.87 % steady state. Target here: ≤ 0.5 %.\n"
     );
+    precision_section(&mut s, m);
     if !m.other_held_out.is_empty() {
         let _ = writeln!(
             s,
@@ -300,6 +301,100 @@ pub fn markdown(m: &Metrics, figures: &[Figure]) -> String {
     s
 }
 
+/// The accuracy target for a fixed-point or int8 file: its steady-state NMSE at most this many
+/// percentage points above the f32 file's, on every held-out case.
+pub const PRECISION_TARGET_POINTS: f64 = 0.05;
+
+/// Per precision: the largest steady-state excess over the f32 file (percentage points) over
+/// the held-out case and the other held-out cases, and whether it meets
+/// [`PRECISION_TARGET_POINTS`]. Empty when the f32 file was not scored. A case missing from
+/// one file's results (a `metrics.json` of an older run) is not compared.
+pub fn precision_excess(m: &Metrics) -> Vec<(String, f64, bool)> {
+    let Some(f32_run) = m.embedded.iter().find(|e| e.precision == "f32") else {
+        return Vec::new();
+    };
+    m.embedded
+        .iter()
+        .filter(|e| e.precision != "f32")
+        .map(|e| {
+            let worst = worst_excess(f32_run, e);
+            (e.precision.clone(), worst, worst <= PRECISION_TARGET_POINTS)
+        })
+        .collect()
+}
+
+/// The largest steady-state NMSE of `e` minus that of `reference` (percentage points) over
+/// the held-out case and the other held-out cases both were scored on; NaN if any is NaN.
+fn worst_excess(reference: &EmbeddedResult, e: &EmbeddedResult) -> f64 {
+    let mut worst = e.rom.steady.mean_percent - reference.rom.steady.mean_percent;
+    for c in &e.other_held_out {
+        if let Some(r) = reference.other_held_out.iter().find(|r| r.case == c.case) {
+            let d = c.nmse.steady.mean_percent - r.nmse.steady.mean_percent;
+            // NaN propagates as a miss rather than vanishing in `max`.
+            if !worst.is_nan() && (d.is_nan() || d > worst) {
+                worst = d;
+            }
+        }
+    }
+    worst
+}
+
+/// The table of the exported files by precision: steady-state NMSE on each held-out case,
+/// file size, and the accuracy target against f32.
+fn precision_section(s: &mut String, m: &Metrics) {
+    if m.embedded.is_empty() {
+        return;
+    }
+    let _ = writeln!(s, "## rom-infer by precision (steady-state NMSE)\n");
+    let _ = writeln!(
+        s,
+        "Each exported file run by rom-infer's engine on the host; for fixed16 and fixed8 \
+         that is the target's integer arithmetic bit for bit (rom-infer's QEMU check). \
+         Instructions per step are not measured here: they come from the QEMU check \
+         (`rom-infer/firmware/check.sh`, figures in rom-infer's README).\n"
+    );
+    let mut header = format!("| precision | file size | `{}` |", m.held_out.case);
+    let mut rule = "|---|---|---|".to_string();
+    for c in &m.other_held_out {
+        header += &format!(" `{}` |", c.case);
+        rule += "---|";
+    }
+    let _ = writeln!(s, "{header}\n{rule}");
+    for e in &m.embedded {
+        let mut row = format!(
+            "| {} | {} B | {} |",
+            e.precision,
+            e.bytes,
+            pct(e.rom.steady.mean_percent)
+        );
+        for c in &m.other_held_out {
+            let v = e
+                .other_held_out
+                .iter()
+                .find(|o| o.case == c.case)
+                .map_or("–".to_string(), |o| pct(o.nmse.steady.mean_percent));
+            row += &format!(" {v} |");
+        }
+        let _ = writeln!(s, "{row}");
+    }
+    let excess = precision_excess(m);
+    if !excess.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nTarget: steady-state NMSE at most {PRECISION_TARGET_POINTS} points above f32 on \
+             every held-out case."
+        );
+        for (name, worst, met) in excess {
+            let _ = writeln!(
+                s,
+                "- {name}: worst excess over f32 {worst:+.4} points — {}",
+                if met { "met" } else { "**missed**" }
+            );
+        }
+    }
+    let _ = writeln!(s);
+}
+
 /// The one-paragraph headline printed at the end of the pipeline.
 pub fn headline(m: &Metrics) -> String {
     let h = &m.held_out;
@@ -329,6 +424,13 @@ pub fn headline(m: &Metrics) -> String {
             e.predict_seconds * 1e3,
             e.predict_cpu_seconds * 1e3,
             e.rom.steady.mean_percent
+        );
+    }
+    for (name, worst, met) in precision_excess(m) {
+        let _ = write!(
+            s,
+            "; {name} vs f32 (≤ {PRECISION_TARGET_POINTS} points): {worst:+.4} points, {}",
+            if met { "met" } else { "missed" }
         );
     }
     if let Some(f) = m.fom_seconds {
@@ -385,5 +487,58 @@ mod tests {
         assert_eq!(pct(0.0042), "0.0042 %");
         assert_eq!(pct(0.0), "0.000 %");
         assert_eq!(pct(f64::NAN), "NaN %");
+    }
+
+    /// An embedded result with the given steady-state NMSE on the held-out case and on
+    /// named other cases.
+    fn run(steady: f64, others: &[(&str, f64)]) -> EmbeddedResult {
+        let n = |v: f64| crate::evaluate::nmse::Nmse {
+            mean_percent: v,
+            per_dof_percent: vec![Some(v)],
+            start: 0,
+            end: 1,
+        };
+        let w = |v: f64| WindowNmse {
+            steady: n(v),
+            transient: n(99.0),
+            after_onset: n(99.0),
+        };
+        EmbeddedResult {
+            precision: "x".into(),
+            bytes: 1,
+            rom: w(steady),
+            max_abs_diff_vs_host_m: 0.0,
+            predict_seconds: 0.0,
+            predict_cpu_seconds: 0.0,
+            other_held_out: others
+                .iter()
+                .map(|(c, v)| crate::report::metrics::CaseNmse {
+                    case: (*c).into(),
+                    nmse: w(*v),
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn the_excess_over_f32_is_the_worst_case_and_nan_is_a_miss() {
+        let f32_run = run(0.10, &[("a", 0.20), ("b", 0.30)]);
+        // Held-out +0.01, a +0.04, b −0.1: the worst is case a, steady windows only.
+        let e = run(0.11, &[("a", 0.24), ("b", 0.20)]);
+        assert!((worst_excess(&f32_run, &e) - 0.04).abs() < 1e-12);
+        // Better than f32 everywhere: negative.
+        let e = run(0.05, &[("a", 0.10), ("b", 0.10)]);
+        assert!((worst_excess(&f32_run, &e) + 0.05).abs() < 1e-12);
+        // A case the reference lacks is not compared; one only the reference has is ignored.
+        let e = run(0.10, &[("c", 5.0), ("a", 0.21)]);
+        assert!((worst_excess(&f32_run, &e) - 0.01).abs() < 1e-12);
+        // NaN anywhere, first or later, is NaN (so `met`, a `<=`, is false).
+        for e in [
+            run(f64::NAN, &[("a", 0.20)]),
+            run(0.10, &[("a", f64::NAN), ("b", 0.30)]),
+        ] {
+            let w = worst_excess(&f32_run, &e);
+            assert!(w.is_nan(), "{w}");
+        }
     }
 }
