@@ -13,7 +13,7 @@
 //! branch that reaches the backbone continues on the backbone.
 //!
 //! The PISA laws ([`pisa`]) add a rotational spring at each node (the distributed moment,
-//! [`MomentSpring`]) and, at the toe, the base shear (added to the toe's translational
+//! [`PisaNode`]) and, at the toe, the base shear (added to the toe's translational
 //! spring) and the base moment (added to its rotational spring).
 
 pub mod pisa;
