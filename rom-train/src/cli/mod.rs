@@ -121,32 +121,23 @@ mod tests {
 
     #[test]
     fn predict_parses_the_precision_flag() {
-        let cli = Cli::try_parse_from([
-            "rom-train",
-            "predict",
-            "--model",
-            "m.json",
-            "--loads",
-            "l.csv",
-            "--out",
-            "o.csv",
-            "--precision",
-            "fixed8",
-        ])
-        .unwrap();
+        let predict = |precision: &str| {
+            Cli::try_parse_from([
+                "rom-train",
+                "predict",
+                "--model",
+                "m.json",
+                "--loads",
+                "l.csv",
+                "--out",
+                "o.csv",
+                "--precision",
+                precision,
+            ])
+        };
+        let cli = predict("fixed8").unwrap();
         assert!(matches!(cli.command, Command::Predict(_)));
-        let err = Cli::try_parse_from([
-            "rom-train",
-            "predict",
-            "--model",
-            "m.json",
-            "--loads",
-            "l.csv",
-            "--out",
-            "o.csv",
-            "--precision",
-            "int4",
-        ]);
+        let err = predict("int4");
         assert!(err.is_err());
     }
 }
