@@ -74,6 +74,7 @@ pub fn rom_from_spec(spec: &ModelSpec, encoder_seed: u64) -> Rom {
             },
             head: dense(&spec.w_head, &spec.b_head, l, h, Activation::Linear),
             latent_scaling: scaling(&spec.latent_offset, &spec.latent_scale),
+            skip: None,
         },
         z_init: f64s(&spec.z_init),
         play: spec.play.as_ref().map(|p| {

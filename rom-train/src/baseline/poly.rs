@@ -138,8 +138,9 @@ pub fn monomials(channels: usize, degree: usize, from: usize, tail_degree: usize
     out
 }
 
-/// Values of the monomials `exps` at the point `v` (`out.len() == exps.len()`).
-fn eval_monomials(out: &mut [f64], exps: &[Vec<u8>], v: &[f64], pows: &mut [Vec<f64>]) {
+/// Values of the monomials `exps` at the point `v` (`out.len() == exps.len()`; `pows[c]` has
+/// room for every power of channel `c` that `exps` uses, plus one).
+pub(crate) fn eval_monomials(out: &mut [f64], exps: &[Vec<u8>], v: &[f64], pows: &mut [Vec<f64>]) {
     for (p, x) in pows.iter_mut().zip(v) {
         let mut acc = 1.0;
         for q in p.iter_mut() {

@@ -20,6 +20,7 @@ use crate::data::scaling::Scaling;
 use crate::model::dense::{Activation, Dense};
 use crate::model::lstm_cell::{matvec_add, Lstm};
 use crate::model::params::params;
+use crate::model::skip::LatentSkip;
 use crate::tensor::{add_bias, add_row_sums, gemm, view};
 
 /// LSTM cell + linear head, working on scaled loads and normalised latents.
@@ -31,6 +32,10 @@ pub struct LatentLstm {
     pub head: Dense,
     /// Latent normalisation, used to clamp the fed-back value to the bottleneck's [−1, 1].
     pub latent_scaling: Scaling,
+    /// Static map of the forcing input added to the head's output (docs/rom-math.md, "Latent
+    /// skip"); fitted before training and not trained. `None`: the study's head.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub skip: Option<LatentSkip>,
 }
 
 params!(LatentLstm {
@@ -80,6 +85,7 @@ impl LatentLstm {
             cell: Lstm::new(load_channels + latent, hidden, rng),
             head: Dense::new(hidden, latent, Activation::Linear, rng),
             latent_scaling,
+            skip: None,
         }
     }
 

@@ -17,4 +17,5 @@ pub mod lstm_cell;
 pub mod params;
 pub mod play;
 pub mod rom;
+pub mod skip;
 pub mod validate;

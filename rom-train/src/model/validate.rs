@@ -83,6 +83,39 @@ pub enum Defect {
     /// The training envelope is inconsistent.
     #[error("`envelope`: {0}")]
     Envelope(String),
+    /// The latent skip is inconsistent.
+    #[error("`lstm.skip`: {0}")]
+    Skip(String),
+}
+
+/// The latent skip's terms are polynomials of degree ≤ 3 in the `forcing` entries of the
+/// LSTM's forcing input, and its weights map them to the `latent` variables.
+fn check_skip(
+    skip: &crate::model::skip::LatentSkip,
+    forcing: usize,
+    latent: usize,
+) -> Result<(), Defect> {
+    use crate::model::skip::{degree, MAX_DEGREE};
+    if skip.exponents.is_empty() {
+        return Err(Defect::Skip("no terms".into()));
+    }
+    for (t, e) in skip.exponents.iter().enumerate() {
+        if e.len() != forcing {
+            return Err(Defect::Skip(format!(
+                "term {t} has {} exponents, the LSTM's forcing input has {forcing} entries",
+                e.len()
+            )));
+        }
+        if degree(e) > MAX_DEGREE {
+            return Err(Defect::Skip(format!(
+                "term {t} has degree {}, at most {MAX_DEGREE} is supported",
+                degree(e)
+            )));
+        }
+    }
+    tensor("lstm.skip.w", &skip.w)?;
+    shape("lstm.skip.w", &skip.w, latent, skip.terms())?;
+    finite("lstm.skip.w", skip.w.data())
 }
 
 /// Longest accepted DOF name (bytes).
@@ -200,6 +233,9 @@ pub fn validate(rom: &Rom) -> Result<(), Defect> {
     shape("lstm.cell.w_hh", &cell.w_hh, 4 * hidden, hidden)?;
     shape("lstm.cell.b", &cell.b, 4 * hidden, 1)?;
     shape("lstm.head.w", &rom.lstm.head.w, latent, hidden)?;
+    if let Some(skip) = &rom.lstm.skip {
+        check_skip(skip, forcing, latent)?;
+    }
 
     if rom.z_init.len() != latent {
         return Err(Defect::Shape {
@@ -362,6 +398,36 @@ mod tests {
         // Without the play bank the LSTM's input is 3 times too wide.
         rom.play = None;
         assert!(defect(&rom).contains("lstm.cell.w_ih"), "{}", defect(&rom));
+    }
+
+    #[test]
+    fn a_latent_skip_must_fit_the_forcing_input_and_the_latent() {
+        use crate::baseline::poly::monomials;
+        use crate::model::skip::LatentSkip;
+        let mut rom = good();
+        let (f, l) = (rom.lstm.load_channels(), rom.lstm.latent());
+        rom.lstm.skip = Some(LatentSkip::zeros(monomials(f, 3, f, 0), l));
+        validate(&rom).unwrap();
+        let mut wide = rom.clone();
+        wide.lstm.skip = Some(LatentSkip::zeros(monomials(f + 1, 3, f + 1, 0), l));
+        assert!(
+            defect(&wide).contains("forcing input has"),
+            "{}",
+            defect(&wide)
+        );
+        let mut quartic = rom.clone();
+        quartic.lstm.skip.as_mut().unwrap().exponents[0][0] = 4;
+        assert!(
+            defect(&quartic).contains("degree 4"),
+            "{}",
+            defect(&quartic)
+        );
+        let mut nan = rom.clone();
+        nan.lstm.skip.as_mut().unwrap().w.set(0, 1, f64::NAN);
+        assert!(defect(&nan).contains("lstm.skip.w"), "{}", defect(&nan));
+        let mut short = rom;
+        short.lstm.skip.as_mut().unwrap().w = Tensor::zeros(l + 1, 35);
+        assert!(defect(&short).contains("lstm.skip.w"), "{}", defect(&short));
     }
 
     #[test]
