@@ -173,39 +173,43 @@ pub(crate) fn step<
         *q = from_state(v).clamp(-32768, 32767) as i16;
     }
 
-    // 2. Gate pre-activations: one i32 sum per row over [s; z] and h, then Q16.
-    let mut gates = [[0i32; HIDDEN]; 4];
-    let a = gates.as_flattened_mut();
-    copy(a, w.b);
-    if PLAY > 0 {
-        w.w_ih.mul_acc(a, lstm_in, 0, &s);
-        w.w_ih.mul_acc2(a, lstm_in, FORCING, y.as_flattened(), &z);
-    } else {
-        w.w_ih.mul_acc2(a, lstm_in, 0, &s, &z);
-    }
-    w.w_hh.mul_acc(a, HIDDEN, 0, &h);
-    requantise(a, w.e_gate, 1);
+    // 2.–3. In a block of their own, which ends the gate array's lifetime before the decoder's
+    // arrays begin: LLVM then lays them over the same stack bytes.
+    {
+        // 2. Gate pre-activations: one i32 sum per row over [s; z] and h, then Q16.
+        let mut gates = [[0i32; HIDDEN]; 4];
+        let a = gates.as_flattened_mut();
+        copy(a, w.b);
+        if PLAY > 0 {
+            w.w_ih.mul_acc(a, lstm_in, 0, &s);
+            w.w_ih.mul_acc2(a, lstm_in, FORCING, y.as_flattened(), &z);
+        } else {
+            w.w_ih.mul_acc2(a, lstm_in, 0, &s, &z);
+        }
+        w.w_hh.mul_acc(a, HIDDEN, 0, &h);
+        requantise(a, w.e_gate, 1);
 
-    // 3. Gates and the cell update, per cell.
-    let [ai, af, ag, ao] = &gates;
-    let cells = st.c.iter_mut().zip(st.h.iter_mut()).zip(h.iter_mut());
-    let gate_values = ai.iter().zip(af).zip(ag.iter().zip(ao));
-    for (((c, hf), hq), ((&pi, &pf), (&pg, &po))) in cells.zip(gate_values) {
-        let (i, f) = (i32::from(sigmoid_q(pi)), i32::from(sigmoid_q(pf)));
-        let (g, o) = (i32::from(tanh_q(pg)), i32::from(sigmoid_q(po)));
-        // f·c / 2¹⁵ without a 64-bit product: c = c_hi·2¹⁵ + c_lo, 0 ≤ c_lo < 2¹⁵, so
-        // round(f·c / 2¹⁵) = f·c_hi + round(f·c_lo / 2¹⁵) exactly.
-        let cq = from_state(*c).clamp(-C_MAX, C_MAX);
-        let (c_hi, c_lo) = (cq >> 15, cq & 0x7fff);
-        let fc = f * c_hi + ((f * c_lo + (1 << 14)) >> 15);
-        let ig = (i * g + (1 << 14)) >> 15;
-        let c_new = (fc + ig).clamp(-C_MAX, C_MAX);
-        *c = c_new as f32 * INV_Q15;
-        // tanh(c): c in Q15 is 2c in Q16.
-        let t = i32::from(tanh_q(c_new * 2));
-        let h_new = ((o * t + (1 << 14)) >> 15) as i16;
-        *hq = h_new;
-        *hf = f32::from(h_new) * INV_Q15;
+        // 3. Gates and the cell update, per cell.
+        let [ai, af, ag, ao] = &gates;
+        let cells = st.c.iter_mut().zip(st.h.iter_mut()).zip(h.iter_mut());
+        let gate_values = ai.iter().zip(af).zip(ag.iter().zip(ao));
+        for (((c, hf), hq), ((&pi, &pf), (&pg, &po))) in cells.zip(gate_values) {
+            let (i, f) = (i32::from(sigmoid_q(pi)), i32::from(sigmoid_q(pf)));
+            let (g, o) = (i32::from(tanh_q(pg)), i32::from(sigmoid_q(po)));
+            // f·c / 2¹⁵ without a 64-bit product: c = c_hi·2¹⁵ + c_lo, 0 ≤ c_lo < 2¹⁵, so
+            // round(f·c / 2¹⁵) = f·c_hi + round(f·c_lo / 2¹⁵) exactly.
+            let cq = from_state(*c).clamp(-C_MAX, C_MAX);
+            let (c_hi, c_lo) = (cq >> 15, cq & 0x7fff);
+            let fc = f * c_hi + ((f * c_lo + (1 << 14)) >> 15);
+            let ig = (i * g + (1 << 14)) >> 15;
+            let c_new = (fc + ig).clamp(-C_MAX, C_MAX);
+            *c = c_new as f32 * INV_Q15;
+            // tanh(c): c in Q15 is 2c in Q16.
+            let t = i32::from(tanh_q(c_new * 2));
+            let h_new = ((o * t + (1 << 14)) >> 15) as i16;
+            *hq = h_new;
+            *hf = f32::from(h_new) * INV_Q15;
+        }
     }
 
     // 4.–5. Head: z directly (the latent scaling is folded in), clamped to Q15's [−1, 1).
@@ -220,13 +224,15 @@ pub(crate) fn step<
     }
 
     // 6. Decoder: d = tanh(w_dec1·z + b_dec1) in Q15, x = (w_dec2·d + b_dec2) through the gain.
-    let mut d_acc = [0i32; DEC_HIDDEN];
-    copy(&mut d_acc, w.b_dec1);
-    w.w_dec1.mul_acc(&mut d_acc, LATENT, 0, &z);
-    requantise(&mut d_acc, w.e_dec1, 1);
     let mut d = [0i16; DEC_HIDDEN];
-    for (q, &v) in d.iter_mut().zip(&d_acc) {
-        *q = tanh_q(v);
+    {
+        let mut d_acc = [0i32; DEC_HIDDEN];
+        copy(&mut d_acc, w.b_dec1);
+        w.w_dec1.mul_acc(&mut d_acc, LATENT, 0, &z);
+        requantise(&mut d_acc, w.e_dec1, 1);
+        for (q, &v) in d.iter_mut().zip(&d_acc) {
+            *q = tanh_q(v);
+        }
     }
     let mut x_acc = [0i32; OUTPUT];
     copy(&mut x_acc, w.b_dec2);
