@@ -2,12 +2,14 @@
 # Builds the firmware for the f32, int8, fixed16 and fixed8 study models, runs each under QEMU
 # (mps2-an386, Cortex-M4F) and the f32 and fixed-point ones also on a Cortex-M0 (QEMU microbit,
 # nRF51, no FPU), and checks that every output bit equals host rom-infer's for the same model and
-# forcing; fails if the Cortex-M4F step code of the fixed16 build has no SMLAD; prints the
+# forcing; fails if the Cortex-M4F step code of the fixed16 build has no SMLAD or if the
+# fixed-point study model needs more than 2 KB of RAM (state + step stack); prints the
 # footprint and speed figures quoted in rom-infer/README.md. Also checks that the Python writer in
 # rom-infer/FORMAT.md reproduces rom-infer's files (when python3 exists).
 #
 # Usage: rom-infer/firmware/check.sh   (from anywhere; non-interactive, installs what it needs)
-# Exit status: 0 when every run matches bit for bit and SMLAD is there, non-zero otherwise.
+# Exit status: 0 when every run matches bit for bit, SMLAD is there and the RAM fits, non-zero
+# otherwise.
 set -euo pipefail
 FW="$(cd "$(dirname "$0")" && pwd)"
 ROOT="$(cd "$FW/../.." && pwd)"
@@ -139,6 +141,33 @@ fi
 
 for precision in f32 fixed16 fixed8; do
     run thumbv6m-none-eabi microbit "$precision"
+done
+
+# ram MACHINE PRECISION: the study model's RAM, state plus the step's stack (what the firmware
+# reports as `SIZE State` and `STACK step`), against the 2 KB budget of a small sensor node.
+RAM_LIMIT=2048
+ram() {
+    local log="$OUT/qemu_$1_$2.txt" state stack
+    state=$(sed -n 's/^SIZE State \([0-9]*\) bytes.*/\1/p' "$log")
+    stack=$(sed -n 's/^STACK step \([0-9]*\) bytes.*/\1/p' "$log")
+    if [ -z "$state" ] || [ -z "$stack" ]; then
+        echo "FAIL (RAM, $2 on $1): no SIZE/STACK lines in $log"
+        status=1
+        failed=$((failed + 1))
+    elif [ $((state + stack)) -le "$RAM_LIMIT" ]; then
+        echo "OK (RAM, $2 on $1): state $state + step stack $stack = $((state + stack)) bytes <= $RAM_LIMIT"
+        passed=$((passed + 1))
+    else
+        echo "FAIL (RAM, $2 on $1): state $state + step stack $stack = $((state + stack)) bytes > $RAM_LIMIT"
+        status=1
+        failed=$((failed + 1))
+    fi
+}
+step "RAM: state + step stack of the fixed-point study model within $RAM_LIMIT bytes"
+for machine in mps2-an386 microbit; do
+    for precision in fixed16 fixed8; do
+        ram "$machine" "$precision"
+    done
 done
 m0_per_step() { sed -n 's/.* \([0-9]*\) instructions\/step.*/\1/p' "$OUT/qemu_microbit_$1.txt"; }
 f32_m0=$(m0_per_step f32)

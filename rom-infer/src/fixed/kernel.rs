@@ -68,12 +68,12 @@ impl QMatrix<'_> {
 
 #[inline(never)]
 fn rows_i16(acc: &mut [i32], q: &[i16], cols: usize, col0: usize, x: &[i16]) {
-    rows(acc, q, cols, col0, x, |v: &i16| i32::from(*v));
+    rows::<_, false>(acc, q, cols, col0, x, |v: &i16| i32::from(*v));
 }
 
 #[inline(never)]
 fn rows_i8(acc: &mut [i32], q: &[i8], cols: usize, col0: usize, x: &[i16]) {
-    rows(acc, q, cols, col0, x, |v: &i8| i32::from(*v));
+    rows::<_, true>(acc, q, cols, col0, x, |v: &i8| i32::from(*v));
 }
 
 #[inline(never)]
@@ -101,13 +101,18 @@ fn rows2<T>(
     {
         rows_short(acc, q, cols, col0, &[a0, a1, a2, a3, b0, b1, b2, b3], get);
     } else {
-        rows(acc, q, cols, col0, xa, get);
-        rows(acc, q, cols, col0 + xa.len(), xb, get);
+        rows::<_, true>(acc, q, cols, col0, xa, get);
+        rows::<_, true>(acc, q, cols, col0 + xa.len(), xb, get);
     }
 }
 
+/// `PAIRED`: rows in pairs sharing each input load (i8 weights, which get `LDRSB` + `SMLABB`
+/// either way), else one row at a time, four columns per iteration (i16 weights: two `SMLAD`
+/// per iteration, 2 instructions per multiply-accumulate in the loop against the pairs' 2.5;
+/// measured 56 600 → 55 240 instructions per step; i8 weights measured about 8 000 more this
+/// way, so they keep the pairs).
 #[inline(always)]
-fn rows<T>(
+fn rows<T, const PAIRED: bool>(
     acc: &mut [i32],
     q: &[T],
     cols: usize,
@@ -127,6 +132,16 @@ fn rows<T>(
     // rows, measured 1 080 fewer instructions per step than pairs alone; one loop over the four
     // rows sharing each input word measured 9 000 more (no SMLAD, spills).
     let n = x.len();
+    if !PAIRED {
+        let mut start = col0;
+        for a in acc.iter_mut() {
+            if let Some(row) = q.get(start..start + n) {
+                *a = a.wrapping_add(dot4(row, x, get));
+            }
+            start += cols;
+        }
+        return;
+    }
     let mut blocks = acc.chunks_exact_mut(4);
     let mut start = col0;
     for a in &mut blocks {
@@ -214,6 +229,26 @@ fn dot2<T>(w0: &[T], w1: &[T], x: &[i16], get: impl Fn(&T) -> i32 + Copy) -> (i3
         s1 = s1.wrapping_add(get(bv) * i32::from(*xv));
     }
     (s0, s1)
+}
+
+/// `Σ_k w[k] · x[k]`, four columns per iteration as two pairs: LLVM gives each pair one 32-bit
+/// load of weights, one of inputs and an `SMLAD` (eight columns per iteration measured 2 800
+/// instructions per step more: a longer remainder).
+#[inline(always)]
+fn dot4<T>(w: &[T], x: &[i16], get: impl Fn(&T) -> i32 + Copy) -> i32 {
+    let mut acc = 0i32;
+    let mut wc = w.chunks_exact(4);
+    let mut xc = x.chunks_exact(4);
+    for (wp, xp) in (&mut wc).zip(&mut xc) {
+        if let (Ok([w0, w1, w2, w3]), Ok([x0, x1, x2, x3])) =
+            (<&[T; 4]>::try_from(wp), <&[i16; 4]>::try_from(xp))
+        {
+            let p0 = (get(w0) * i32::from(*x0)).wrapping_add(get(w1) * i32::from(*x1));
+            let p1 = (get(w2) * i32::from(*x2)).wrapping_add(get(w3) * i32::from(*x3));
+            acc = acc.wrapping_add(p0).wrapping_add(p1);
+        }
+    }
+    acc.wrapping_add(dot(wc.remainder(), xc.remainder(), get))
 }
 
 /// `Σ_k w[k] · x[k]` in wrapping i32 arithmetic, columns in pairs.
