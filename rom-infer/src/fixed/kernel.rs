@@ -73,7 +73,7 @@ fn rows_i16(acc: &mut [i32], q: &[i16], cols: usize, col0: usize, x: &[i16]) {
 
 #[inline(never)]
 fn rows_i8(acc: &mut [i32], q: &[i8], cols: usize, col0: usize, x: &[i16]) {
-    rows::<_, true>(acc, q, cols, col0, x, |v: &i8| i32::from(*v));
+    rows::<_, I8_PAIRED>(acc, q, cols, col0, x, |v: &i8| i32::from(*v));
 }
 
 #[inline(never)]
@@ -105,6 +105,11 @@ fn rows2<T>(
         rows::<_, true>(acc, q, cols, col0 + xa.len(), xb, get);
     }
 }
+
+/// i8 rows in pairs where the DSP extension pairs them (Cortex-M4: one input load for two
+/// `SMLABB`); elsewhere (Cortex-M0, host) one at a time, which needs fewer registers: on the
+/// Cortex-M0 the pairs' spills made the step's stack 64 bytes larger.
+const I8_PAIRED: bool = cfg!(target_feature = "dsp");
 
 /// `PAIRED`: rows in pairs sharing each input load (i8 weights, which get `LDRSB` + `SMLABB`
 /// either way), else one row at a time, four columns per iteration (i16 weights: two `SMLAD`
@@ -366,6 +371,50 @@ mod tests {
                         assert_eq!(a16[r], want(&|i| i64::from(w16[i]), r) as i32, "i16 {tag}");
                         assert_eq!(a8[r], want(&|i| i64::from(w8[i]), r) as i32, "i8 {tag}");
                     }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn paired_and_single_rows_give_the_same_sums() {
+        // Both row schedules of `rows` for both widths, whichever one this target's
+        // `mul_acc` uses, against each other and against the i64 sum (row counts around the
+        // blocks of four, odd and even column counts). These weights exceed the loader's
+        // accumulator bound, so the sums are compared modulo 2³², where wrapping addition is
+        // exact in any order.
+        for n_rows in 0..10usize {
+            for cols in [1usize, 3, 4, 5, 8, 45, 62] {
+                let w16: Vec<i16> = (0..n_rows * cols)
+                    .map(|k| (k as i16).wrapping_mul(-1777) ^ 0x1234)
+                    .collect();
+                let w8: Vec<i8> = (0..n_rows * cols)
+                    .map(|k| (k as i8).wrapping_mul(41))
+                    .collect();
+                let x: Vec<i16> = (0..cols)
+                    .map(|k| (k as i16).wrapping_mul(3331) ^ -0x2c7)
+                    .collect();
+                let sum = |w: &dyn Fn(usize) -> i64, r: usize| -> i32 {
+                    (0..cols)
+                        .map(|k| w(r * cols + k) * i64::from(x[k]))
+                        .sum::<i64>() as i32
+                };
+                let get16 = |v: &i16| i32::from(*v);
+                let get8 = |v: &i8| i32::from(*v);
+                let mut p16 = vec![0i32; n_rows];
+                let mut s16 = vec![0i32; n_rows];
+                rows::<_, true>(&mut p16, &w16, cols, 0, &x, get16);
+                rows::<_, false>(&mut s16, &w16, cols, 0, &x, get16);
+                let mut p8 = vec![0i32; n_rows];
+                let mut s8 = vec![0i32; n_rows];
+                rows::<_, true>(&mut p8, &w8, cols, 0, &x, get8);
+                rows::<_, false>(&mut s8, &w8, cols, 0, &x, get8);
+                for r in 0..n_rows {
+                    let want16 = sum(&|i| i64::from(w16[i]), r);
+                    let want8 = sum(&|i| i64::from(w8[i]), r);
+                    let tag = format!("{n_rows} rows, {cols} cols, row {r}");
+                    assert_eq!((p16[r], s16[r]), (want16, want16), "i16 {tag}");
+                    assert_eq!((p8[r], s8[r]), (want8, want8), "i8 {tag}");
                 }
             }
         }
