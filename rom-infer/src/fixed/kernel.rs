@@ -106,10 +106,11 @@ fn rows2<T>(
     }
 }
 
-/// i8 rows in pairs where the DSP extension pairs them (Cortex-M4: one input load for two
-/// `SMLABB`); elsewhere (Cortex-M0, host) one at a time, which needs fewer registers: on the
-/// Cortex-M0 the pairs' spills made the step's stack 64 bytes larger.
-const I8_PAIRED: bool = cfg!(target_feature = "dsp");
+/// i8 rows in pairs on ARMv7-M and later (Cortex-M4: one input load for two `SMLABB`);
+/// elsewhere (Cortex-M0, host) one at a time, which needs fewer registers: on the Cortex-M0 the
+/// pairs' spills made the step's stack 64 bytes larger. Stable Rust exposes no ARM target
+/// feature to `cfg` (`dsp` included), so the test is the atomics that ARMv6-M lacks.
+const I8_PAIRED: bool = cfg!(all(target_arch = "arm", target_has_atomic = "32"));
 
 /// `PAIRED`: rows in pairs sharing each input load (i8 weights, which get `LDRSB` + `SMLABB`
 /// either way), else one row at a time, four columns per iteration (i16 weights: two `SMLAD`
