@@ -254,7 +254,19 @@ fn dot4<T>(w: &[T], x: &[i16], get: impl Fn(&T) -> i32 + Copy) -> i32 {
             acc = acc.wrapping_add(p0).wrapping_add(p1);
         }
     }
-    acc.wrapping_add(dot(wc.remainder(), xc.remainder(), get))
+    // The study's rows leave one (45 columns) or two (62) columns: straight-line code, no loop
+    // set-up.
+    let (wr, xr) = (wc.remainder(), xc.remainder());
+    let rest = match (wr, xr) {
+        ([w0], [x0]) => get(w0) * i32::from(*x0),
+        ([w0, w1], [x0, x1]) => (get(w0) * i32::from(*x0)).wrapping_add(get(w1) * i32::from(*x1)),
+        ([w0, w1, w2], [x0, x1, x2]) => (get(w0) * i32::from(*x0))
+            .wrapping_add(get(w1) * i32::from(*x1))
+            .wrapping_add(get(w2) * i32::from(*x2)),
+        // Slices of different lengths (the kernel never passes them): the shorter one counts.
+        _ => dot(wr, xr, get),
+    };
+    acc.wrapping_add(rest)
 }
 
 /// `Σ_k w[k] · x[k]` in wrapping i32 arithmetic, columns in pairs.
