@@ -254,9 +254,13 @@ fn dot4<T>(w: &[T], x: &[i16], get: impl Fn(&T) -> i32 + Copy) -> i32 {
             acc = acc.wrapping_add(p0).wrapping_add(p1);
         }
     }
-    // The study's rows leave one (45 columns) or two (62) columns: straight-line code, no loop
-    // set-up.
+    // The study's rows leave one (45 columns) or two (62) columns: for i16 weights straight-line
+    // code, no loop set-up (Cortex-M4F fixed16 560 instructions per step fewer); i8 rows (which
+    // take this path on the Cortex-M0 only) measured 5 300 more that way and keep the loop.
     let (wr, xr) = (wc.remainder(), xc.remainder());
+    if core::mem::size_of::<T>() != 2 {
+        return acc.wrapping_add(dot(wr, xr, get));
+    }
     let rest = match (wr, xr) {
         ([w0], [x0]) => get(w0) * i32::from(*x0),
         ([w0, w1], [x0, x1]) => (get(w0) * i32::from(*x0)).wrapping_add(get(w1) * i32::from(*x1)),
