@@ -18,7 +18,8 @@ pub const MAGIC: [u8; 4] = *b"SSIR";
 /// Version 2 added the fixed-point precisions and the [`Precision::Fixed16`]/[`Precision::Fixed8`]
 /// gains after the last layer (empty for f32 and int8); version 3 the optional play operators on
 /// the scaled forcing and the optional training envelope of the forcing (FORMAT.md, fields 26a–26c).
-pub const FORMAT_VERSION: u16 = 3;
+/// Version 4: in the fixed-point precisions `lstm.w_hh` may carry exponents of its own.
+pub const FORMAT_VERSION: u16 = 4;
 /// The oldest format version this build reads (version 1: f32 and int8 files without the
 /// version-2 gains; they load and run exactly as before).
 pub const OLDEST_VERSION: u16 = 1;

@@ -371,7 +371,9 @@ fn fixed<'a>(
             None => Ok(e),
         }
     };
-    if !file.lstm.w_hh.row_scales.data.is_empty() {
+    // Version 4 lets `w_hh` carry exponents of its own; before it, the field is empty.
+    let e_hh = file.lstm.w_hh.row_scales;
+    if file.version < 4 && !e_hh.data.is_empty() {
         return Err(Error::BadLength {
             field: "w_hh",
             expected: 0,
@@ -389,6 +391,8 @@ fn fixed<'a>(
         w_ih: matrix("w_ih", &file.lstm.w_ih, gates, lstm_in)?,
         w_hh: matrix("w_hh", &file.lstm.w_hh, gates, h)?,
         e_gate: exps("w_ih", file.lstm.w_ih.row_scales, gates, -31, -1)?,
+        // Empty (shared with `w_ih`) or one exponent per gate row.
+        e_hh: i8s("w_hh", e_hh.data, e_hh.data.len().min(gates))?,
         b: i32s("b", file.lstm.b.data, gates)?,
         w_head: matrix("w_head", &file.head.w, l, h)?,
         e_head: exps("w_head", file.head.w.row_scales, l, -31, 0)?,
@@ -401,7 +405,7 @@ fn fixed<'a>(
         e_dec2,
         b_dec2: i32s("b_dec2", file.dec2.b.data, o)?,
     };
-    check_bound("gates", &[(&w.w_ih, lstm_in), (&w.w_hh, h)], w.b)?;
+    crate::fixed::check_gates(&w, lstm_in, h)?;
     check_bound("w_head", &[(&w.w_head, h)], w.b_head)?;
     check_bound("w_dec1", &[(&w.w_dec1, l)], w.b_dec1)?;
     check_bound("w_dec2", &[(&w.w_dec2, d)], w.b_dec2)?;
@@ -510,7 +514,7 @@ mod tests {
     fn the_file_starts_with_magic_and_version_and_ends_with_its_crc() {
         let f = small_file(Precision::F32);
         assert_eq!(&f[..4], b"SSIR");
-        assert_eq!(f[4], 3, "version 3 as a one-byte varint");
+        assert_eq!(f[4], 4, "version 4 as a one-byte varint");
         assert_eq!(f[5], 0, "precision F32 = variant 0");
         let n = f.len() - 4;
         assert_eq!(
@@ -578,12 +582,12 @@ mod tests {
             Error::BadMagic
         );
         let mut v4 = small_file(Precision::F32);
-        v4[4] = 4;
+        v4[4] = 5;
         assert_eq!(
             Small::from_bytes(&v4).unwrap_err(),
             Error::UnsupportedVersion {
-                found: 4,
-                supported: 3
+                found: 5,
+                supported: 4
             }
         );
         v4[4] = 0;
@@ -591,7 +595,7 @@ mod tests {
             Small::from_bytes(&v4).unwrap_err(),
             Error::UnsupportedVersion {
                 found: 0,
-                supported: 3
+                supported: 4
             }
         );
     }
@@ -855,6 +859,7 @@ mod tests {
             edited(&f, |m| {
                 m.lstm.w_ih.values.data = Vec::leak(ih.to_vec());
                 m.lstm.w_hh.values.data = Vec::leak(hh_zero.clone());
+                m.lstm.w_hh.row_scales.data = &[]; // shared exponents: no shift
                 m.lstm.b.data = Vec::leak(b);
             })
         };
@@ -930,12 +935,107 @@ mod tests {
                 index: 2
             }
         );
-        let some = [1u8; 12];
+        let some = [1u8; 5];
         let bad = edited(&f, |m| m.lstm.w_hh.row_scales.data = &some);
         assert!(matches!(
             Small::from_bytes(&bad).unwrap_err(),
             Error::BadLength { field: "w_hh", .. }
         ));
+        // A recurrent exponent coarser than its row's input exponent (a right shift) is refused.
+        let mut e = file.lstm.w_ih.row_scales.data.to_vec();
+        e[3] = (e[3] as i8 + 1) as u8;
+        let bad = edited(&f, |m| m.lstm.w_hh.row_scales.data = Vec::leak(e));
+        assert_eq!(
+            Small::from_bytes(&bad).unwrap_err(),
+            Error::OutOfRange {
+                field: "w_hh",
+                index: 3
+            }
+        );
+        // Before version 4 the field must be empty.
+        let copy = file.lstm.w_ih.row_scales.data.to_vec();
+        let old = edited(&f, |m| {
+            m.version = 3;
+            m.lstm.w_hh.row_scales.data = Vec::leak(copy);
+        });
+        assert!(matches!(
+            Small::from_bytes(&old).unwrap_err(),
+            Error::BadLength { field: "w_hh", .. }
+        ));
+    }
+
+    #[test]
+    fn recurrent_exponents_equal_to_the_shared_ones_compute_the_same_bits_as_none() {
+        // Empty `w_hh` exponents (files before version 4) mean "shared with `w_ih`": the same
+        // weights with explicit copies of those exponents (shift 0) give the same bits, and so
+        // does the version-3 file with the field empty.
+        for p in [Precision::Fixed16, Precision::Fixed8] {
+            let f = small_file(p);
+            let body = &f[..f.len() - CRC_LEN];
+            let file: ModelFile<'_> = postcard::from_bytes(body).unwrap();
+            let shared = file.lstm.w_ih.row_scales.data.to_vec();
+            let explicit = edited(&f, |m| m.lstm.w_hh.row_scales.data = Vec::leak(shared));
+            let v3 = edited(&f, |m| {
+                m.version = 3;
+                m.lstm.w_hh.row_scales.data = &[];
+            });
+            let (a, b) = (
+                Small::from_bytes(&explicit).unwrap(),
+                Small::from_bytes(&v3).unwrap(),
+            );
+            let (mut sa, mut sb) = (a.new_state(), b.new_state());
+            for k in 0..40 {
+                let forcing = [(k as f32 * 0.7).sin() * 3.0e7, 1.0e7];
+                assert_eq!(a.step(&mut sa, &forcing), b.step(&mut sb, &forcing));
+                assert_eq!(sa.latent(), sb.latent());
+            }
+        }
+    }
+
+    #[test]
+    fn the_shifted_gate_bound_is_exact() {
+        // Gate row 0 of a fixed16 file: input part Σ|q| = 16 383, recurrent part one weight
+        // 32 767 with an exponent one finer (shift 1). Bound (FORMAT.md):
+        // (16 383 · 2¹⁵ + |b|) · 2 + 32 767 · 2¹⁵ = 2³¹ − 3 · 2¹⁵ + 2|b| ≤ 2³¹ − 1 for
+        // |b| ≤ 49 151: that loads and runs at the limits, 49 152 is refused.
+        let f = small_file(Precision::Fixed16);
+        let body = &f[..f.len() - CRC_LEN];
+        let file: ModelFile<'_> = postcard::from_bytes(body).unwrap();
+        let mut ih = file.lstm.w_ih.values.data.to_vec();
+        ih[..8].fill(0);
+        ih[..2].copy_from_slice(&16383i16.to_le_bytes());
+        let mut hh = file.lstm.w_hh.values.data.to_vec();
+        hh[..6].fill(0);
+        hh[..2].copy_from_slice(&32767i16.to_le_bytes());
+        let mut e = file.lstm.w_ih.row_scales.data.to_vec();
+        let e0 = e[0] as i8;
+        assert!(e0 > -31, "row 0 needs room for a finer exponent");
+        e[0] = (e0 - 1) as u8;
+        let with_bias = |bias: i32| {
+            let mut b = file.lstm.b.data.to_vec();
+            b[..4].copy_from_slice(&bias.to_le_bytes());
+            edited(&f, |m| {
+                m.lstm.w_ih.values.data = Vec::leak(ih.clone());
+                m.lstm.w_hh.values.data = Vec::leak(hh.clone());
+                m.lstm.w_hh.row_scales.data = Vec::leak(e.clone());
+                m.lstm.b.data = Vec::leak(b);
+            })
+        };
+        let at_bound = with_bias(-49151);
+        let model = Small::from_bytes(&at_bound).unwrap();
+        let mut state = model.new_state();
+        for k in 0..50 {
+            let s = if k % 2 == 0 { 1.0e12 } else { -1.0e12 };
+            let x = model.step(&mut state, &[s, -s]);
+            assert!(x.iter().all(|v| v.is_finite()));
+        }
+        assert_eq!(
+            Small::from_bytes(&with_bias(49152)).unwrap_err(),
+            Error::AccumulatorOverflow {
+                field: "gates",
+                row: 0
+            }
+        );
     }
 
     #[test]

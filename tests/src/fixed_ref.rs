@@ -139,11 +139,22 @@ impl FixedReference {
             for k in 0..ni {
                 s += i64::from(m.w_ih[r * ni + k]) * v[k];
             }
+            // With exponents of its own, w_hh's sum is in the finer unit 2^(e_hh − 15): the
+            // input part is brought to it exactly (times 2^(e_gate − e_hh)).
+            let e = match m.e_hh.get(r) {
+                Some(&eh) => {
+                    let s_ih = self.acc(s);
+                    s = s_ih * (1i64 << (i64::from(m.e_gate[r]) - i64::from(eh)));
+                    eh
+                }
+                None => m.e_gate[r],
+            };
+            let s = self.acc(s);
             for k in 0..nh {
                 s += i64::from(m.w_hh[r * nh + k]) * self.h[k];
             }
             let s = self.acc(s);
-            a[r] = shr_round(s, -(i64::from(m.e_gate[r]) + 1));
+            a[r] = shr_round(s, -(i64::from(e) + 1));
         }
         let c_max = 256i64 << 15;
         for j in 0..nh {

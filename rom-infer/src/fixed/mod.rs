@@ -52,10 +52,13 @@ pub(crate) struct FixedWeights<'a> {
     pub output_gain: &'a [f32],
     /// LSTM input weights (forcing columns on `s / R`, latent columns on `z`).
     pub w_ih: QMatrix<'a>,
-    /// LSTM recurrent weights; its rows share the exponents of `w_ih`'s.
+    /// LSTM recurrent weights, exponents `e_hh` (or `e_gate` where `e_hh` is empty).
     pub w_hh: QMatrix<'a>,
-    /// Exponent of each gate row, in −31..=−1.
+    /// Exponent of each gate row of `w_ih` (and of its bias), in −31..=−1.
     pub e_gate: &'a [i8],
+    /// Exponent of each gate row of `w_hh`, in `−31..=e_gate[r]`; empty (files before
+    /// version 4, or a writer's choice): `w_hh` shares `e_gate`.
+    pub e_hh: &'a [i8],
     /// Gate biases, unit `2^(e_gate − 15)`.
     pub b: &'a [i32],
     /// Head with the latent scaling folded in: its output is `z` itself.
@@ -186,8 +189,18 @@ pub(crate) fn step<
         } else {
             w.w_ih.mul_acc2(a, lstm_in, 0, &s, &z);
         }
-        w.w_hh.mul_acc(a, HIDDEN, 0, &h);
-        requantise(a, w.e_gate, 1);
+        if w.e_hh.is_empty() {
+            w.w_hh.mul_acc(a, HIDDEN, 0, &h);
+            requantise(a, w.e_gate, 1);
+        } else {
+            // The input part (bias included) to the recurrent part's finer unit by an exact
+            // left shift: the loader's bound covers the shifted sum, so nothing overflows.
+            for ((v, &ei), &eh) in a.iter_mut().zip(w.e_gate).zip(w.e_hh) {
+                *v <<= (i32::from(ei) - i32::from(eh)).clamp(0, 31) as u32;
+            }
+            w.w_hh.mul_acc(a, HIDDEN, 0, &h);
+            requantise(a, w.e_hh, 1);
+        }
 
         // 3. Gates and the cell update, per cell.
         let [ai, af, ag, ao] = &gates;
@@ -254,6 +267,59 @@ fn requantise(acc: &mut [i32], e: &[i8], extra: i32) {
         let s = -(i32::from(e) + extra);
         *v = shr_round(*v, s.clamp(0, 31) as u32);
     }
+}
+
+/// The load-time checks of the gate rows: `e_hh` empty or one exponent per row in
+/// `−31..=e_gate[r]` (`e_gate` itself checked by the caller), and the accumulator bound
+/// `(Σ_k |q_ih[r][k]| · 2¹⁵ + |b[r]|) · 2^(e_gate[r] − e_hh[r]) + Σ_k |q_hh[r][k]| · 2¹⁵ ≤ 2³¹ − 1`
+/// (the shift 0 without `e_hh`). Each partial sum of the step is bounded by one of its two
+/// terms or by their sum, and every input is an i16 (|x| ≤ 2¹⁵), so no accumulator can wrap.
+pub(crate) fn check_gates(
+    w: &FixedWeights<'_>,
+    lstm_in: usize,
+    hidden: usize,
+) -> Result<(), crate::error::Error> {
+    use crate::error::Error;
+    if !w.e_hh.is_empty() {
+        if w.e_hh.len() != w.e_gate.len() {
+            return Err(Error::BadLength {
+                field: "w_hh",
+                expected: w.e_gate.len(),
+                found: w.e_hh.len(),
+            });
+        }
+        let bad = w.e_hh.iter().zip(w.e_gate);
+        if let Some(index) = bad.clone().position(|(&eh, &ei)| !(-31..=ei).contains(&eh)) {
+            return Err(Error::OutOfRange {
+                field: "w_hh",
+                index,
+            });
+        }
+    }
+    let l1 = |m: &QMatrix<'_>, cols: usize, row: usize| -> u64 {
+        (row * cols..(row + 1) * cols)
+            .take_while(|&k| k < m.len())
+            .map(|k| u64::from(m.get(k).unwrap_or(0).unsigned_abs()))
+            .sum()
+    };
+    for (row, &bias) in w.b.iter().enumerate() {
+        let shift = match (w.e_hh.get(row), w.e_gate.get(row)) {
+            (Some(&eh), Some(&ei)) => (i32::from(ei) - i32::from(eh)).clamp(0, 31) as u32,
+            _ => 0,
+        };
+        // At most 2¹⁶·2¹⁵·2³¹ for 2¹⁶ columns: saturating keeps the comparison exact.
+        let ih = (l1(&w.w_ih, lstm_in, row) << 15) + u64::from(bias.unsigned_abs());
+        let sum = ih
+            .saturating_mul(1u64 << shift)
+            .saturating_add(l1(&w.w_hh, hidden, row) << 15);
+        if sum > i32::MAX as u64 {
+            return Err(Error::AccumulatorOverflow {
+                field: "gates",
+                row,
+            });
+        }
+    }
+    Ok(())
 }
 
 #[inline(always)]

@@ -53,8 +53,10 @@ pub struct FixedSpec {
     pub w_ih: Vec<i32>,
     /// `[4·hidden][hidden]`.
     pub w_hh: Vec<i32>,
-    /// `[4·hidden]`, shared by `w_ih` and `w_hh`.
+    /// `[4·hidden]`: the exponents of `w_ih` and the biases (and of `w_hh` if `e_hh` is empty).
     pub e_gate: Vec<i8>,
+    /// `[4·hidden]` exponents of `w_hh`, each `≤ e_gate[r]`, or empty (shared with `w_ih`).
+    pub e_hh: Vec<i8>,
     /// `[4·hidden]`.
     pub b: Vec<i32>,
     /// `[latent][hidden]`.
@@ -91,8 +93,11 @@ pub(super) struct FixedParts {
     pub play_thresholds: Vec<i32>,
     pub play_rest: Vec<i32>,
     pub output_gain: Vec<f32>,
-    /// Gate rows over `[w_ih | w_hh]`, `forcing · (1 + play) + latent + hidden` columns.
+    /// Gate rows over `[w_ih | w_hh]`, `forcing · (1 + play) + latent + hidden` columns; the
+    /// `w_ih` part and the bias in exponent `gates.e`, the `w_hh` part in `e_hh`.
     pub gates: QLayer,
+    /// Exponent of each gate row of `w_hh`, `≤ gates.e[r]`.
+    pub e_hh: Vec<i8>,
     pub head: QLayer,
     pub dec1: QLayer,
     pub dec2: QLayer,
@@ -143,6 +148,42 @@ fn quantise_row(
         e += 1;
     }
     Err(Error::Encode(field))
+}
+
+/// The finest exponent `e_hh ≤ e` (and ≥ −31) for the recurrent part `w` of a gate row whose
+/// input part and bias `q[..ni]`, `bias` were quantised with `e`: every
+/// `|round(w / 2^e_hh)| ≤ qmax` and the shifted bound
+/// `(Σ |q_ih| · 2¹⁵ + |bias|) · 2^(e − e_hh) + Σ |q_hh| · 2¹⁵ ≤ 2³¹ − 1` (FORMAT.md). Writes the
+/// recurrent integers into `q[ni..]`. At `e_hh = e` this is the shared exponent's row, which
+/// `quantise_row` has already made fit, so a choice always exists.
+fn recurrent_exponent(w: &[f64], q: &mut [i32], ni: usize, e: i8, bias: i32, qmax: i32) -> i8 {
+    let (q_ih, q_hh) = q.split_at_mut(ni.min(q.len()));
+    let ih = q_ih
+        .iter()
+        .map(|v| f64::from(v.unsigned_abs()))
+        .sum::<f64>()
+        * 32768.0
+        + f64::from(bias.unsigned_abs());
+    let m = w.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let e = i32::from(e);
+    let start = if m > 0.0 {
+        (m / f64::from(qmax)).log2().ceil() as i32
+    } else {
+        e
+    }
+    .clamp(E_Q16.0, e);
+    for eh in start..e {
+        let step = 2f64.powi(eh);
+        let qh: Vec<f64> = w.iter().map(|v| round_half_away(v / step)).collect();
+        let bound = ih * 2f64.powi(e - eh) + qh.iter().map(|v| v.abs()).sum::<f64>() * 32768.0;
+        if qh.iter().all(|v| v.abs() <= f64::from(qmax)) && bound <= ACC_LIMIT as f64 {
+            for (o, v) in q_hh.iter_mut().zip(&qh) {
+                *o = *v as i32;
+            }
+            return eh as i8;
+        }
+    }
+    e as i8
 }
 
 fn layer(
@@ -221,12 +262,30 @@ pub(super) fn quantise(
         w.extend((0..h).map(|k| g(&spec.w_hh, r * h + k)));
         (w, b)
     });
-    let gates = layer(
+    let gate_rows: Vec<(Vec<f64>, f64)> = gates.collect();
+    let mut gates = layer(
         "w_ih/w_hh: weights too large for the fixed-point format",
-        gates,
+        gate_rows.iter().cloned(),
         qmax,
         E_Q16,
     )?;
+    let mut e_hh = Vec::with_capacity(4 * h);
+    for (r, (w, _)) in gate_rows.iter().enumerate() {
+        let q = gates
+            .q
+            .get_mut(r * (ni + h)..(r + 1) * (ni + h))
+            .unwrap_or_default();
+        let e = gates.e.get(r).copied().unwrap_or(0);
+        let bias = gates.b.get(r).copied().unwrap_or(0);
+        e_hh.push(recurrent_exponent(
+            w.get(ni..).unwrap_or_default(),
+            q,
+            ni,
+            e,
+            bias,
+            qmax,
+        ));
+    }
     let head = (0..l).map(|r| {
         let ls = g(&spec.latent_scale, r);
         let w = (0..h).map(|k| g(&spec.w_head, r * h + k) * ls).collect();
@@ -283,6 +342,7 @@ pub(super) fn quantise(
         play_rest,
         output_gain,
         gates,
+        e_hh,
         head,
         dec1,
         dec2,
@@ -317,6 +377,7 @@ pub(super) fn raw(
         w_ih: q(&w.w_ih),
         w_hh: q(&w.w_hh),
         e_gate: w.e_gate.to_vec(),
+        e_hh: w.e_hh.to_vec(),
         b: w.b.to_vec(),
         w_head: q(&w.w_head),
         e_head: w.e_head.to_vec(),
@@ -358,7 +419,12 @@ pub(super) fn unfold(raw: &FixedSpec, forcing_scale: &[f32]) -> [Vec<f32>; 11] {
             bias += wf * g(&raw.latent_offset, j);
             w_ih.push((wf * g(&raw.latent_scale, j)) as f32);
         }
-        w_hh.extend((0..h).map(|k| (qi(&raw.w_hh, r * h + k) * step) as f32));
+        let step_hh = if raw.e_hh.is_empty() {
+            step
+        } else {
+            p2(&raw.e_hh, r)
+        };
+        w_hh.extend((0..h).map(|k| (qi(&raw.w_hh, r * h + k) * step_hh) as f32));
         b.push(bias as f32);
     }
     let (mut w_head, mut b_head) = (Vec::new(), Vec::new());

@@ -189,7 +189,10 @@ pub fn encode_with_forcing_range(
         }
         let exps = parts.gates.e.iter().map(|&e| e as u8).collect();
         mats[0] = (q_bytes(&ih, precision), exps);
-        mats[1] = (q_bytes(&hh, precision), Vec::new());
+        mats[1] = (
+            q_bytes(&hh, precision),
+            parts.e_hh.iter().map(|&e| e as u8).collect(),
+        );
         vecs[7] = parts.gates.b.iter().flat_map(|v| v.to_le_bytes()).collect();
         let (head, b_head) = q_layer(&parts.head, precision);
         let (dec1, b_dec1) = q_layer(&parts.dec1, precision);
