@@ -149,7 +149,7 @@ impl FixedReference {
                 }
                 None => m.e_gate[r],
             };
-            let s = self.acc(s);
+            let mut s = self.acc(s);
             for k in 0..nh {
                 s += i64::from(m.w_hh[r * nh + k]) * self.h[k];
             }

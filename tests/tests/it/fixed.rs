@@ -254,3 +254,38 @@ fn decoder_within_bound(
     }
     Ok(())
 }
+
+proptest! {
+    #![proptest_config(check::config(16))]
+
+    /// The writer's recurrent exponents: one per gate row, never coarser than the row's input
+    /// exponent, and each recurrent weight within half a step `2^(e_hh − 1)` of the spec's (the
+    /// rounding FORMAT.md promises, checked on the decoded file, not on the writer's numbers).
+    #[test]
+    fn recurrent_weights_get_exponents_of_their_own(sc in check::scenario(50), eight in any::<bool>()) {
+        let p = if eight { Precision::Fixed8 } else { Precision::Fixed16 };
+        let spec = sc.spec(Dims::STUDY);
+        let file = encode(&spec, p).map_err(|e| TestCaseError::fail(e.to_string()))?;
+        let raw = decode_fixed(&file).map_err(|e| TestCaseError::fail(e.to_string()))?;
+        let (back, _) = rom_infer::decode(&file).map_err(|e| TestCaseError::fail(e.to_string()))?;
+        let h = Dims::STUDY.hidden as usize;
+        prop_assert_eq!(raw.e_hh.len(), 4 * h);
+        for (r, (&eh, &e)) in raw.e_hh.iter().zip(&raw.e_gate).enumerate() {
+            prop_assert!((-31..=e).contains(&eh), "row {}: e_hh {} e {}", r, eh, e);
+            let half = 2f64.powi(i32::from(eh) - 1);
+            for k in 0..h {
+                let (w, q) = (spec.w_hh[r * h + k], back.w_hh[r * h + k]);
+                prop_assert!(
+                    (f64::from(w) - f64::from(q)).abs() <= half * (1.0 + 1e-6),
+                    "row {} col {}: {} vs {}", r, k, w, q
+                );
+            }
+        }
+        // 8-bit weights leave room in the bound, so a random LSTM's recurrent rows, whose
+        // weights are smaller than the folded forcing columns (range 8), get finer exponents.
+        if eight {
+            let finer = raw.e_hh.iter().zip(&raw.e_gate).filter(|(a, b)| a < b).count();
+            prop_assert!(finer > 0, "no row with a finer recurrent exponent");
+        }
+    }
+}
