@@ -58,8 +58,8 @@ def read(path):
         return list(struct.unpack("<%df" % (len(d) // 4), d))
 
     version, precision = varint(), varint()
-    if version != 3 or precision not in (0, 2, 3):
-        sys.exit("%s: expected version 3, precision f32 or fixed point" % path)
+    if version != 4 or precision not in (0, 2, 3):
+        sys.exit("%s: expected version 4, precision f32 or fixed point" % path)
     dims = [varint() for _ in range(5)]
     if [varint(), varint()] != [1, 0]:
         sys.exit("%s: activations are not tanh, identity" % path)
@@ -116,14 +116,24 @@ def read(path):
     flat = [v for row in w_ih for v in row]
     m["w_ih"] = [flat[i:i + cols] for i in range(0, len(flat), cols)]
     if precision != 0:
-        if e_hh:
-            sys.exit("%s: w_hh has row exponents (the gate rows share w_ih's)" % path)
+        # w_hh's own exponents (empty: shared), each no coarser than its row's e_gate.
+        e_hh = e_hh or list(m["e_gate"])
+        if len(e_hh) != len(m["e_gate"]) or any(not -31 <= a <= b for a, b in zip(e_hh, m["e_gate"])):
+            sys.exit("%s: w_hh exponents not one per gate row in -31..e_gate" % path)
+        m["e_hh"] = e_hh
         ranges = {"e_gate": (-31, -1), "e_head": (-31, 0), "e_dec1": (-31, -1)}
         for key, (lo, hi) in ranges.items():
             if not all(lo <= e <= hi for e in m[key]):
                 sys.exit("%s: %s outside %d..%d" % (path, key, lo, hi))
-        layers = [("gates", [r + q for r, q in zip(m["w_ih"], m["w_hh"])], m["b"]),
-                  ("w_head", m["w_head"], m["b_head"]), ("w_dec1", m["w_dec1"], m["b_dec1"]),
+        # Gate rows: (sum |q_ih| * 2^15 + |b|) * 2^(e_gate - e_hh) + sum |q_hh| * 2^15.
+        for r, (qi, qh, bq, e, eh) in enumerate(zip(m["w_ih"], m["w_hh"], m["b"], m["e_gate"], e_hh)):
+            worst = (sum(abs(q) for q in qi) * 32768 + abs(bq)) * 2 ** (e - eh) \
+                + sum(abs(q) for q in qh) * 32768
+            if worst > 2**31 - 1:
+                sys.exit("%s: gate row %d can overflow its accumulator (%d)" % (path, r, worst))
+        finer = sum(1 for a, b in zip(e_hh, m["e_gate"]) if a < b)
+        print("%s: %d of %d gate rows with a finer w_hh exponent" % (path.split("/")[-1], finer, len(e_hh)))
+        layers = [("w_head", m["w_head"], m["b_head"]), ("w_dec1", m["w_dec1"], m["b_dec1"]),
                   ("w_dec2", m["w_dec2"], m["b_dec2"])]
         for name, rows, biases in layers:
             worst = max(sum(abs(q) for q in row) * 32768 + abs(bq) for row, bq in zip(rows, biases))

@@ -96,7 +96,7 @@ pub(super) struct FixedParts {
     /// Gate rows over `[w_ih | w_hh]`, `forcing · (1 + play) + latent + hidden` columns; the
     /// `w_ih` part and the bias in exponent `gates.e`, the `w_hh` part in `e_hh`.
     pub gates: QLayer,
-    /// Exponent of each gate row of `w_hh`, `≤ gates.e[r]`.
+    /// Exponent of each gate row of `w_hh`, `≤ gates.e[r]`; empty if every one equals `gates.e`.
     pub e_hh: Vec<i8>,
     pub head: QLayer,
     pub dec1: QLayer,
@@ -285,6 +285,11 @@ pub(super) fn quantise(
             bias,
             qmax,
         ));
+    }
+    // No row gained (typical with 16-bit weights, whose bound leaves no room for a shift): the
+    // shared form, which the engine runs without the shift loop.
+    if e_hh == gates.e {
+        e_hh.clear();
     }
     let head = (0..l).map(|r| {
         let ls = g(&spec.latent_scale, r);

@@ -269,8 +269,13 @@ proptest! {
         let raw = decode_fixed(&file).map_err(|e| TestCaseError::fail(e.to_string()))?;
         let (back, _) = rom_infer::decode(&file).map_err(|e| TestCaseError::fail(e.to_string()))?;
         let h = Dims::STUDY.hidden as usize;
-        prop_assert_eq!(raw.e_hh.len(), 4 * h);
-        for (r, (&eh, &e)) in raw.e_hh.iter().zip(&raw.e_gate).enumerate() {
+        // Empty: every row shares its input exponent.
+        let e_hh = if raw.e_hh.is_empty() { raw.e_gate.clone() } else { raw.e_hh.clone() };
+        prop_assert_eq!(e_hh.len(), 4 * h);
+        if !raw.e_hh.is_empty() {
+            prop_assert!(raw.e_hh != raw.e_gate, "explicit exponents equal to the shared ones");
+        }
+        for (r, (&eh, &e)) in e_hh.iter().zip(&raw.e_gate).enumerate() {
             prop_assert!((-31..=e).contains(&eh), "row {}: e_hh {} e {}", r, eh, e);
             let half = 2f64.powi(i32::from(eh) - 1);
             for k in 0..h {
@@ -284,7 +289,7 @@ proptest! {
         // 8-bit weights leave room in the bound, so a random LSTM's recurrent rows, whose
         // weights are smaller than the folded forcing columns (range 8), get finer exponents.
         if eight {
-            let finer = raw.e_hh.iter().zip(&raw.e_gate).filter(|(a, b)| a < b).count();
+            let finer = e_hh.iter().zip(&raw.e_gate).filter(|(a, b)| a < b).count();
             prop_assert!(finer > 0, "no row with a finer recurrent exponent");
         }
     }
