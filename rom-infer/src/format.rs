@@ -1,4 +1,4 @@
-//! Model file format v3 (v1 and v2 still read): the serde types that *are* the file, the CRC, and the checks of single
+//! Model file format v4 (v1 to v3 still read): the serde types that *are* the file, the CRC, and the checks of single
 //! wire arrays (length, alignment, finiteness, positivity) that the parser (`load`) applies.
 //!
 //! Byte-level description for other writers: `rom-infer/FORMAT.md`. In short, a file is
@@ -17,8 +17,9 @@ pub const MAGIC: [u8; 4] = *b"SSIR";
 /// The format version this build writes; it reads every version from [`OLDEST_VERSION`] to this.
 /// Version 2 added the fixed-point precisions and the [`Precision::Fixed16`]/[`Precision::Fixed8`]
 /// gains after the last layer (empty for f32 and int8); version 3 the optional play operators on
-/// the scaled forcing and the optional training envelope of the forcing (FORMAT.md, fields 26a–26c).
-pub const FORMAT_VERSION: u16 = 3;
+/// the scaled forcing and the optional training envelope of the forcing (FORMAT.md, fields 26a–26c);
+/// version 4 the optional latent skip (field 26d).
+pub const FORMAT_VERSION: u16 = 4;
 /// The oldest format version this build reads (version 1: f32 and int8 files without the
 /// version-2 gains; they load and run exactly as before).
 pub const OLDEST_VERSION: u16 = 1;
@@ -141,7 +142,7 @@ pub(crate) struct WireBlob<'a> {
 /// One weight matrix on the wire: `values` holds `rows × cols` row-major `[out][in]` entries
 /// (4-byte LE f32 each, or 1-byte i8 each for [`Precision::Int8`]); `row_scales` holds one LE f32
 /// per row for int8 and is empty for f32.
-#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
 pub(crate) struct WireMatrix<'a> {
     #[serde(borrow)]
     pub values: WireBlob<'a>,
@@ -256,6 +257,32 @@ pub(crate) struct WireEnvelope<'a> {
     pub max: WireBlob<'a>,
 }
 
+/// The factor index that marks "no factor" in a latent-skip term (a term has at most
+/// [`SKIP_FACTORS`] factors; fewer are padded with this at the end).
+pub const SKIP_NO_FACTOR: u16 = u16::MAX;
+/// Factor slots per latent-skip term: products of at most three forcing-input entries.
+pub const SKIP_FACTORS: usize = 3;
+/// Largest number of latent-skip terms a file may declare: above the 515 terms of a cubic map
+/// with play products, and small enough that `latent · terms · 4` bytes cannot overflow a
+/// 32-bit `usize` for any latent size.
+pub const MAX_SKIP_TERMS: usize = 8192;
+
+/// The version-4 field after the version-3 ones: the optional latent skip
+/// (docs/rom-math.md, "Latent skip"). `terms` = 0: no skip, both blobs and the matrix empty.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+pub(crate) struct Extension4<'a> {
+    /// Terms `T` (0 = none).
+    pub skip_terms: u32,
+    /// `T × 3` u16 LE factor indices into the LSTM's forcing input `[s ; y]`, each term's
+    /// indices first, [`SKIP_NO_FACTOR`] after them.
+    #[serde(borrow)]
+    pub skip_factors: WireBlob<'a>,
+    /// `[latent][T]` weights in the file's precision (fixed point: sharing the head rows'
+    /// exponents, row scales empty).
+    #[serde(borrow)]
+    pub skip_w: WireMatrix<'a>,
+}
+
 /// A length-checked, aligned array of little-endian `T` borrowed from a file: `len` values,
 /// so exactly `len · size_of::<T>()` bytes.
 fn array<'a, T: bytemuck::Pod>(
@@ -308,6 +335,15 @@ pub(crate) fn i16s<'a>(
     bytes: &'a [u8],
     len: usize,
 ) -> Result<&'a [i16], Error> {
+    array(field, bytes, len)
+}
+
+/// A length-checked, aligned array of 2-byte little-endian u16 borrowed from a file.
+pub(crate) fn u16s<'a>(
+    field: &'static str,
+    bytes: &'a [u8],
+    len: usize,
+) -> Result<&'a [u16], Error> {
     array(field, bytes, len)
 }
 

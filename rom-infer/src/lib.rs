@@ -73,12 +73,15 @@ mod tensor;
 
 pub use error::Error;
 pub use format::Aligned;
-pub use format::{crc32, Activation, Dims, Precision, FORMAT_VERSION, MAGIC, OLDEST_VERSION};
+pub use format::{
+    crc32, Activation, Dims, Precision, FORMAT_VERSION, MAGIC, MAX_SKIP_TERMS, OLDEST_VERSION,
+    SKIP_FACTORS, SKIP_NO_FACTOR,
+};
 pub use model::{
     EnvelopeStatus, Model, State, StudyModel, StudyPlayModel, StudyPlayState, StudyState,
 };
 #[cfg(any(test, feature = "std"))]
 pub use spec::{
     decode, decode_fixed, encode, encode_with_forcing_range, random_forcing, study_dof_names,
-    EnvelopeSpec, FixedSpec, ModelSpec, PlaySpec, DEFAULT_FORCING_RANGE,
+    EnvelopeSpec, FixedSpec, ModelSpec, PlaySpec, SkipSpec, DEFAULT_FORCING_RANGE,
 };

@@ -6,9 +6,9 @@ use crate::error::{postcard_kind, Error};
 use crate::fixed::kernel::QMatrix;
 use crate::fixed::FixedWeights;
 use crate::format::{
-    check_positive, crc32, f32s, i16s, i32s, i8s, Activation, Dims, Extension, Extension3,
-    ModelFile, Precision, WireBlob, WireEnvelope, WireMatrix, CRC_LEN, FORMAT_VERSION, MAGIC,
-    OLDEST_VERSION,
+    check_positive, crc32, f32s, i16s, i32s, i8s, u16s, Activation, Dims, Extension, Extension3,
+    Extension4, ModelFile, Precision, WireBlob, WireEnvelope, WireMatrix, CRC_LEN, FORMAT_VERSION,
+    MAGIC, MAX_SKIP_TERMS, OLDEST_VERSION, SKIP_FACTORS, SKIP_NO_FACTOR,
 };
 use crate::tensor::Matrix;
 
@@ -34,7 +34,27 @@ pub(crate) struct Parsed<'a> {
     /// f32 and int8 files with a play stage: `forcing` rest inputs (scaled units); else empty.
     pub play_rest: &'a [f32],
     pub envelope: Option<EnvelopeView<'a>>,
+    /// The latent skip, if the file has one.
+    pub skip: Option<SkipView<'a>>,
     pub weights: Weights<'a>,
+}
+
+/// The validated latent skip: `terms` ≥ 1 terms of at most three factors, every factor index
+/// below `forcing · (1 + play)`, [`SKIP_NO_FACTOR`] only after a term's factors.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SkipView<'a> {
+    pub terms: usize,
+    /// `terms × SKIP_FACTORS` indices.
+    pub factors: &'a [u16],
+    pub w: SkipWeights<'a>,
+}
+
+/// The skip's `[latent][terms]` weights: f32 or int8 (with row scales) for the f32 engine,
+/// i16 or i8 in the head rows' exponents for the integer engine.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum SkipWeights<'a> {
+    Float(Matrix<'a>),
+    Fixed(QMatrix<'a>),
 }
 
 /// The validated training envelope (scaled forcing units): finite, `limit ≥ 0`, `min ≤ max`.
@@ -134,19 +154,26 @@ pub(crate) fn parse(bytes: &[u8], expected: Option<Dims>) -> Result<Parsed<'_>, 
     } else {
         (Extension3::default(), rest)
     };
+    let (ext4, rest) = if version >= 4 {
+        postcard::take_from_bytes::<Extension4<'_>>(rest)
+            .map_err(|e| Error::Decode(postcard_kind(e)))?
+    } else {
+        (Extension4::default(), rest)
+    };
     if !rest.is_empty() {
         return Err(Error::TrailingBytes(rest.len()));
     }
     if file.precision.is_fixed() && version < 2 {
         return Err(Error::PrecisionNeedsVersion { version, needs: 2 });
     }
-    validate(&file, &ext, &ext3, expected)
+    validate(&file, &ext, &ext3, &ext4, expected)
 }
 
 fn validate<'a>(
     file: &ModelFile<'a>,
     ext: &Extension<'a>,
     ext3: &Extension3<'a>,
+    ext4: &Extension4<'a>,
     expected: Option<Dims>,
 ) -> Result<Parsed<'a>, Error> {
     let dims = file.dims;
@@ -228,6 +255,7 @@ fn validate<'a>(
         None => None,
         Some(e) => Some(envelope(e, forcing)?),
     };
+    let skip = skip(ext4, p, forcing + operators, latent)?;
     let parsed = Parsed {
         precision: p,
         dims,
@@ -244,6 +272,7 @@ fn validate<'a>(
         play_thresholds,
         play_rest,
         envelope,
+        skip,
         weights: if p.is_fixed() {
             Weights::Fixed(fixed(file, ext, ext3, p, scale)?)
         } else {
@@ -272,6 +301,12 @@ fn validate<'a>(
             })
         },
     };
+    if let (Weights::Fixed(w), Some(sk)) = (&parsed.weights, &parsed.skip) {
+        if let SkipWeights::Fixed(ws) = &sk.w {
+            // The skip's terms enter the head rows' accumulators: the bound covers both.
+            check_bound("w_head", &[(&w.w_head, hidden), (ws, sk.terms)], w.b_head)?;
+        }
+    }
     for (index, z) in parsed.z_init.iter().enumerate() {
         if !(-1.0..=1.0).contains(z) {
             return Err(Error::OutOfRange {
@@ -281,6 +316,74 @@ fn validate<'a>(
         }
     }
     Ok(parsed)
+}
+
+/// The latent skip's checks: term count ≤ [`MAX_SKIP_TERMS`] (0: no skip, every blob empty),
+/// `terms × 3` factor indices each below `inputs` (the LSTM's forcing input) or
+/// [`SKIP_NO_FACTOR`] after the term's last factor, and `[latent][terms]` weights of the
+/// file's precision (fixed point: no row scales, the head rows' exponents).
+fn skip<'a>(
+    e: &Extension4<'a>,
+    p: Precision,
+    inputs: usize,
+    latent: usize,
+) -> Result<Option<SkipView<'a>>, Error> {
+    let terms = e.skip_terms as usize;
+    if terms > MAX_SKIP_TERMS {
+        return Err(Error::InvalidDimension {
+            field: "skip_terms",
+            value: terms,
+        });
+    }
+    if terms == 0 {
+        for (field, blob) in [
+            ("skip_factors", e.skip_factors),
+            ("w_skip", e.skip_w.values),
+            ("w_skip", e.skip_w.row_scales),
+        ] {
+            if !blob.data.is_empty() {
+                return Err(Error::BadLength {
+                    field,
+                    expected: 0,
+                    found: blob.data.len(),
+                });
+            }
+        }
+        return Ok(None);
+    }
+    // terms ≤ 2¹³, latent ≤ 2¹⁶: every product below stays under 2³¹.
+    let factors = u16s("skip_factors", e.skip_factors.data, terms * SKIP_FACTORS)?;
+    for (t, term) in factors.chunks_exact(SKIP_FACTORS).enumerate() {
+        let mut ended = false;
+        for (i, &q) in term.iter().enumerate() {
+            if q == SKIP_NO_FACTOR {
+                ended = true;
+            } else if ended || usize::from(q) >= inputs {
+                return Err(Error::OutOfRange {
+                    field: "skip_factors",
+                    index: t * SKIP_FACTORS + i,
+                });
+            }
+        }
+    }
+    let w = if p.is_fixed() {
+        if !e.skip_w.row_scales.data.is_empty() {
+            return Err(Error::BadLength {
+                field: "w_skip",
+                expected: 0,
+                found: e.skip_w.row_scales.data.len(),
+            });
+        }
+        let n = latent * terms;
+        SkipWeights::Fixed(if p == Precision::Fixed8 {
+            QMatrix::I8(i8s("w_skip", e.skip_w.values.data, n)?)
+        } else {
+            QMatrix::I16(i16s("w_skip", e.skip_w.values.data, n)?)
+        })
+    } else {
+        SkipWeights::Float(Matrix::new("w_skip", p, e.skip_w, latent, terms)?)
+    };
+    Ok(Some(SkipView { terms, factors, w }))
 }
 
 /// The envelope's checks: lengths, finite values, `limit ≥ 0`, `min ≤ max` per channel.
@@ -491,8 +594,13 @@ mod tests {
 
     /// Serialises a hand-built body (with alignment padding, empty gains) and a correct CRC.
     fn write(file: &ModelFile<'_>) -> Vec<u8> {
-        crate::spec::writer::write_file(file, &Extension::default(), &Extension3::default())
-            .unwrap()
+        crate::spec::writer::write_file(
+            file,
+            &Extension::default(),
+            &Extension3::default(),
+            &Extension4::default(),
+        )
+        .unwrap()
     }
 
     /// Decodes `bytes`, lets `edit` change the body, and writes it back (with the file's
@@ -501,16 +609,17 @@ mod tests {
         let body = &bytes[..bytes.len() - CRC_LEN];
         let (mut file, rest) = postcard::take_from_bytes::<ModelFile<'a>>(body).unwrap();
         let (ext, rest) = postcard::take_from_bytes::<Extension<'a>>(rest).unwrap();
-        let ext3: Extension3<'a> = postcard::from_bytes(rest).unwrap();
+        let (ext3, rest) = postcard::take_from_bytes::<Extension3<'a>>(rest).unwrap();
+        let ext4: Extension4<'a> = postcard::from_bytes(rest).unwrap();
         edit(&mut file);
-        crate::spec::writer::write_file(&file, &ext, &ext3).unwrap()
+        crate::spec::writer::write_file(&file, &ext, &ext3, &ext4).unwrap()
     }
 
     #[test]
     fn the_file_starts_with_magic_and_version_and_ends_with_its_crc() {
         let f = small_file(Precision::F32);
         assert_eq!(&f[..4], b"SSIR");
-        assert_eq!(f[4], 3, "version 3 as a one-byte varint");
+        assert_eq!(f[4], 4, "version 4 as a one-byte varint");
         assert_eq!(f[5], 0, "precision F32 = variant 0");
         let n = f.len() - 4;
         assert_eq!(
@@ -578,12 +687,12 @@ mod tests {
             Error::BadMagic
         );
         let mut v4 = small_file(Precision::F32);
-        v4[4] = 4;
+        v4[4] = 5;
         assert_eq!(
             Small::from_bytes(&v4).unwrap_err(),
             Error::UnsupportedVersion {
-                found: 4,
-                supported: 3
+                found: 5,
+                supported: 4
             }
         );
         v4[4] = 0;
@@ -591,7 +700,7 @@ mod tests {
             Small::from_bytes(&v4).unwrap_err(),
             Error::UnsupportedVersion {
                 found: 0,
-                supported: 3
+                supported: 4
             }
         );
     }
@@ -656,6 +765,8 @@ mod tests {
         // CRC.
         buf.extend_from_slice(&[0; 4]);
         buf.extend_from_slice(&[0; 6]);
+        // The version-4 extension without a skip: count 0, an empty blob, an empty matrix.
+        buf.extend_from_slice(&[0; 7]);
         buf.extend_from_slice(&[0; 4]);
         let bad = reseal(buf);
         assert_eq!(
@@ -962,6 +1073,194 @@ mod tests {
         );
     }
 
+    /// A small model with 2 play operators per channel and the random cubic skip (plus the play
+    /// outputs linearly and their products with the forcing: 10 + 4 + 8 = 22 terms).
+    fn skip_spec() -> ModelSpec {
+        ModelSpec::random_with_play(9, SMALL, 2, true).with_random_skip(9, true)
+    }
+    type SmallPlay<'a> = Model<'a, 2, 2, 3, 3, 2, 2>;
+
+    /// Decodes `bytes`, lets `edit` change the version-4 skip field, and writes it back with a
+    /// fresh CRC.
+    fn edited_skip<'a>(bytes: &'a [u8], edit: impl FnOnce(&mut Extension4<'a>)) -> Vec<u8> {
+        let body = &bytes[..bytes.len() - CRC_LEN];
+        let (file, rest) = postcard::take_from_bytes::<ModelFile<'a>>(body).unwrap();
+        let (ext, rest) = postcard::take_from_bytes::<Extension<'a>>(rest).unwrap();
+        let (ext3, rest) = postcard::take_from_bytes::<Extension3<'a>>(rest).unwrap();
+        let mut ext4: Extension4<'a> = postcard::from_bytes(rest).unwrap();
+        edit(&mut ext4);
+        crate::spec::writer::write_file(&file, &ext, &ext3, &ext4).unwrap()
+    }
+
+    #[test]
+    fn each_skip_check_fires_behind_a_valid_crc() {
+        let spec = skip_spec();
+        assert_eq!(spec.skip_terms(), 22);
+        for precision in ALL {
+            let f = encode(&spec, precision).unwrap();
+            let model = SmallPlay::from_bytes(&f).unwrap();
+            assert!(model.has_skip(), "{precision:?}");
+            let body = &f[..f.len() - CRC_LEN];
+            let (_, rest) = postcard::take_from_bytes::<ModelFile<'_>>(body).unwrap();
+            let (_, rest) = postcard::take_from_bytes::<Extension<'_>>(rest).unwrap();
+            let (_, rest) = postcard::take_from_bytes::<Extension3<'_>>(rest).unwrap();
+            let ext4: Extension4<'_> = postcard::from_bytes(rest).unwrap();
+            let factors = ext4.skip_factors.data.to_vec();
+            let with_factor = |i: usize, q: u16| {
+                let mut v = factors.clone();
+                v[2 * i..2 * i + 2].copy_from_slice(&q.to_le_bytes());
+                edited_skip(&f, |e| e.skip_factors.data = Vec::leak(v))
+            };
+            // Term 0 is the constant (three sentinels): a factor after a sentinel is refused;
+            // index 6 = forcing · (1 + play) is one past the forcing input.
+            assert_eq!(
+                SmallPlay::from_bytes(&with_factor(1, 0)).unwrap_err(),
+                Error::OutOfRange {
+                    field: "skip_factors",
+                    index: 1
+                }
+            );
+            assert_eq!(
+                SmallPlay::from_bytes(&with_factor(3, 6)).unwrap_err(),
+                Error::OutOfRange {
+                    field: "skip_factors",
+                    index: 3
+                }
+            );
+            assert!(SmallPlay::from_bytes(&with_factor(3, 5)).is_ok());
+            let cases: Vec<(Vec<u8>, Error)> = vec![
+                (
+                    edited_skip(&f, |e| e.skip_terms = MAX_SKIP_TERMS as u32 + 1),
+                    Error::InvalidDimension {
+                        field: "skip_terms",
+                        value: MAX_SKIP_TERMS + 1,
+                    },
+                ),
+                (
+                    edited_skip(&f, |e| e.skip_terms = 21),
+                    Error::BadLength {
+                        field: "skip_factors",
+                        expected: 2 * 3 * 21,
+                        found: 2 * 3 * 22,
+                    },
+                ),
+                (
+                    edited_skip(&f, |e| e.skip_terms = 0),
+                    Error::BadLength {
+                        field: "skip_factors",
+                        expected: 0,
+                        found: 2 * 3 * 22,
+                    },
+                ),
+                (
+                    edited_skip(&f, |e| {
+                        e.skip_w.values.data =
+                            &e.skip_w.values.data[..e.skip_w.values.data.len() - 4]
+                    }),
+                    Error::BadLength {
+                        field: "w_skip",
+                        expected: match precision {
+                            Precision::F32 => 4 * 44,
+                            Precision::Fixed16 => 2 * 44,
+                            _ => 44,
+                        },
+                        found: match precision {
+                            Precision::F32 => 4 * 44,
+                            Precision::Fixed16 => 2 * 44,
+                            _ => 44,
+                        } - 4,
+                    },
+                ),
+            ];
+            for (i, (bytes, want)) in cases.into_iter().enumerate() {
+                assert_eq!(
+                    SmallPlay::from_bytes(&bytes).unwrap_err(),
+                    want,
+                    "{precision:?} case {i}"
+                );
+            }
+            match precision {
+                Precision::F32 => {
+                    let nan = f32::NAN.to_le_bytes().repeat(44);
+                    let bad = edited_skip(&f, |e| e.skip_w.values.data = &nan);
+                    assert_eq!(
+                        SmallPlay::from_bytes(&bad).unwrap_err(),
+                        Error::NonFinite {
+                            field: "w_skip",
+                            index: 0
+                        }
+                    );
+                }
+                Precision::Int8 => {
+                    let zero = 0.0f32.to_le_bytes().repeat(2);
+                    let bad = edited_skip(&f, |e| e.skip_w.row_scales.data = &zero);
+                    assert_eq!(
+                        SmallPlay::from_bytes(&bad).unwrap_err(),
+                        Error::NonPositiveScale {
+                            field: "w_skip",
+                            index: 0
+                        }
+                    );
+                }
+                _ => {
+                    // Fixed point: the skip weights share the head rows' exponents (no row
+                    // scales) and enter the head rows' accumulator bound: 2¹⁵ − 1 on every
+                    // skip weight of row 0 overflows it.
+                    let ones = [1u8; 2];
+                    let bad = edited_skip(&f, |e| e.skip_w.row_scales.data = &ones);
+                    assert!(matches!(
+                        SmallPlay::from_bytes(&bad).unwrap_err(),
+                        Error::BadLength {
+                            field: "w_skip",
+                            ..
+                        }
+                    ));
+                    if precision == Precision::Fixed16 {
+                        let big = 32767i16.to_le_bytes().repeat(44);
+                        let bad = edited_skip(&f, |e| e.skip_w.values.data = Vec::leak(big));
+                        assert_eq!(
+                            SmallPlay::from_bytes(&bad).unwrap_err(),
+                            Error::AccumulatorOverflow {
+                                field: "w_head",
+                                row: 0
+                            }
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_version_3_file_is_a_version_4_file_without_the_skip_field_and_loads() {
+        let spec = ModelSpec::random_with_play(9, SMALL, 2, true);
+        let v4 = encode(&spec, Precision::F32).unwrap();
+        let body = &v4[..v4.len() - CRC_LEN];
+        let (file, rest) = postcard::take_from_bytes::<ModelFile<'_>>(body).unwrap();
+        let (ext, rest) = postcard::take_from_bytes::<Extension<'_>>(rest).unwrap();
+        let (ext3, _) = postcard::take_from_bytes::<Extension3<'_>>(rest).unwrap();
+        let v3 = crate::spec::writer::write_file(
+            &ModelFile { version: 3, ..file },
+            &ext,
+            &ext3,
+            &Extension4::default(),
+        )
+        .unwrap();
+        // The skip field of a file without one: count 0, an empty blob, an empty matrix (7
+        // bytes), each of the three blobs with 0–3 alignment bytes.
+        assert!((7..=16).contains(&(v4.len() - v3.len())));
+        let (a, b) = (
+            SmallPlay::from_bytes(&v3).unwrap(),
+            SmallPlay::from_bytes(&v4).unwrap(),
+        );
+        assert!(!a.has_skip() && !b.has_skip());
+        let (mut sa, mut sb) = (a.new_state(), b.new_state());
+        for k in 0..20 {
+            let forcing = [k as f32 * 1.0e6, -3.0e7];
+            assert_eq!(a.step(&mut sa, &forcing), b.step(&mut sb, &forcing));
+        }
+    }
+
     proptest! {
         #[test]
         fn random_bytes_are_rejected_without_panicking(bytes in proptest::collection::vec(any::<u8>(), 0..4096)) {
@@ -1004,6 +1303,32 @@ mod tests {
                     let _ = state.envelope();
                 }
             }
+        }
+
+        #[test]
+        fn mutated_skip_files_never_panic_and_keep_the_latent_clamped(
+            which in 0usize..4,
+            edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..4),
+            tail in any::<bool>(),
+        ) {
+            // Edits anywhere, or (half the cases) in the last 400 bytes: the skip field.
+            let mut bytes = encode(&skip_spec(), ALL[which]).unwrap();
+            let body_len = bytes.len() - CRC_LEN;
+            let from = if tail { body_len.saturating_sub(400).max(5) } else { 5 };
+            for (at, value) in edits {
+                bytes[from + at % (body_len - from)] = value;
+            }
+            let bytes = reseal(bytes);
+            if let Ok(model) = SmallPlay::from_bytes(&bytes) {
+                let mut state = model.new_state();
+                for k in 0..5 {
+                    model.step(&mut state, &[k as f32 * 1.0e6, -2.0e7]);
+                    for z in state.latent() {
+                        prop_assert!(z.is_nan() || (-1.0..=1.0).contains(z));
+                    }
+                }
+            }
+            prop_assert!(decode(&bytes).is_ok() || SmallPlay::from_bytes(&bytes).is_err());
         }
 
         #[test]

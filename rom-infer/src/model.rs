@@ -5,7 +5,9 @@ use crate::activation::{sigmoid, tanh};
 use crate::error::Error;
 use crate::fixed::{self, StateMut};
 use crate::format::{Dims, Precision};
-use crate::load::{parse, EnvelopeView, FloatWeights, Parsed, Weights};
+use crate::format::{SKIP_FACTORS, SKIP_NO_FACTOR};
+use crate::load::{parse, EnvelopeView, FloatWeights, Parsed, SkipView, SkipWeights, Weights};
+use crate::tensor::Matrix;
 
 /// A loaded, validated ROM whose weights stay in the byte string it was loaded from.
 ///
@@ -276,6 +278,17 @@ impl<
         self.p.play
     }
 
+    /// Terms of the file's latent skip (0 without one): each costs one product per factor and
+    /// `LATENT` multiply-adds per step, and no RAM.
+    pub fn skip_terms(&self) -> usize {
+        self.p.skip.as_ref().map_or(0, |s| s.terms)
+    }
+
+    /// Whether the file carries a latent skip (docs/rom-math.md, "Latent skip").
+    pub fn has_skip(&self) -> bool {
+        self.p.skip.is_some()
+    }
+
     /// Whether the file carries a training envelope (else every step reports
     /// [`EnvelopeStatus::NoEnvelope`]).
     pub fn has_envelope(&self) -> bool {
@@ -403,6 +416,7 @@ impl<
                 };
                 fixed::step::<FORCING, LATENT, HIDDEN, DEC_HIDDEN, OUTPUT, PLAY>(
                     w,
+                    self.p.skip.as_ref(),
                     self.p.forcing_offset,
                     self.p.output_offset,
                     st,
@@ -477,10 +491,25 @@ impl<
             *h = o * tanh(c);
         }
 
-        // 4. Linear head ẑ_k = b_head + w_head·h.
+        // 4. Linear head ẑ_k = b_head + w_head·h, plus the latent skip w_skip·m([s ; y]).
         let mut z_hat = [0.0f32; LATENT];
         copy(&mut z_hat, w.b_head);
         w.w_head.mul_acc(&mut z_hat, HIDDEN, 0, &state.h);
+        if let Some(SkipView {
+            terms,
+            factors,
+            w: SkipWeights::Float(ws),
+        }) = &p.skip
+        {
+            add_skip(
+                &mut z_hat,
+                ws,
+                *terms,
+                factors,
+                &s,
+                state.play.as_flattened(),
+            );
+        }
 
         // 5. Bottleneck range, then feed back the clamped value.
         let lat = p.latent_offset.iter().zip(p.latent_scale);
@@ -504,6 +533,38 @@ impl<
         let oscale = p.output_scale.iter().zip(p.output_offset);
         for (x, (&scale, &off)) in state.x.iter_mut().zip(oscale) {
             *x = *x * scale + off;
+        }
+    }
+}
+
+/// The latent skip into the head's output, term by term so no buffer of `terms` values is
+/// needed: `m_t = Π v_f[q]` over the term's factors (the product from 1, left to right),
+/// then `z_hat[l] += w[l][t] · m_t` for every latent. `v_f = [s ; y]`: index `q < FORCING` is
+/// the scaled forcing, the rest the play outputs (channel-major, as `y`).
+#[inline(never)]
+fn add_skip<const FORCING: usize, const LATENT: usize>(
+    z_hat: &mut [f32; LATENT],
+    w: &Matrix<'_>,
+    terms: usize,
+    factors: &[u16],
+    s: &[f32; FORCING],
+    y: &[f32],
+) {
+    for (t, term) in factors.chunks_exact(SKIP_FACTORS).enumerate() {
+        let mut m = 1.0f32;
+        for &q in term {
+            if q == SKIP_NO_FACTOR {
+                break;
+            }
+            let q = usize::from(q);
+            let v = match q.checked_sub(FORCING) {
+                None => s.get(q),
+                Some(j) => y.get(j),
+            };
+            m *= v.copied().unwrap_or(0.0);
+        }
+        for (l, z) in z_hat.iter_mut().enumerate() {
+            *z += w.get(l, t, terms) * m;
         }
     }
 }
@@ -662,6 +723,13 @@ mod tests {
                 for k in 0..nh {
                     s += g(&m.w_head, l * nh + k) * self.h[k];
                 }
+                if let Some(sk) = &m.skip {
+                    // Latent skip on v_f = s (no play stage in this reference).
+                    for (t, f) in sk.factors.iter().enumerate() {
+                        let term: f64 = f.iter().map(|&q| v[q]).product();
+                        s += g(&sk.w, l * sk.terms() + t) * term;
+                    }
+                }
                 let z = (s * g(&m.latent_scale, l) + g(&m.latent_offset, l)).clamp(-1.0, 1.0);
                 self.z[l] = z;
                 self.z_prev[l] = (z - g(&m.latent_offset, l)) / g(&m.latent_scale, l);
@@ -727,6 +795,50 @@ mod tests {
             let (x, z) = compare(&spec, Precision::F32, 100 + seed, 2000);
             assert!(x < F32_VS_F64_TOL, "seed {seed}: output error {x:e}");
             assert!(z < F32_VS_F64_TOL, "seed {seed}: latent error {z:e}");
+        }
+    }
+
+    #[test]
+    fn f32_and_int8_steps_with_a_latent_skip_match_the_f64_reference() {
+        // 35 terms (every product of at most three scaled forcing channels): each adds one
+        // f32 rounding per factor and one per multiply-add, ~35 · 4 · 2⁻²⁴ ≈ 8e-6 of the terms'
+        // magnitude at worst; the measured error stays within the tolerance of the head alone.
+        for seed in 0..4 {
+            let spec = ModelSpec::random(seed, Dims::STUDY).with_random_skip(seed, false);
+            assert_eq!(spec.skip_terms(), 35);
+            for precision in [Precision::F32, Precision::Int8] {
+                let (x, z) = compare(&spec, precision, 300 + seed, 2000);
+                assert!(
+                    x < F32_VS_F64_TOL,
+                    "seed {seed} {precision:?}: output {x:e}"
+                );
+                assert!(
+                    z < F32_VS_F64_TOL,
+                    "seed {seed} {precision:?}: latent {z:e}"
+                );
+            }
+            // The skip changes the output: without it the same weights differ by far more.
+            let plain = ModelSpec {
+                skip: None,
+                ..spec.clone()
+            };
+            let a = StudyModel::from_bytes(&encode(&spec, Precision::F32).unwrap())
+                .unwrap()
+                .skip_terms();
+            assert_eq!(a, 35);
+            let (mut ref_a, mut ref_b) = (Reference::new(&spec), Reference::new(&plain));
+            let mut diff = 0.0f64;
+            for fk in random_forcing(5, &spec, 200).chunks_exact(4) {
+                ref_a.step(fk);
+                ref_b.step(fk);
+                for (p, q) in ref_a.z.iter().zip(&ref_b.z) {
+                    diff = diff.max((p - q).abs());
+                }
+            }
+            assert!(
+                diff > 1e-2,
+                "seed {seed}: skip moves the latent by only {diff:e}"
+            );
         }
     }
 

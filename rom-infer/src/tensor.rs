@@ -113,6 +113,20 @@ impl<'a> Matrix<'a> {
         }
     }
 
+    /// Entry `[r][k]` of a matrix with `cols` columns as the runtime uses it (int8:
+    /// `scale[r] · q[r][k]`, one f32 product); 0 outside the matrix.
+    #[inline(always)]
+    pub fn get(&self, r: usize, k: usize, cols: usize) -> f32 {
+        let i = r * cols + k;
+        match *self {
+            Matrix::F32(w) => w.get(i).copied().unwrap_or(0.0),
+            Matrix::Int8 { q, scales } => {
+                let s = scales.get(r).copied().unwrap_or(0.0);
+                s * q.get(i).map_or(0.0, |&v| f32::from(v))
+            }
+        }
+    }
+
     /// Every entry as the runtime uses it (int8: `scale[r] · q[r][k]`), row-major.
     #[cfg(any(test, feature = "std"))]
     pub fn dequantised(&self, cols: usize) -> std::vec::Vec<f32> {

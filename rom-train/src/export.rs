@@ -9,7 +9,7 @@
 use std::path::Path;
 
 use rom_infer::{
-    Dims, EnvelopeSpec, EnvelopeStatus, ModelSpec, PlaySpec, Precision, StudyPlayModel,
+    Dims, EnvelopeSpec, EnvelopeStatus, ModelSpec, PlaySpec, Precision, SkipSpec, StudyPlayModel,
 };
 
 use crate::error::Error;
@@ -63,6 +63,13 @@ pub fn try_spec(rom: &Rom) -> Result<ModelSpec, Error> {
         dec_hidden: rom.autoencoder.dec1.n_out() as u32,
         output: rom.dofs() as u32,
     };
+    // The latent skip as rom-infer stores it: each term's factor indices into the forcing
+    // input `[s ; y]` (the same order as the host's exponents) and the `[latent][terms]`
+    // weights.
+    let skip = l.skip.as_ref().map(|s| SkipSpec {
+        factors: s.factors(),
+        w: f32s(&s.w.to_row_major()),
+    });
     let ae = &rom.autoencoder;
     Ok(ModelSpec {
         dims,
@@ -86,6 +93,7 @@ pub fn try_spec(rom: &Rom) -> Result<ModelSpec, Error> {
         b_dec2: f32s(ae.dec2.b.data()),
         play,
         envelope,
+        skip,
     })
 }
 
@@ -421,6 +429,47 @@ mod tests {
             assert!(outside > 50 && outside < 1400, "P = {p}: {outside} outside");
             let frac = run.outside_fraction().unwrap();
             assert!((frac - outside as f64 / 1500.0).abs() < 0.01);
+        }
+    }
+
+    #[test]
+    fn the_latent_skip_goes_into_the_file_term_by_term() {
+        // A host skip over [s ; y] (4 loads, 2 play operators per channel: 12 entries), cubic,
+        // at most linear in the play outputs (35 load terms, 8 play outputs times the 15
+        // load terms of degree ≤ 2): the file holds each term's factor
+        // indices as `LatentSkip::factors` lists them and the weights row-major, exactly (f32);
+        // int8 as their per-row quantisation.
+        use crate::baseline::poly::monomials;
+        use crate::model::skip::LatentSkip;
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut rom = random_rom(7, 4, 4, 6, 8);
+        let latent_scaling = rom.lstm.latent_scaling.clone();
+        rom.lstm = LatentLstm::new(4 * 3, latent_scaling, 6, &mut rng);
+        rom.play = Some(PlayBank::new(vec![vec![0.0, 0.5]; 4], vec![0.0; 4]).unwrap());
+        let mut skip = LatentSkip::zeros(monomials(12, 3, 4, 1), 4);
+        for t in 0..skip.terms() {
+            for l in 0..4 {
+                skip.w.set(l, t, 1e-4 * (t as f64 - 3.0 * l as f64));
+            }
+        }
+        rom.lstm.skip = Some(skip.clone());
+        let (back, _) = rom_infer::decode(&encode(&rom, Precision::F32).unwrap()).unwrap();
+        let file_skip = back.skip.expect("the file has the skip");
+        assert_eq!(file_skip.factors, skip.factors());
+        assert_eq!(file_skip.terms(), 35 + 8 * 15);
+        let t = skip.terms();
+        for l in 0..4 {
+            for k in 0..t {
+                assert_eq!(
+                    f64::from(file_skip.w[l * t + k]),
+                    f64::from(skip.w.get(l, k) as f32)
+                );
+            }
+        }
+        for p in [Precision::Int8, Precision::Fixed16, Precision::Fixed8] {
+            let (back, _) = rom_infer::decode(&encode(&rom, p).unwrap()).unwrap();
+            let back = back.skip.expect("every precision keeps the skip");
+            assert_eq!(back.factors, skip.factors(), "{p:?}");
         }
     }
 

@@ -23,6 +23,7 @@
 
 pub(crate) mod activation;
 pub(crate) mod kernel;
+pub(crate) mod skip;
 
 use activation::{sigmoid_q, tanh_q};
 use kernel::{shr_round, QMatrix};
@@ -123,6 +124,7 @@ pub(crate) fn step<
     const PLAY: usize,
 >(
     w: &FixedWeights<'_>,
+    skip: Option<&crate::load::SkipView<'_>>,
     forcing_offset: &[f32],
     output_offset: &[f32],
     st: StateMut<'_, FORCING, LATENT, HIDDEN, OUTPUT, PLAY>,
@@ -212,6 +214,7 @@ pub(crate) fn step<
     let mut zh = [0i32; LATENT];
     copy(&mut zh, w.b_head);
     w.w_head.mul_acc(&mut zh, HIDDEN, 0, &h);
+    skip::add(&mut zh, skip, &s, y.as_flattened());
     requantise(&mut zh, w.e_head, 0);
     for ((q, zf), &v) in z.iter_mut().zip(st.z.iter_mut()).zip(&zh) {
         let v = v.clamp(-32768, 32767) as i16;

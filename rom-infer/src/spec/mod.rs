@@ -5,6 +5,8 @@
 //! - `fixed`: the fixed-point quantiser (folded scalings, row exponents, accumulator bound);
 //! - `reader`: [`decode`], any valid file back into a spec, and [`decode_fixed`], the raw
 //!   integers of a fixed-point file;
+//! - `skip`: the latent skip's wire form (factor indices, weights in every precision) and
+//!   its fixed-point folding;
 //! - `random`: [`ModelSpec::random`] and [`random_forcing`], seeded, realistic models and
 //!   forcing for tests, benchmarks and the firmware check.
 //!
@@ -20,6 +22,7 @@ use crate::format::Dims;
 pub(crate) mod fixed;
 mod random;
 mod reader;
+mod skip;
 pub(crate) mod writer;
 
 pub use fixed::{FixedSpec, DEFAULT_FORCING_RANGE};
@@ -76,6 +79,29 @@ pub struct ModelSpec {
     pub play: Option<PlaySpec>,
     /// Training envelope of the scaled forcing; `None`: the step reports no envelope status.
     pub envelope: Option<EnvelopeSpec>,
+    /// Latent skip: a static polynomial of the LSTM's forcing input added to the head's
+    /// output; `None`: the study's head alone.
+    pub skip: Option<SkipSpec>,
+}
+
+/// The latent skip of docs/rom-math.md ("Latent skip"): `T` terms, each the product of at most
+/// three entries of the LSTM's forcing input `v_f = [s ; y]` (scaled forcing, then the play
+/// outputs channel by channel: `forcing · (1 + play)` entries), weighted into the normalised
+/// latent: `ẑ ← ẑ + w · m(v_f)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SkipSpec {
+    /// Each term's factor indices into `v_f` (at most three, an index repeated for a power;
+    /// none: the constant 1). rom-train's `LatentSkip::factors` gives them in this form.
+    pub factors: Vec<Vec<usize>>,
+    /// Weights `[latent][terms]`, row-major, normalised latent units.
+    pub w: Vec<f32>,
+}
+
+impl SkipSpec {
+    /// Number of terms `T`.
+    pub fn terms(&self) -> usize {
+        self.factors.len()
+    }
 }
 
 /// Play (backlash) operators on the scaled forcing `s`, docs/rom-math.md "Play operators":
@@ -127,6 +153,18 @@ impl ModelSpec {
         self.play.as_ref().map_or(0, |p| p.per_channel)
     }
 
+    /// Terms of the latent skip (0 without one).
+    pub fn skip_terms(&self) -> usize {
+        self.skip.as_ref().map_or(0, SkipSpec::terms)
+    }
+
+    /// Entries of the LSTM's forcing input `[s ; y]`: `forcing · (1 + play_count)`, the
+    /// values the latent skip's factor indices point into.
+    pub fn forcing_inputs(&self) -> usize {
+        let f = self.dims.forcing as usize;
+        f + f * self.play_count()
+    }
+
     /// Columns of `w_ih`: `forcing · (1 + play_count) + latent`.
     pub fn lstm_inputs(&self) -> usize {
         let f = self.dims.forcing as usize;
@@ -165,6 +203,9 @@ impl ModelSpec {
             v.push(("play_thresholds", &p.thresholds, f * p.per_channel));
             v.push(("play_rest", &p.rest, f));
         }
+        if let Some(s) = &self.skip {
+            v.push(("w_skip", &s.w, self.dims.latent as usize * s.terms()));
+        }
         if let Some(e) = &self.envelope {
             v.push(("envelope_mean", &e.mean, f));
             v.push(("envelope_inv_cov", &e.inv_cov, f * f));
@@ -186,6 +227,35 @@ impl ModelSpec {
                 return Err(Error::InvalidDimension {
                     field: "play",
                     value: p.per_channel,
+                });
+            }
+        }
+        if let Some(s) = &self.skip {
+            if s.terms() == 0 || s.terms() > crate::format::MAX_SKIP_TERMS {
+                return Err(Error::InvalidDimension {
+                    field: "skip_terms",
+                    value: s.terms(),
+                });
+            }
+            let inputs = self.forcing_inputs();
+            for (t, f) in s.factors.iter().enumerate() {
+                if f.len() > crate::format::SKIP_FACTORS {
+                    return Err(Error::OutOfRange {
+                        field: "skip_factors",
+                        index: t * crate::format::SKIP_FACTORS,
+                    });
+                }
+                if let Some(i) = f.iter().position(|&q| q >= inputs) {
+                    return Err(Error::OutOfRange {
+                        field: "skip_factors",
+                        index: t * crate::format::SKIP_FACTORS + i,
+                    });
+                }
+            }
+            if let Some(index) = s.w.iter().position(|v| !v.is_finite()) {
+                return Err(Error::NonFinite {
+                    field: "w_skip",
+                    index,
                 });
             }
         }

@@ -3,7 +3,7 @@
 
 use std::vec::Vec;
 
-use super::{dof_names_for, EnvelopeSpec, ModelSpec, PlaySpec};
+use super::{dof_names_for, EnvelopeSpec, ModelSpec, PlaySpec, SkipSpec};
 use crate::format::Dims;
 
 impl ModelSpec {
@@ -102,7 +102,56 @@ impl ModelSpec {
             b_dec2,
             play: None,
             envelope: None,
+            skip: None,
         }
+    }
+
+    /// This spec with a random latent skip of the layouts rom-train fits: every product of at
+    /// most three scaled forcing channels (the constant included: 35 terms for 4 channels), then
+    /// each play output linearly (32 more for 8 operators on 4 channels) and, if
+    /// `play_products`, each play output times each forcing channel (128 more: 195 in all).
+    /// Weights U(±0.3 · 4⁻ᵈ) for a term of degree `d`, so a cubic term at the scaled forcing's
+    /// typical ±2.5 moves the normalised latent by a few hundredths, as a fitted map's do.
+    /// Seeded like [`ModelSpec::random`].
+    ///
+    /// ```
+    /// use rom_infer::{Dims, ModelSpec};
+    /// let s = ModelSpec::random_with_play(3, Dims::STUDY, 8, true).with_random_skip(3, false);
+    /// assert_eq!(s.skip_terms(), 35 + 32);
+    /// ```
+    pub fn with_random_skip(mut self, seed: u64, play_products: bool) -> ModelSpec {
+        let f = self.dims.forcing as usize;
+        let l = self.dims.latent as usize;
+        let ops = f * self.play_count();
+        let mut factors: Vec<Vec<usize>> = vec![Vec::new()];
+        for a in 0..f {
+            factors.push(vec![a]);
+        }
+        for a in 0..f {
+            for b in a..f {
+                factors.push(vec![a, b]);
+            }
+        }
+        for a in 0..f {
+            for b in a..f {
+                for c in b..f {
+                    factors.push(vec![a, b, c]);
+                }
+            }
+        }
+        factors.extend((f..f + ops).map(|q| vec![q]));
+        if play_products {
+            for a in 0..f {
+                factors.extend((f..f + ops).map(|q| vec![a, q]));
+            }
+        }
+        let mut rng = SplitMix64(seed ^ 0x5c1f_0000_0000_0004);
+        let w = (0..l)
+            .flat_map(|_| factors.iter().map(|f| f.len() as i32).collect::<Vec<_>>())
+            .map(|d| (0.3 * 0.25f64.powi(d) * rng.symmetric()) as f32)
+            .collect();
+        self.skip = Some(SkipSpec { factors, w });
+        self
     }
 
     /// [`ModelSpec::random`] with `play` play operators per forcing channel (none for 0) and,

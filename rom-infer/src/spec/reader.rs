@@ -6,7 +6,7 @@ use std::string::String;
 use std::vec::Vec;
 
 use super::fixed::{raw, unfold, FixedSpec};
-use super::{EnvelopeSpec, ModelSpec, PlaySpec};
+use super::{skip, EnvelopeSpec, ModelSpec, PlaySpec, SkipSpec};
 use crate::error::Error;
 use crate::format::Precision;
 use crate::load::{parse, Parsed, Weights};
@@ -26,7 +26,7 @@ fn aligned<T>(bytes: &[u8], f: impl FnOnce(&[u8]) -> Result<T, Error>) -> Result
     f(buf)
 }
 
-/// Reads any valid file (format v1, v2 or v3), whatever its dimensions, into an owned spec; int8
+/// Reads any valid file (format v1 to v4), whatever its dimensions, into an owned spec; int8
 /// weights come back dequantised as `scale[r] · q[r][k]` (so
 /// `decode(encode(s, Int8)) == s.quantised()`), fixed-point weights as `q · 2^e` with the
 /// folded scalings taken out again (the weights the integer engine computes with, in the spec's
@@ -99,6 +99,14 @@ fn decode_aligned(bytes: &[u8]) -> Result<(ModelSpec, Precision), Error> {
             )
         }
     };
+    let fixed = match &p.weights {
+        Weights::Fixed(w) => Some((w.e_head, p.latent_scale, p.forcing_scale, w.forcing_gain)),
+        Weights::Float(_) => None,
+    };
+    let skip = p.skip.map(|view| SkipSpec {
+        factors: skip::factors_from(&view),
+        w: skip::weights_from(&view, l, f, p.play, fixed),
+    });
     let spec = ModelSpec {
         dims: p.dims,
         dt_s: p.dt_s,
@@ -131,6 +139,7 @@ fn decode_aligned(bytes: &[u8]) -> Result<(ModelSpec, Precision), Error> {
             min: v(e.min),
             max: v(e.max),
         }),
+        skip,
     };
     Ok((spec, p.precision))
 }

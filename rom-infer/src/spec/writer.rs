@@ -1,15 +1,15 @@
 //! The model-file writer: [`encode`] and [`encode_with_forcing_range`] turn a [`ModelSpec`] into
-//! format-v2 bytes (quantising weights for int8 and the fixed-point precisions), through a
+//! format-v4 bytes (quantising weights for int8 and the fixed-point precisions), through a
 //! byte-level writer that pads every array to a 4-byte boundary.
 
 use std::vec::Vec;
 
 use super::fixed::{self, QLayer, DEFAULT_FORCING_RANGE};
-use super::ModelSpec;
+use super::{skip, ModelSpec};
 use crate::error::{postcard_kind, Error};
 use crate::format::{
-    crc32, Activation, Extension, Extension3, ModelFile, Precision, WireBlob, WireDense,
-    WireEnvelope, WireLstm, WireMatrix, FORMAT_VERSION, MAGIC,
+    crc32, Activation, Extension, Extension3, Extension4, ModelFile, Precision, WireBlob,
+    WireDense, WireEnvelope, WireLstm, WireMatrix, FORMAT_VERSION, MAGIC,
 };
 use crate::load::parse;
 
@@ -81,12 +81,16 @@ impl ModelSpec {
             w_head: dq(&self.w_head, h),
             w_dec1: dq(&self.w_dec1, l),
             w_dec2: dq(&self.w_dec2, d),
+            skip: self.skip.as_ref().map(|s| super::SkipSpec {
+                factors: s.factors.clone(),
+                w: dq(&s.w, s.terms()),
+            }),
             ..self.clone()
         }
     }
 }
 
-/// Writes `spec` as a format-v2 model file with the given precision.
+/// Writes `spec` as a format-v4 model file with the given precision.
 ///
 /// Int8 quantises each weight matrix per output row (see FORMAT.md); biases, scalings and
 /// `z_init` stay f32. [`Precision::Fixed16`] and [`Precision::Fixed8`] fold the scalings into
@@ -173,6 +177,16 @@ pub fn encode_with_forcing_range(
         Some(p) => (le_bytes(&p.thresholds), le_bytes(&p.rest)),
         None => (Vec::new(), Vec::new()),
     };
+    // Latent skip: factor indices, then weights as the other matrices (fixed point: below).
+    let skip_factors = spec
+        .skip
+        .as_ref()
+        .map(skip::factor_bytes)
+        .unwrap_or_default();
+    let mut skip_w = match &spec.skip {
+        Some(s) => wire_matrix(&s.w, s.terms(), precision),
+        None => (Vec::new(), Vec::new()),
+    };
     if precision.is_fixed() {
         // Check the f32 contents first (the same errors as the other precisions).
         parse(
@@ -199,6 +213,18 @@ pub fn encode_with_forcing_range(
         gains = (le_bytes(&parts.forcing_gain), le_bytes(&parts.output_gain));
         let ints = |v: &[i32]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
         play = (ints(&parts.play_thresholds), ints(&parts.play_rest));
+        if let Some(sk) = &spec.skip {
+            // The head rows again, with the skip's folded weights appended: one exponent
+            // per row for both, and one accumulator bound.
+            let qmax = if precision == Precision::Fixed8 {
+                127
+            } else {
+                32767
+            };
+            let (head_layer, w_skip) = skip::quantise_head(spec, sk, qmax, forcing_range)?;
+            (mats[2], vecs[8]) = q_layer(&head_layer, precision);
+            skip_w = (q_bytes(&w_skip, precision), Vec::new());
+        }
     }
     let env = spec.envelope.as_ref().map(|e| {
         [
@@ -268,7 +294,12 @@ pub fn encode_with_forcing_range(
                 },
             ),
         };
-    let bytes = write_file(&file, &ext, &ext3)?;
+    let ext4 = Extension4 {
+        skip_terms: u32::try_from(spec.skip_terms()).map_err(|_| Error::Encode("skip terms"))?,
+        skip_factors: blob(&skip_factors),
+        skip_w: wm(&skip_w),
+    };
+    let bytes = write_file(&file, &ext, &ext3, &ext4)?;
     parse(&bytes, None)?;
     Ok(bytes)
 }
@@ -281,11 +312,13 @@ fn blob(data: &[u8]) -> WireBlob<'_> {
 /// Serialises `file` field by field exactly as postcard serialises `ModelFile` (a struct is the
 /// concatenation of its fields), except that each blob's `pad` is recomputed from the current
 /// offset so that its `data` starts at a multiple of 4; then the version-2 extension (for
-/// `file.version ≥ 2`), the version-3 extension (for `file.version ≥ 3`) and the CRC-32.
+/// `file.version ≥ 2`), the version-3 extension (for `file.version ≥ 3`), the version-4
+/// latent skip (for `file.version ≥ 4`) and the CRC-32.
 pub(crate) fn write_file(
     file: &ModelFile<'_>,
     ext: &Extension<'_>,
     ext3: &Extension3<'_>,
+    ext4: &Extension4<'_>,
 ) -> Result<Vec<u8>, Error> {
     let mut w = Vec::new();
     let put = |w: &mut Vec<u8>, v: &dyn erased::Put| v.put(w);
@@ -339,6 +372,11 @@ pub(crate) fn write_file(
             }
         }
     }
+    if file.version >= 4 {
+        put_varint(&mut w, ext4.skip_terms as usize);
+        put_blob(&mut w, ext4.skip_factors.data);
+        matrix(&mut w, &ext4.skip_w);
+    }
     let crc = crc32(&w);
     w.extend_from_slice(&crc.to_le_bytes());
     Ok(w)
@@ -385,7 +423,7 @@ mod erased {
 mod tests {
     use super::*;
     use crate::format::Dims;
-    use crate::spec::decode;
+    use crate::spec::{decode, SkipSpec};
 
     #[test]
     fn quantisation_error_is_at_most_half_a_step_per_entry() {
@@ -507,6 +545,91 @@ mod tests {
             }
         );
         assert!(crate::Model::<3, 5, 7, 9, 11, 3>::from_bytes(&f).is_ok());
+    }
+
+    #[test]
+    fn the_latent_skip_round_trips_in_every_precision_and_bad_terms_are_refused_by_field() {
+        let dims = Dims {
+            forcing: 3,
+            latent: 5,
+            hidden: 7,
+            dec_hidden: 9,
+            output: 11,
+        };
+        let spec = ModelSpec::random_with_play(17, dims, 2, false).with_random_skip(4, true);
+        // 20 products of ≤ 3 forcing channels, 6 play outputs, 18 play × forcing products.
+        assert_eq!(spec.skip_terms(), 20 + 6 + 18);
+        let f = encode(&spec, Precision::F32).unwrap();
+        assert_eq!(decode(&f).unwrap(), (spec.clone(), Precision::F32));
+        let q = encode(&spec, Precision::Int8).unwrap();
+        assert_eq!(decode(&q).unwrap(), (spec.quantised(), Precision::Int8));
+        // Fixed point: the folded weight of term t in head row l is w · latent_scale · Π R
+        // (R = 8), quantised in the row's exponent e: back within half a step 2^e of it.
+        for precision in [Precision::Fixed16, Precision::Fixed8] {
+            let file = encode(&spec, precision).unwrap();
+            let raw = crate::decode_fixed(&file).unwrap();
+            let (back, _) = decode(&file).unwrap();
+            let (a, b) = (spec.skip.as_ref().unwrap(), back.skip.as_ref().unwrap());
+            assert_eq!(a.factors, b.factors);
+            let t = a.terms();
+            for l in 0..5 {
+                let step = 2f64.powi(i32::from(raw.e_head[l]));
+                for (k, fs) in a.factors.iter().enumerate() {
+                    let fold = f64::from(spec.latent_scale[l]) * 8f64.powi(fs.len() as i32);
+                    let err = (f64::from(a.w[l * t + k]) - f64::from(b.w[l * t + k])) * fold;
+                    assert!(
+                        err.abs() <= 0.5 * step * (1.0 + 1e-6) + 1e-6 * fold,
+                        "{precision:?} row {l} term {k}: {err:e} vs step {step:e}"
+                    );
+                }
+            }
+        }
+        let bad = |edit: &dyn Fn(&mut SkipSpec)| {
+            let mut s = spec.clone();
+            edit(s.skip.as_mut().unwrap());
+            encode(&s, Precision::F32).unwrap_err()
+        };
+        // Index 9 = forcing · (1 + play) is one past the forcing input.
+        assert_eq!(
+            bad(&|s| s.factors[3] = vec![0, 9]),
+            Error::OutOfRange {
+                field: "skip_factors",
+                index: 10
+            }
+        );
+        assert_eq!(
+            bad(&|s| s.factors[3] = vec![0, 1, 2, 0]),
+            Error::OutOfRange {
+                field: "skip_factors",
+                index: 9
+            }
+        );
+        assert_eq!(
+            bad(&|s| s.w[7] = f32::NAN),
+            Error::NonFinite {
+                field: "w_skip",
+                index: 7
+            }
+        );
+        assert!(matches!(
+            bad(&|s| {
+                s.w.pop();
+            }),
+            Error::BadLength {
+                field: "w_skip",
+                ..
+            }
+        ));
+        assert_eq!(
+            bad(&|s| {
+                s.factors.clear();
+                s.w.clear();
+            }),
+            Error::InvalidDimension {
+                field: "skip_terms",
+                value: 0
+            }
+        );
     }
 
     #[test]
