@@ -55,9 +55,11 @@ fn run() -> Result<(), String> {
         write(&format!("expected_{tag}.txt"), text.as_bytes())?;
         println!("{tag}: {} bytes, {steps} steps", file.len());
     }
-    // The same study sizes with 8 play operators per channel and a training envelope; each
-    // step's line ends with the envelope flag (` | 1` outside, ` | 0` inside).
-    let play = ModelSpec::random_with_play(seed, Dims::STUDY, 8, true);
+    // The same study sizes with 8 play operators per channel, a training envelope and a latent
+    // skip (35 cubic terms of the forcing, 32 play outputs linearly); each step's line ends
+    // with the envelope flag (` | 1` outside, ` | 0` inside).
+    let play =
+        ModelSpec::random_with_play(seed, Dims::STUDY, 8, true).with_random_skip(seed, false);
     for (precision, tag) in precisions {
         let file = encode(&play, precision).map_err(|e| e.to_string())?;
         write(&format!("study_play8_{tag}.postcard"), &file)?;

@@ -82,6 +82,7 @@ pub use model::{
 };
 #[cfg(any(test, feature = "std"))]
 pub use spec::{
-    decode, decode_fixed, encode, encode_with_forcing_range, random_forcing, study_dof_names,
-    EnvelopeSpec, FixedSpec, ModelSpec, PlaySpec, SkipSpec, DEFAULT_FORCING_RANGE,
+    decode, decode_fixed, decode_fixed_skip, encode, encode_with_forcing_range, random_forcing,
+    study_dof_names, EnvelopeSpec, FixedSkip, FixedSpec, ModelSpec, PlaySpec, SkipSpec,
+    DEFAULT_FORCING_RANGE,
 };

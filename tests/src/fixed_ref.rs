@@ -4,7 +4,7 @@
 //! tanh. Equal bits from the two prove the engine computes the documented integer arithmetic,
 //! and that none of its accumulators ever wrapped.
 
-use rom_infer::{FixedSpec, Precision};
+use rom_infer::{FixedSkip, FixedSpec, Precision};
 
 /// `floor(v / 2^s + 1/2)` (FORMAT.md's `>>ᵣ`), in i64.
 fn shr_round(v: i64, s: i64) -> i64 {
@@ -32,6 +32,8 @@ pub struct FixedReference {
     y: Vec<i64>,
     /// Largest |accumulator| seen, over every row and step (must stay ≤ 2³¹ − 1).
     pub max_acc: i64,
+    /// The latent skip's integers (FORMAT.md, "Latent skip (version 4)"), if any.
+    skip: Option<FixedSkip>,
 }
 
 impl FixedReference {
@@ -66,6 +68,7 @@ impl FixedReference {
             h: vec![0; h],
             c: vec![0; h],
             max_acc: 0,
+            skip: None,
         }
     }
 
@@ -93,6 +96,12 @@ impl FixedReference {
     }
 
     /// Records an accumulator and checks it against the i32 range.
+    /// The same reference with the file's latent skip (`rom_infer::decode_fixed_skip`).
+    pub fn with_skip(mut self, skip: Option<FixedSkip>) -> Self {
+        self.skip = skip;
+        self
+    }
+
     fn acc(&mut self, v: i64) -> i64 {
         self.max_acc = self.max_acc.max(v.abs());
         assert!(
@@ -132,6 +141,13 @@ impl FixedReference {
             }
         }
         v.extend_from_slice(&self.y);
+        // Skip terms on [s_q ; y_q] in Q15: from 2¹⁵, `>>ᵣ 15` after each product.
+        let terms: Vec<i64> = self.skip.as_ref().map_or(Vec::new(), |sk| {
+            sk.factors
+                .iter()
+                .map(|f| f.iter().fold(1i64 << 15, |m, &q| shr_round(m * v[q], 15)))
+                .collect()
+        });
         v.extend_from_slice(&self.z);
         let mut a = vec![0i64; 4 * nh];
         for r in 0..4 * nh {
@@ -161,6 +177,11 @@ impl FixedReference {
             let mut s = i64::from(m.b_head[l]);
             for k in 0..nh {
                 s += i64::from(m.w_head[l * nh + k]) * self.h[k];
+            }
+            if let Some(sk) = &self.skip {
+                for (t, mt) in terms.iter().enumerate() {
+                    s += i64::from(sk.w[l * terms.len() + t]) * mt;
+                }
             }
             let s = self.acc(s);
             self.z[l] = shr_round(s, -i64::from(m.e_head[l])).clamp(-32768, 32767);

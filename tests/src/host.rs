@@ -8,6 +8,7 @@ use rom_infer::{Model, ModelSpec};
 use rom_train::data::envelope::Envelope;
 use rom_train::model::play::PlayBank;
 use rom_train::model::rom::HOST_FORMAT;
+use rom_train::model::skip::LatentSkip;
 use rom_train::{Activation, Autoencoder, Dense, LatentLstm, Lstm, Rom, Scaling, Tensor};
 
 /// A row-major `[rows][cols]` f32 matrix as a host tensor (f32 → f64 is exact).
@@ -74,7 +75,29 @@ pub fn rom_from_spec(spec: &ModelSpec, encoder_seed: u64) -> Rom {
             },
             head: dense(&spec.w_head, &spec.b_head, l, h, Activation::Linear),
             latent_scaling: scaling(&spec.latent_offset, &spec.latent_scale),
-            skip: None,
+            skip: spec.skip.as_ref().map(|sk| {
+                // Exponents over the forcing input from the factor lists (rom-train's
+                // `LatentSkip::factors` is the converse).
+                let n = spec.forcing_inputs();
+                let exponents = sk
+                    .factors
+                    .iter()
+                    .map(|f| {
+                        let mut e = vec![0u8; n];
+                        for &q in f {
+                            e[q] += 1;
+                        }
+                        e
+                    })
+                    .collect();
+                let mut skip = LatentSkip::zeros(exponents, l);
+                for r in 0..l {
+                    for t in 0..sk.terms() {
+                        skip.w.set(r, t, f64::from(sk.w[r * sk.terms() + t]));
+                    }
+                }
+                skip
+            }),
         },
         z_init: f64s(&spec.z_init),
         play: spec.play.as_ref().map(|p| {

@@ -663,9 +663,14 @@ mod tests {
     fn play_models_step_as_rom_infer_and_report_the_envelope() {
         // P = 4 and 8 with an envelope, every precision: the C calls give the bits of
         // `Model::step` and the envelope status of the Rust state, step by step; a state reset
-        // for another play count is refused; P = 3 is not one the API runs.
-        for play in [4usize, 8] {
-            let spec = ModelSpec::random_with_play(21, Dims::STUDY, play, true);
+        // for another play count is refused; P = 3 is not one the API runs. The same with a
+        // latent skip (format v4: 51 terms for P = 4, 195 with play × load products for P = 8),
+        // which loads and runs through the same calls.
+        for (play, skip) in [(4usize, false), (8, false), (4, true), (8, true)] {
+            let mut spec = ModelSpec::random_with_play(21, Dims::STUDY, play, true);
+            if skip {
+                spec = spec.with_random_skip(23, play == 8);
+            }
             let forcing = random_forcing(22, &spec, 300);
             for precision in [
                 Precision::F32,
@@ -674,6 +679,7 @@ mod tests {
                 Precision::Fixed8,
             ] {
                 let bytes = encode(&spec, precision).unwrap();
+                assert_eq!(rom_infer::decode(&bytes).unwrap().0.skip.is_some(), skip);
                 let file = File::new(&bytes);
                 let mut model = ZERO_MODEL;
                 let mut state = ZERO_STATE;

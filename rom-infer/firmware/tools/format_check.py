@@ -58,8 +58,8 @@ def read(path):
         return list(struct.unpack("<%df" % (len(d) // 4), d))
 
     version, precision = varint(), varint()
-    if version != 3 or precision not in (0, 2, 3):
-        sys.exit("%s: expected version 3, precision f32 or fixed point" % path)
+    if version != 4 or precision not in (0, 2, 3):
+        sys.exit("%s: expected version 4, precision f32 or fixed point" % path)
     dims = [varint() for _ in range(5)]
     if [varint(), varint()] != [1, 0]:
         sys.exit("%s: activations are not tanh, identity" % path)
@@ -112,6 +112,23 @@ def read(path):
         mean, inv, lo, hi = (floats(blob()) for _ in range(4))
         m["envelope"] = {"limit": limit, "mean": mean, "min": lo, "max": hi,
                          "inv_cov": [inv[i * f:(i + 1) * f] for i in range(f)]}
+    # Field 26d, the latent skip: T, T x 3 u16 factor slots, the [L][T] weight matrix.
+    t = varint()
+    slots = blob()
+    if t:
+        slots = struct.unpack("<%dH" % (3 * t), slots)
+        w_skip, e_skip = matrix(t)
+    elif blob() or blob():
+        sys.exit("%s: skip weights without a term count" % path)
+    if t:
+        factors = [[q for q in slots[3 * i:3 * i + 3] if q != 0xFFFF] for i in range(t)]
+        if any(q >= f * (1 + p) for fs in factors for q in fs):
+            sys.exit("%s: latent skip factor index outside the forcing input" % path)
+        if precision != 0 and e_skip:
+            sys.exit("%s: fixed-point skip weights with exponents (they share the head's)" % path)
+        m["skip"] = {"factors": factors, "w": w_skip}
+    elif slots:
+        sys.exit("%s: skip factors without a term count" % path)
     cols = f * (1 + p) + l
     flat = [v for row in w_ih for v in row]
     m["w_ih"] = [flat[i:i + cols] for i in range(0, len(flat), cols)]
@@ -123,7 +140,8 @@ def read(path):
             if not all(lo <= e <= hi for e in m[key]):
                 sys.exit("%s: %s outside %d..%d" % (path, key, lo, hi))
         layers = [("gates", [r + q for r, q in zip(m["w_ih"], m["w_hh"])], m["b"]),
-                  ("w_head", m["w_head"], m["b_head"]), ("w_dec1", m["w_dec1"], m["b_dec1"]),
+                  ("w_head", [r + q for r, q in zip(m["w_head"], w_skip)] if t else m["w_head"],
+                   m["b_head"]), ("w_dec1", m["w_dec1"], m["b_dec1"]),
                   ("w_dec2", m["w_dec2"], m["b_dec2"])]
         for name, rows, biases in layers:
             worst = max(sum(abs(q) for q in row) * 32768 + abs(bq) for row, bq in zip(rows, biases))
@@ -148,10 +166,11 @@ def main():
             want, model = read(path)
             same = w["write_model"](model, w["F32"]) == want
             ok &= same
-            print("%s: FORMAT.md writer %s (%d bytes, %d play operators per channel, envelope %s)" % (
+            print("%s: FORMAT.md writer %s (%d bytes, %d play operators per channel, envelope %s, "
+                  "%d skip terms)" % (
                 path.split("/")[-1], "reproduces rom-infer byte for byte" if same else "DIFFERS",
                 len(want), len(model.get("play", {"thresholds": [[]]})["thresholds"][0]),
-                "yes" if "envelope" in model else "no"))
+                "yes" if "envelope" in model else "no", len(model.get("skip", {"factors": []})["factors"])))
             continue
         _, fixed = read(path)
         worst = max(max(abs(q) for q in row) for row in fixed["w_hh"])

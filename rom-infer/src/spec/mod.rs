@@ -27,7 +27,7 @@ pub(crate) mod writer;
 
 pub use fixed::{FixedSpec, DEFAULT_FORCING_RANGE};
 pub use random::random_forcing;
-pub use reader::{decode, decode_fixed};
+pub use reader::{decode, decode_fixed, decode_fixed_skip, FixedSkip};
 pub use writer::{encode, encode_with_forcing_range};
 
 /// Everything a model file holds, owned and with run-time sizes; the quantities and names of

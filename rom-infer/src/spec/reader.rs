@@ -26,6 +26,37 @@ fn aligned<T>(bytes: &[u8], f: impl FnOnce(&[u8]) -> Result<T, Error>) -> Result
     f(buf)
 }
 
+/// The raw integers of a fixed-point file's latent skip: each term's factor indices into the
+/// engine's Q15 forcing input `[s_q ; y_q]` and the `[latent][terms]` weights (i16 or i8
+/// widened), in the unit of the head rows' accumulators (exponents: [`FixedSpec::e_head`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FixedSkip {
+    /// Factor indices of each term (at most three; none: the constant).
+    pub factors: Vec<Vec<usize>>,
+    /// `[latent][terms]`, row-major.
+    pub w: Vec<i32>,
+}
+
+/// The fixed-point file's latent skip as integers (`None` without a skip); any valid file of
+/// another precision gives [`Error::Decode`].
+pub fn decode_fixed_skip(bytes: &[u8]) -> Result<Option<FixedSkip>, Error> {
+    aligned(bytes, |bytes| {
+        let p = parse(bytes, None)?;
+        if !p.precision.is_fixed() {
+            return Err(Error::Decode("not a fixed-point model file"));
+        }
+        Ok(p.skip.map(|view| FixedSkip {
+            factors: skip::factors_from(&view),
+            w: match view.w {
+                crate::load::SkipWeights::Fixed(q) => {
+                    (0..q.len()).filter_map(|i| q.get(i)).collect()
+                }
+                crate::load::SkipWeights::Float(_) => Vec::new(),
+            },
+        }))
+    })
+}
+
 /// Reads any valid file (format v1 to v4), whatever its dimensions, into an owned spec; int8
 /// weights come back dequantised as `scale[r] · q[r][k]` (so
 /// `decode(encode(s, Int8)) == s.quantised()`), fixed-point weights as `q · 2^e` with the

@@ -11,7 +11,9 @@
 
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
-use rom_infer::{decode_fixed, encode, encode_with_forcing_range, Dims, Precision};
+use rom_infer::{
+    decode_fixed, decode_fixed_skip, encode, encode_with_forcing_range, Dims, Precision,
+};
 use ssi_rom_tests::check::{self, Scenario};
 use ssi_rom_tests::fixed_ref::FixedReference;
 use ssi_rom_tests::host::{run_engine, run_engine_play};
@@ -46,7 +48,8 @@ fn bit_exact_play<
     let run = run_engine_play::<FORCING, LATENT, HIDDEN, DEC_HIDDEN, OUTPUT, PLAY>(file, forcing)
         .map_err(|e| TestCaseError::fail(e.to_string()))?;
     let spec = decode_fixed(file).map_err(|e| TestCaseError::fail(e.to_string()))?;
-    let mut reference = FixedReference::new(&spec);
+    let skip = decode_fixed_skip(file).map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let mut reference = FixedReference::new(&spec).with_skip(skip);
     for (k, fk) in forcing.chunks_exact(FORCING).enumerate() {
         let (x, z) = reference.step(fk);
         for (i, v) in x.iter().enumerate() {
@@ -138,6 +141,30 @@ proptest! {
         let file = encode_with_forcing_range(&spec, p, &[0.5; 4])
             .map_err(|e| TestCaseError::fail(e.to_string()))?;
         bit_exact_play::<4, 4, 45, 62, 62, 8>(&file, &sc.forcing(&spec))?;
+    }
+
+    /// The latent skip in integers: 67 terms (cubic in the forcing, play outputs linearly) or
+    /// 195 (with play × forcing products), the default range and a narrow one that saturates
+    /// s_q, so terms of inputs at ±2¹⁵ (products reaching 2¹⁵ exactly) occur.
+    #[test]
+    fn fixed_study_with_play_and_a_latent_skip_equals_the_integer_reference(
+        sc in check::scenario(150),
+        eight in any::<bool>(),
+        products in any::<bool>(),
+    ) {
+        let p = if eight { Precision::Fixed8 } else { Precision::Fixed16 };
+        let spec = sc.spec_play(Dims::STUDY, 8, true).with_random_skip(sc.model_seed, products);
+        let file = encode(&spec, p).map_err(|e| TestCaseError::fail(e.to_string()))?;
+        prop_assert!(decode_fixed_skip(&file).unwrap().is_some());
+        bit_exact_play::<4, 4, 45, 62, 62, 8>(&file, &sc.forcing(&spec))?;
+        let file = encode_with_forcing_range(&spec, p, &[0.5; 4])
+            .map_err(|e| TestCaseError::fail(e.to_string()))?;
+        bit_exact_play::<4, 4, 45, 62, 62, 8>(&file, &sc.forcing(&spec))?;
+        // Without play: terms of the forcing alone, odd sizes.
+        let small = sc.spec(SMALL).with_random_skip(sc.forcing_seed, false);
+        let file = encode_with_forcing_range(&small, p, &[3.0; 3])
+            .map_err(|e| TestCaseError::fail(e.to_string()))?;
+        bit_exact::<3, 5, 7, 9, 11>(&file, &sc.forcing(&small))?;
     }
 
     #[test]

@@ -4,9 +4,11 @@
 //! - `fixed`: rom-infer's fixed-point engine against a second integer implementation (bit for
 //!   bit) and against its f32 engine (within a derived decoder bound).
 //! - `format`: export round trips, corrupted files, arbitrary bytes.
+//! - `skip`: the latent skip in rom-infer's f32 and int8 engines against an f64 reference.
 //! - `end_to_end`: dataset → training → export → prediction by both engines.
 
 mod end_to_end;
 mod equivalence;
 mod fixed;
 mod format;
+mod skip;
