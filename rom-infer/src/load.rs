@@ -50,11 +50,11 @@ pub(crate) struct SkipView<'a> {
 }
 
 /// The skip's `[latent][terms]` weights: f32 or int8 (with row scales) for the f32 engine,
-/// i16 or i8 in the head rows' exponents for the integer engine.
+/// i16 or i8 with one exponent per row (−31..=0) for the integer engine.
 #[derive(Debug, Clone, Copy)]
 pub(crate) enum SkipWeights<'a> {
     Float(Matrix<'a>),
-    Fixed(QMatrix<'a>),
+    Fixed { w: QMatrix<'a>, e: &'a [i8] },
 }
 
 /// The validated training envelope (scaled forcing units): finite, `limit ≥ 0`, `min ≤ max`.
@@ -301,12 +301,6 @@ fn validate<'a>(
             })
         },
     };
-    if let (Weights::Fixed(w), Some(sk)) = (&parsed.weights, &parsed.skip) {
-        if let SkipWeights::Fixed(ws) = &sk.w {
-            // The skip's terms enter the head rows' accumulators: the bound covers both.
-            check_bound("w_head", &[(&w.w_head, hidden), (ws, sk.terms)], w.b_head)?;
-        }
-    }
     for (index, z) in parsed.z_init.iter().enumerate() {
         if !(-1.0..=1.0).contains(z) {
             return Err(Error::OutOfRange {
@@ -321,7 +315,8 @@ fn validate<'a>(
 /// The latent skip's checks: term count ≤ [`MAX_SKIP_TERMS`] (0: no skip, every blob empty),
 /// `terms × 3` factor indices each below `inputs` (the LSTM's forcing input) or
 /// [`SKIP_NO_FACTOR`] after the term's last factor, and `[latent][terms]` weights of the
-/// file's precision (fixed point: no row scales, the head rows' exponents).
+/// file's precision (fixed point: one exponent per row in −31..=0; the skip's sum is i64, so
+/// no accumulator bound applies).
 fn skip<'a>(
     e: &Extension4<'a>,
     p: Precision,
@@ -367,19 +362,22 @@ fn skip<'a>(
         }
     }
     let w = if p.is_fixed() {
-        if !e.skip_w.row_scales.data.is_empty() {
-            return Err(Error::BadLength {
+        let exps = i8s("w_skip", e.skip_w.row_scales.data, latent)?;
+        if let Some(index) = exps.iter().position(|v| !(-31..=0).contains(v)) {
+            return Err(Error::OutOfRange {
                 field: "w_skip",
-                expected: 0,
-                found: e.skip_w.row_scales.data.len(),
+                index,
             });
         }
         let n = latent * terms;
-        SkipWeights::Fixed(if p == Precision::Fixed8 {
-            QMatrix::I8(i8s("w_skip", e.skip_w.values.data, n)?)
-        } else {
-            QMatrix::I16(i16s("w_skip", e.skip_w.values.data, n)?)
-        })
+        SkipWeights::Fixed {
+            w: if p == Precision::Fixed8 {
+                QMatrix::I8(i8s("w_skip", e.skip_w.values.data, n)?)
+            } else {
+                QMatrix::I16(i16s("w_skip", e.skip_w.values.data, n)?)
+            },
+            e: exps,
+        }
     } else {
         SkipWeights::Float(Matrix::new("w_skip", p, e.skip_w, latent, terms)?)
     };
@@ -1203,10 +1201,8 @@ mod tests {
                     );
                 }
                 _ => {
-                    // Fixed point: the skip weights share the head rows' exponents (no row
-                    // scales) and enter the head rows' accumulator bound: 2¹⁵ − 1 on every
-                    // skip weight of row 0 overflows it.
-                    let ones = [1u8; 2];
+                    // Fixed point: one exponent per row, in −31..=0 (a right shift into Q15).
+                    let ones = [1u8; 3];
                     let bad = edited_skip(&f, |e| e.skip_w.row_scales.data = &ones);
                     assert!(matches!(
                         SmallPlay::from_bytes(&bad).unwrap_err(),
@@ -1215,16 +1211,29 @@ mod tests {
                             ..
                         }
                     ));
-                    if precision == Precision::Fixed16 {
-                        let big = 32767i16.to_le_bytes().repeat(44);
-                        let bad = edited_skip(&f, |e| e.skip_w.values.data = Vec::leak(big));
-                        assert_eq!(
-                            SmallPlay::from_bytes(&bad).unwrap_err(),
-                            Error::AccumulatorOverflow {
-                                field: "w_head",
-                                row: 0
-                            }
-                        );
+                    let positive = [1u8, 0xf0];
+                    let bad = edited_skip(&f, |e| e.skip_w.row_scales.data = &positive);
+                    assert_eq!(
+                        SmallPlay::from_bytes(&bad).unwrap_err(),
+                        Error::OutOfRange {
+                            field: "w_skip",
+                            index: 0
+                        }
+                    );
+                    // Every skip weight at its largest: the i64 skip sum cannot overflow, so
+                    // the file loads and steps with the latent clamped.
+                    let big: Vec<u8> = if precision == Precision::Fixed16 {
+                        32767i16.to_le_bytes().repeat(44)
+                    } else {
+                        vec![127u8; 44]
+                    };
+                    let bad = edited_skip(&f, |e| e.skip_w.values.data = Vec::leak(big));
+                    let model = SmallPlay::from_bytes(&bad).unwrap();
+                    let mut state = model.new_state();
+                    for k in 0..20 {
+                        let u = if k % 2 == 0 { 1.0e12 } else { -1.0e12 };
+                        model.step(&mut state, &[u, -u]);
+                        assert!(state.latent().iter().all(|z| (-1.0..1.0).contains(z)));
                     }
                 }
             }

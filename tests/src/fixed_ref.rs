@@ -178,13 +178,18 @@ impl FixedReference {
             for k in 0..nh {
                 s += i64::from(m.w_head[l * nh + k]) * self.h[k];
             }
-            if let Some(sk) = &self.skip {
-                for (t, mt) in terms.iter().enumerate() {
-                    s += i64::from(sk.w[l * terms.len() + t]) * mt;
-                }
-            }
             let s = self.acc(s);
-            self.z[l] = shr_round(s, -i64::from(m.e_head[l])).clamp(-32768, 32767);
+            let mut zq = shr_round(s, -i64::from(m.e_head[l]));
+            if let Some(sk) = &self.skip {
+                // The skip's own i64 sum, to Q15 with its row exponent, added before the clamp.
+                let mut acc = 0i64;
+                for (t, mt) in terms.iter().enumerate() {
+                    acc += i64::from(sk.w[l * terms.len() + t]) * mt;
+                }
+                zq = (zq + shr_round(acc, -i64::from(sk.e[l])))
+                    .clamp(i64::from(i32::MIN), i64::from(i32::MAX));
+            }
+            self.z[l] = zq.clamp(-32768, 32767);
         }
         let mut d = vec![0i64; nd];
         for r in 0..nd {

@@ -214,8 +214,8 @@ pub(crate) fn step<
     let mut zh = [0i32; LATENT];
     copy(&mut zh, w.b_head);
     w.w_head.mul_acc(&mut zh, HIDDEN, 0, &h);
-    skip::add(&mut zh, skip, &s, y.as_flattened());
     requantise(&mut zh, w.e_head, 0);
+    skip::add(&mut zh, skip, &s, y.as_flattened());
     for ((q, zf), &v) in z.iter_mut().zip(st.z.iter_mut()).zip(&zh) {
         let v = v.clamp(-32768, 32767) as i16;
         *q = v;

@@ -1,8 +1,11 @@
 //! The latent skip in integers (FORMAT.md, "Latent skip (version 4)"): each term the product
 //! of its factors in Q15 of the engine's input unit `s / R` (the Q15 inputs and play outputs
-//! the gates see), rounded after every product, then weighted into the head rows'
-//! accumulators with weights that share the head rows' exponents. The loader's accumulator
-//! bound covers the head row and its skip weights together, so no sum can overflow.
+//! the gates see), rounded after every product; per head row an i64 sum of weight × term
+//! (|q| ≤ 2¹⁵, |m| ≤ 2¹⁵, at most 2¹³ terms: below 2⁴⁴, so it cannot overflow for any file),
+//! brought to Q15 with the row's own exponent and added to the head's Q15 output before the
+//! clamp. A sum of its own rather than the head's i32 accumulator: a folded cubic term carries
+//! `R³`, and a few hundred of them would force a coarse exponent on the head row, or exceed the
+//! i32 bound altogether.
 
 use super::kernel::{shr_round, QMatrix};
 use crate::format::{SKIP_FACTORS, SKIP_NO_FACTOR};
@@ -31,27 +34,55 @@ pub(crate) fn term(factors: &[u16], s: &[i16], y: &[i16]) -> i32 {
     m
 }
 
-/// `acc[l] += w[l][t] · m_t` for every term `t` and head row `l` (before the head's
-/// requantisation), term by term: no buffer of `terms` values.
+/// `z[l] += (Σ_t w[l][t] · m_t) >>ᵣ −e[l]` for every head row `l` (its Q15 output after
+/// requantisation, before the clamp), saturated to i32; the sum in i64, term by term: no
+/// buffer of `terms` values.
 #[inline(never)]
-pub(crate) fn add(acc: &mut [i32], skip: Option<&SkipView<'_>>, s: &[i16], y: &[i16]) {
+pub(crate) fn add(z: &mut [i32], skip: Option<&SkipView<'_>>, s: &[i16], y: &[i16]) {
     let Some(SkipView {
         terms,
         factors,
-        w: SkipWeights::Fixed(w),
+        w: SkipWeights::Fixed { w, e },
     }) = skip
     else {
         return;
     };
-    for (t, f) in factors.chunks_exact(SKIP_FACTORS).enumerate() {
-        let m = term(f, s, y);
-        for (l, a) in acc.iter_mut().enumerate() {
-            let q = match w {
-                QMatrix::I16(q) => q.get(l * terms + t).map_or(0, |&v| i32::from(v)),
-                QMatrix::I8(q) => q.get(l * terms + t).map_or(0, |&v| i32::from(v)),
-            };
-            *a += q * m;
+    let mut acc = [0i64; MAX_LATENT_BLOCK];
+    // Rows in blocks, so each term is computed once per block of rows (one block for any
+    // latent up to MAX_LATENT_BLOCK, the study's 4 included).
+    let mut r0 = 0;
+    for zb in z.chunks_mut(MAX_LATENT_BLOCK) {
+        acc.fill(0);
+        for (t, f) in factors.chunks_exact(SKIP_FACTORS).enumerate() {
+            let m = i64::from(term(f, s, y));
+            for (l, a) in acc.iter_mut().enumerate().take(zb.len()) {
+                let i = (r0 + l) * terms + t;
+                let q = match w {
+                    QMatrix::I16(q) => q.get(i).map_or(0, |&v| i64::from(v)),
+                    QMatrix::I8(q) => q.get(i).map_or(0, |&v| i64::from(v)),
+                };
+                *a += q * m;
+            }
         }
+        for (l, (zv, &a)) in zb.iter_mut().zip(&acc).enumerate() {
+            let shift = e.get(r0 + l).map_or(0, |&v| -i32::from(v)).clamp(0, 31) as u32;
+            let v = shr_round64(a, shift) + i64::from(*zv);
+            *zv = v.clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32;
+        }
+        r0 += zb.len();
+    }
+}
+
+/// Head rows whose skip sums are kept at once (stack: 8 bytes each).
+const MAX_LATENT_BLOCK: usize = 8;
+
+/// `floor(v / 2^s + 1/2)` in i64 (`s` ≤ 31, |v| < 2⁶²: no overflow).
+#[inline(always)]
+fn shr_round64(v: i64, s: u32) -> i64 {
+    if s == 0 {
+        v
+    } else {
+        (v + (1i64 << (s - 1))) >> s
     }
 }
 
@@ -72,7 +103,10 @@ mod tests {
         // 3 · 3 / 2¹⁵ = 2.7e-4 rounds to 0; play output index 3 → y[0].
         assert_eq!(term(&[2, 2, SKIP_NO_FACTOR], &s, &y), 0);
         assert_eq!(term(&[3, 0, SKIP_NO_FACTOR], &s, &y), -6000);
-        // Rounding half up: (−12000 · 16384) / 2¹⁵ = −6000 exactly; (−1 · 16384) / 2¹⁵ = −0.5 → 0.
+        // Rounding half up: −0.5 → 0, 0.5 → 1, in i32 and i64 alike.
         assert_eq!(shr_round(-16384, 15), 0);
+        assert_eq!(shr_round64(-16384, 15), 0);
+        assert_eq!(shr_round64(16384, 15), 1);
+        assert_eq!(shr_round64(-(1 << 40) - 1, 15), -(1 << 25));
     }
 }

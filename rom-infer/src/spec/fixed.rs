@@ -101,7 +101,7 @@ pub(super) struct FixedParts {
 /// Exponent range of rows whose accumulator is shifted into Q16 (gates, `dec1`), into Q15
 /// (head), or converted to f32 (`dec2`).
 const E_Q16: (i32, i32) = (-31, -1);
-pub(super) const E_Q15: (i32, i32) = (-31, 0);
+const E_Q15: (i32, i32) = (-31, 0);
 const E_F32: (i32, i32) = (-128, 127);
 
 /// `round(x)`, halves away from zero.
@@ -145,7 +145,7 @@ fn quantise_row(
     Err(Error::Encode(field))
 }
 
-pub(super) fn layer(
+fn layer(
     field: &'static str,
     rows: impl Iterator<Item = (Vec<f64>, f64)>,
     qmax: i32,

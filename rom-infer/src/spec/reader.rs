@@ -27,14 +27,16 @@ fn aligned<T>(bytes: &[u8], f: impl FnOnce(&[u8]) -> Result<T, Error>) -> Result
 }
 
 /// The raw integers of a fixed-point file's latent skip: each term's factor indices into the
-/// engine's Q15 forcing input `[s_q ; y_q]` and the `[latent][terms]` weights (i16 or i8
-/// widened), in the unit of the head rows' accumulators (exponents: [`FixedSpec::e_head`]).
+/// engine's Q15 forcing input `[s_q ; y_q]`, the `[latent][terms]` weights (i16 or i8
+/// widened) and one exponent per row.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FixedSkip {
     /// Factor indices of each term (at most three; none: the constant).
     pub factors: Vec<Vec<usize>>,
     /// `[latent][terms]`, row-major.
     pub w: Vec<i32>,
+    /// `[latent]` exponents (−31..=0): row l's sum `>>ᵣ −e[l]` is its Q15 contribution.
+    pub e: Vec<i8>,
 }
 
 /// The fixed-point file's latent skip as integers (`None` without a skip); any valid file of
@@ -45,14 +47,18 @@ pub fn decode_fixed_skip(bytes: &[u8]) -> Result<Option<FixedSkip>, Error> {
         if !p.precision.is_fixed() {
             return Err(Error::Decode("not a fixed-point model file"));
         }
-        Ok(p.skip.map(|view| FixedSkip {
-            factors: skip::factors_from(&view),
-            w: match view.w {
-                crate::load::SkipWeights::Fixed(q) => {
-                    (0..q.len()).filter_map(|i| q.get(i)).collect()
+        Ok(p.skip.map(|view| {
+            let (w, e) = match view.w {
+                crate::load::SkipWeights::Fixed { w, e } => {
+                    ((0..w.len()).filter_map(|i| w.get(i)).collect(), e.to_vec())
                 }
-                crate::load::SkipWeights::Float(_) => Vec::new(),
-            },
+                crate::load::SkipWeights::Float(_) => (Vec::new(), Vec::new()),
+            };
+            FixedSkip {
+                factors: skip::factors_from(&view),
+                w,
+                e,
+            }
         }))
     })
 }
@@ -131,7 +137,7 @@ fn decode_aligned(bytes: &[u8]) -> Result<(ModelSpec, Precision), Error> {
         }
     };
     let fixed = match &p.weights {
-        Weights::Fixed(w) => Some((w.e_head, p.latent_scale, p.forcing_scale, w.forcing_gain)),
+        Weights::Fixed(w) => Some((p.latent_scale, p.forcing_scale, w.forcing_gain)),
         Weights::Float(_) => None,
     };
     let skip = p.skip.map(|view| SkipSpec {

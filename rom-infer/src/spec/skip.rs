@@ -5,12 +5,11 @@
 //! Q15 inputs `s_q ≈ 2¹⁵ · s / R` (play outputs in their channel's unit), so a term of factors
 //! `q₁ q₂ q₃` is `m / (R_{q₁} R_{q₂} R_{q₃})` in Q15. Head row `l` computes
 //! `z = latent_scale_l · ẑ + latent_offset_l`, so the folded skip weight is
-//! `latent_scale_l · w[l][t] · Π R`; it is quantised with the row's head weights, one exponent
-//! for the whole row, so the accumulator bound the writer enforces covers both.
+//! `latent_scale_l · w[l][t] · Π R`, quantised per row with the row's own exponent (the skip's
+//! sum is i64 in the engine, so only the integer width limits it).
 
 use std::vec::Vec;
 
-use super::fixed::{layer, QLayer, E_Q15};
 use super::{ModelSpec, SkipSpec};
 use crate::error::Error;
 use crate::format::{SKIP_FACTORS, SKIP_NO_FACTOR};
@@ -65,16 +64,25 @@ fn range_product(
         .product()
 }
 
-/// The fixed-point head with the skip's folded weights appended to each row: the head layer
-/// (weights `[latent][hidden]`, exponents, biases) and the skip's integers `[latent][terms]`,
-/// sharing the exponents.
-pub(super) fn quantise_head(
+/// Round half away from zero.
+fn round_half_away(x: f64) -> f64 {
+    if x >= 0.0 {
+        (x + 0.5).floor()
+    } else {
+        -((-x + 0.5).floor())
+    }
+}
+
+/// The fixed-point skip: folded weights `[latent][terms]` as integers of magnitude ≤ `qmax`
+/// and one exponent per row, the smallest `e ≥ −31` with every `|round(w / 2^e)| ≤ qmax`;
+/// [`Error::Encode`] if that needs `e > 0` (a folded weight above `qmax` latent units).
+pub(super) fn quantise(
     spec: &ModelSpec,
     skip: &SkipSpec,
     qmax: i32,
     forcing_range: &[f32],
-) -> Result<(QLayer, Vec<i32>), Error> {
-    let [f, l, h, _, _] = spec.dims.usizes().map(|(_, v)| v);
+) -> Result<(Vec<i32>, Vec<i8>), Error> {
+    let [f, l, _, _, _] = spec.dims.usizes().map(|(_, v)| v);
     let t = skip.terms();
     let np = spec.play_count();
     let g = |v: &[f32], i: usize| v.get(i).map_or(0.0, |&x| f64::from(x));
@@ -84,44 +92,44 @@ pub(super) fn quantise_head(
         .iter()
         .map(|fs| range_product(fs, f, np, &range))
         .collect();
-    let rows = (0..l).map(|r| {
+    let (mut q, mut exps) = (Vec::with_capacity(l * t), Vec::with_capacity(l));
+    for r in 0..l {
         let ls = g(&spec.latent_scale, r);
-        let mut w: Vec<f64> = (0..h).map(|k| g(&spec.w_head, r * h + k) * ls).collect();
-        w.extend(
-            fold.iter()
-                .enumerate()
-                .map(|(k, fk)| g(&skip.w, r * t + k) * ls * fk),
-        );
-        (w, g(&spec.b_head, r) * ls + g(&spec.latent_offset, r))
-    });
-    let both = layer(
-        "w_head/w_skip: weights too large for the fixed-point format",
-        rows,
-        qmax,
-        E_Q15,
-    )?;
-    let (mut head, mut w_skip) = (Vec::with_capacity(l * h), Vec::with_capacity(l * t));
-    for row in both.q.chunks(h + t) {
-        let (a, b) = row.split_at(h.min(row.len()));
-        head.extend_from_slice(a);
-        w_skip.extend_from_slice(b);
+        let w: Vec<f64> = fold
+            .iter()
+            .enumerate()
+            .map(|(k, fk)| g(&skip.w, r * t + k) * ls * fk)
+            .collect();
+        let m = w.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let mut e = if m > 0.0 {
+            ((m / f64::from(qmax)).log2().ceil() as i32).max(-31)
+        } else {
+            -31
+        };
+        // log2 rounding can leave one entry a step above qmax: one more exponent at most.
+        if w.iter()
+            .any(|v| round_half_away(v / 2f64.powi(e)).abs() > f64::from(qmax))
+        {
+            e += 1;
+        }
+        if e > 0 {
+            return Err(Error::Encode(
+                "w_skip: folded weights too large for the fixed-point format",
+            ));
+        }
+        let step = 2f64.powi(e);
+        q.extend(w.iter().map(|v| round_half_away(v / step) as i32));
+        exps.push(e as i8);
     }
-    Ok((
-        QLayer {
-            q: head,
-            e: both.e,
-            b: both.b,
-        },
-        w_skip,
-    ))
+    Ok((q, exps))
 }
 
-/// What unfolding a fixed-point file's skip needs: the head rows' exponents, then the
-/// file's `latent_scale`, `forcing_scale` and `forcing_gain`.
-pub(super) type FixedUnfold<'a> = (&'a [i8], &'a [f32], &'a [f32], &'a [f32]);
+/// What unfolding a fixed-point file's skip needs: the file's `latent_scale`, `forcing_scale`
+/// and `forcing_gain`.
+pub(super) type FixedUnfold<'a> = (&'a [f32], &'a [f32], &'a [f32]);
 
 /// The skip weights a file computes with, in the spec's units (normalised latent per term):
-/// f32 as stored, int8 `scale · q`, fixed point `q · 2^e_head / (latent_scale · Π R)` with
+/// f32 as stored, int8 `scale · q`, fixed point `q · 2^e / (latent_scale · Π R)` with
 /// `R = 2¹⁵ / (forcing_scale · forcing_gain)`.
 pub(super) fn weights_from(
     view: &SkipView<'_>,
@@ -133,13 +141,13 @@ pub(super) fn weights_from(
     let t = view.terms;
     match (view.w, fixed) {
         (SkipWeights::Float(m), _) => m.dequantised(t),
-        (SkipWeights::Fixed(q), Some((e_head, latent_scale, forcing_scale, forcing_gain))) => {
+        (SkipWeights::Fixed { w: q, e }, Some((latent_scale, forcing_scale, forcing_gain))) => {
             let g = |v: &[f32], i: usize| v.get(i).map_or(0.0, |&x| f64::from(x));
             let range = |c: usize| 32768.0 / (g(forcing_scale, c) * g(forcing_gain, c));
             let factors = factors_from(view);
             let mut w = Vec::with_capacity(latent * t);
             for r in 0..latent {
-                let step = 2f64.powi(e_head.get(r).map_or(0, |&e| i32::from(e)));
+                let step = 2f64.powi(e.get(r).map_or(0, |&v| i32::from(v)));
                 let ls = g(latent_scale, r);
                 for (k, fs) in factors.iter().enumerate() {
                     let qv = q.get(r * t + k).map_or(0.0, f64::from);
@@ -148,6 +156,6 @@ pub(super) fn weights_from(
             }
             w
         }
-        (SkipWeights::Fixed(_), None) => Vec::new(),
+        (SkipWeights::Fixed { .. }, None) => Vec::new(),
     }
 }

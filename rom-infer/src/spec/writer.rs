@@ -214,16 +214,13 @@ pub fn encode_with_forcing_range(
         let ints = |v: &[i32]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
         play = (ints(&parts.play_thresholds), ints(&parts.play_rest));
         if let Some(sk) = &spec.skip {
-            // The head rows again, with the skip's folded weights appended: one exponent
-            // per row for both, and one accumulator bound.
             let qmax = if precision == Precision::Fixed8 {
                 127
             } else {
                 32767
             };
-            let (head_layer, w_skip) = skip::quantise_head(spec, sk, qmax, forcing_range)?;
-            (mats[2], vecs[8]) = q_layer(&head_layer, precision);
-            skip_w = (q_bytes(&w_skip, precision), Vec::new());
+            let (q, e) = skip::quantise(spec, sk, qmax, forcing_range)?;
+            skip_w = (q_bytes(&q, precision), e.iter().map(|&v| v as u8).collect());
         }
     }
     let env = spec.envelope.as_ref().map(|e| {
@@ -563,17 +560,17 @@ mod tests {
         assert_eq!(decode(&f).unwrap(), (spec.clone(), Precision::F32));
         let q = encode(&spec, Precision::Int8).unwrap();
         assert_eq!(decode(&q).unwrap(), (spec.quantised(), Precision::Int8));
-        // Fixed point: the folded weight of term t in head row l is w · latent_scale · Π R
-        // (R = 8), quantised in the row's exponent e: back within half a step 2^e of it.
+        // Fixed point: the folded weight of term t in row l is w · latent_scale · Π R (R = 8),
+        // quantised with the skip row's exponent e: back within half a step 2^e of it.
         for precision in [Precision::Fixed16, Precision::Fixed8] {
             let file = encode(&spec, precision).unwrap();
-            let raw = crate::decode_fixed(&file).unwrap();
+            let raw = crate::decode_fixed_skip(&file).unwrap().unwrap();
             let (back, _) = decode(&file).unwrap();
             let (a, b) = (spec.skip.as_ref().unwrap(), back.skip.as_ref().unwrap());
             assert_eq!(a.factors, b.factors);
             let t = a.terms();
             for l in 0..5 {
-                let step = 2f64.powi(i32::from(raw.e_head[l]));
+                let step = 2f64.powi(i32::from(raw.e[l]));
                 for (k, fs) in a.factors.iter().enumerate() {
                     let fold = f64::from(spec.latent_scale[l]) * 8f64.powi(fs.len() as i32);
                     let err = (f64::from(a.w[l * t + k]) - f64::from(b.w[l * t + k])) * fold;
