@@ -49,12 +49,12 @@ pub(crate) struct SkipView<'a> {
     pub w: SkipWeights<'a>,
 }
 
-/// The skip's `[latent][terms]` weights: f32 or int8 (with row scales) for the f32 engine,
-/// i16 or i8 with one exponent per row (−31..=0) for the integer engine.
+/// The skip's `[latent][terms]` weights: f32 for the f32 engine (f32 and int8 files), i32
+/// with one exponent per row (−31..=0) for the integer engine.
 #[derive(Debug, Clone, Copy)]
 pub(crate) enum SkipWeights<'a> {
     Float(Matrix<'a>),
-    Fixed { w: QMatrix<'a>, e: &'a [i8] },
+    Fixed { w: &'a [i32], e: &'a [i8] },
 }
 
 /// The validated training envelope (scaled forcing units): finite, `limit ≥ 0`, `min ≤ max`.
@@ -315,7 +315,8 @@ fn validate<'a>(
 /// The latent skip's checks: term count ≤ [`MAX_SKIP_TERMS`] (0: no skip, every blob empty),
 /// `terms × 3` factor indices each below `inputs` (the LSTM's forcing input) or
 /// [`SKIP_NO_FACTOR`] after the term's last factor, and `[latent][terms]` weights of the
-/// file's precision (fixed point: one exponent per row in −31..=0; the skip's sum is i64, so
+/// file's
+/// engine (f32; fixed point i32 with one exponent per row in −31..=0; the skip's sum is i64, so
 /// no accumulator bound applies).
 fn skip<'a>(
     e: &Extension4<'a>,
@@ -369,17 +370,25 @@ fn skip<'a>(
                 index,
             });
         }
-        let n = latent * terms;
-        SkipWeights::Fixed {
-            w: if p == Precision::Fixed8 {
-                QMatrix::I8(i8s("w_skip", e.skip_w.values.data, n)?)
-            } else {
-                QMatrix::I16(i16s("w_skip", e.skip_w.values.data, n)?)
-            },
-            e: exps,
+        let w = i32s("w_skip", e.skip_w.values.data, latent * terms)?;
+        let limit = crate::fixed::skip::W_MAX;
+        if let Some(index) = w.iter().position(|v| !(-limit..=limit).contains(v)) {
+            return Err(Error::OutOfRange {
+                field: "w_skip",
+                index,
+            });
         }
+        SkipWeights::Fixed { w, e: exps }
     } else {
-        SkipWeights::Float(Matrix::new("w_skip", p, e.skip_w, latent, terms)?)
+        // f32 in int8 files too: a fitted skip's weights cancel each other (measured: int8
+        // weights turned a hysteretic model's 0.5 % NMSE into 96 %), and they are few.
+        SkipWeights::Float(Matrix::new(
+            "w_skip",
+            Precision::F32,
+            e.skip_w,
+            latent,
+            terms,
+        )?)
     };
     Ok(Some(SkipView { terms, factors, w }))
 }
@@ -1157,16 +1166,8 @@ mod tests {
                     }),
                     Error::BadLength {
                         field: "w_skip",
-                        expected: match precision {
-                            Precision::F32 => 4 * 44,
-                            Precision::Fixed16 => 2 * 44,
-                            _ => 44,
-                        },
-                        found: match precision {
-                            Precision::F32 => 4 * 44,
-                            Precision::Fixed16 => 2 * 44,
-                            _ => 44,
-                        } - 4,
+                        expected: 4 * 44,
+                        found: 4 * 44 - 4,
                     },
                 ),
             ];
@@ -1190,18 +1191,20 @@ mod tests {
                     );
                 }
                 Precision::Int8 => {
-                    let zero = 0.0f32.to_le_bytes().repeat(2);
-                    let bad = edited_skip(&f, |e| e.skip_w.row_scales.data = &zero);
+                    // The skip's weights stay f32 in int8 files: row scales are refused.
+                    let one = 1.0f32.to_le_bytes().repeat(2);
+                    let bad = edited_skip(&f, |e| e.skip_w.row_scales.data = &one);
                     assert_eq!(
                         SmallPlay::from_bytes(&bad).unwrap_err(),
-                        Error::NonPositiveScale {
+                        Error::BadLength {
                             field: "w_skip",
-                            index: 0
+                            expected: 0,
+                            found: 8
                         }
                     );
                 }
                 _ => {
-                    // Fixed point: one exponent per row, in −31..=0 (a right shift into Q15).
+                    // Fixed point: one exponent per row, in −31..=0.
                     let ones = [1u8; 3];
                     let bad = edited_skip(&f, |e| e.skip_w.row_scales.data = &ones);
                     assert!(matches!(
@@ -1222,11 +1225,16 @@ mod tests {
                     );
                     // Every skip weight at its largest: the i64 skip sum cannot overflow, so
                     // the file loads and steps with the latent clamped.
-                    let big: Vec<u8> = if precision == Precision::Fixed16 {
-                        32767i16.to_le_bytes().repeat(44)
-                    } else {
-                        vec![127u8; 44]
-                    };
+                    let over = (1i32 << 24).to_le_bytes().repeat(44);
+                    let bad = edited_skip(&f, |e| e.skip_w.values.data = Vec::leak(over));
+                    assert_eq!(
+                        SmallPlay::from_bytes(&bad).unwrap_err(),
+                        Error::OutOfRange {
+                            field: "w_skip",
+                            index: 0
+                        }
+                    );
+                    let big = ((1i32 << 24) - 1).to_le_bytes().repeat(44);
                     let bad = edited_skip(&f, |e| e.skip_w.values.data = Vec::leak(big));
                     let model = SmallPlay::from_bytes(&bad).unwrap();
                     let mut state = model.new_state();

@@ -141,11 +141,11 @@ impl FixedReference {
             }
         }
         v.extend_from_slice(&self.y);
-        // Skip terms on [s_q ; y_q] in Q15: from 2¹⁵, `>>ᵣ 15` after each product.
+        // Skip terms on [s_q ; y_q] in Q24: from 2²⁴, `>>ᵣ 15` after each product.
         let terms: Vec<i64> = self.skip.as_ref().map_or(Vec::new(), |sk| {
             sk.factors
                 .iter()
-                .map(|f| f.iter().fold(1i64 << 15, |m, &q| shr_round(m * v[q], 15)))
+                .map(|f| f.iter().fold(1i64 << 24, |m, &q| shr_round(m * v[q], 15)))
                 .collect()
         });
         v.extend_from_slice(&self.z);
@@ -186,8 +186,9 @@ impl FixedReference {
                 for (t, mt) in terms.iter().enumerate() {
                     acc += i64::from(sk.w[l * terms.len() + t]) * mt;
                 }
-                zq = (zq + shr_round(acc, -i64::from(sk.e[l])))
-                    .clamp(i64::from(i32::MIN), i64::from(i32::MAX));
+                // Weight unit 2^e times Q24 terms, to Q15: `>>ᵣ (24 − 15 − e)`.
+                let q15 = shr_round(acc, 9 - i64::from(sk.e[l]));
+                zq = (zq + q15).clamp(i64::from(i32::MIN), i64::from(i32::MAX));
             }
             self.z[l] = zq.clamp(-32768, 32767);
         }

@@ -117,15 +117,18 @@ def read(path):
     slots = blob()
     if t:
         slots = struct.unpack("<%dH" % (3 * t), slots)
-        w_skip, e_skip = matrix(t)
+        raw, e_raw = blob(), blob()
+        # f32 in f32 files; i32 with one i8 exponent per row in fixed-point files.
+        flat = floats(raw) if precision == 0 else ints(raw, 4)
+        w_skip, e_skip = [flat[i:i + t] for i in range(0, len(flat), t)], ints(e_raw, 1)
     elif blob() or blob():
         sys.exit("%s: skip weights without a term count" % path)
     if t:
         factors = [[q for q in slots[3 * i:3 * i + 3] if q != 0xFFFF] for i in range(t)]
         if any(q >= f * (1 + p) for fs in factors for q in fs):
             sys.exit("%s: latent skip factor index outside the forcing input" % path)
-        if precision != 0 and e_skip:
-            sys.exit("%s: fixed-point skip weights with exponents (they share the head's)" % path)
+        if (precision == 0) == bool(e_skip) or not all(-31 <= e <= 0 for e in e_skip):
+            sys.exit("%s: skip row exponents absent in fixed point, present in f32, or outside -31..0" % path)
         m["skip"] = {"factors": factors, "w": w_skip}
     elif slots:
         sys.exit("%s: skip factors without a term count" % path)
@@ -140,8 +143,7 @@ def read(path):
             if not all(lo <= e <= hi for e in m[key]):
                 sys.exit("%s: %s outside %d..%d" % (path, key, lo, hi))
         layers = [("gates", [r + q for r, q in zip(m["w_ih"], m["w_hh"])], m["b"]),
-                  ("w_head", [r + q for r, q in zip(m["w_head"], w_skip)] if t else m["w_head"],
-                   m["b_head"]), ("w_dec1", m["w_dec1"], m["b_dec1"]),
+                  ("w_head", m["w_head"], m["b_head"]), ("w_dec1", m["w_dec1"], m["b_dec1"]),
                   ("w_dec2", m["w_dec2"], m["b_dec2"])]
         for name, rows, biases in layers:
             worst = max(sum(abs(q) for q in row) * 32768 + abs(bq) for row, bq in zip(rows, biases))

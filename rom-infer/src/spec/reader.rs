@@ -27,8 +27,8 @@ fn aligned<T>(bytes: &[u8], f: impl FnOnce(&[u8]) -> Result<T, Error>) -> Result
 }
 
 /// The raw integers of a fixed-point file's latent skip: each term's factor indices into the
-/// engine's Q15 forcing input `[s_q ; y_q]`, the `[latent][terms]` weights (i16 or i8
-/// widened) and one exponent per row.
+/// engine's Q15 forcing input `[s_q ; y_q]`, the `[latent][terms]` i32 weights and one
+/// exponent per row.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FixedSkip {
     /// Factor indices of each term (at most three; none: the constant).
@@ -49,9 +49,7 @@ pub fn decode_fixed_skip(bytes: &[u8]) -> Result<Option<FixedSkip>, Error> {
         }
         Ok(p.skip.map(|view| {
             let (w, e) = match view.w {
-                crate::load::SkipWeights::Fixed { w, e } => {
-                    ((0..w.len()).filter_map(|i| w.get(i)).collect(), e.to_vec())
-                }
+                crate::load::SkipWeights::Fixed { w, e } => (w.to_vec(), e.to_vec()),
                 crate::load::SkipWeights::Float(_) => (Vec::new(), Vec::new()),
             };
             FixedSkip {

@@ -73,9 +73,10 @@ fn round_half_away(x: f64) -> f64 {
     }
 }
 
-/// The fixed-point skip: folded weights `[latent][terms]` as integers of magnitude ≤ `qmax`
+/// The fixed-point skip: folded weights `[latent][terms]` as i32 of magnitude ≤ `qmax`
+/// (2²⁴ − 1)
 /// and one exponent per row, the smallest `e ≥ −31` with every `|round(w / 2^e)| ≤ qmax`;
-/// [`Error::Encode`] if that needs `e > 0` (a folded weight above `qmax` latent units).
+/// [`Error::Encode`] if that needs `e > 0`.
 pub(super) fn quantise(
     spec: &ModelSpec,
     skip: &SkipSpec,
@@ -150,7 +151,7 @@ pub(super) fn weights_from(
                 let step = 2f64.powi(e.get(r).map_or(0, |&v| i32::from(v)));
                 let ls = g(latent_scale, r);
                 for (k, fs) in factors.iter().enumerate() {
-                    let qv = q.get(r * t + k).map_or(0.0, f64::from);
+                    let qv = q.get(r * t + k).map_or(0.0, |&v| f64::from(v));
                     w.push((qv * step / (ls * range_product(fs, forcing, play, &range))) as f32);
                 }
             }

@@ -81,10 +81,6 @@ impl ModelSpec {
             w_head: dq(&self.w_head, h),
             w_dec1: dq(&self.w_dec1, l),
             w_dec2: dq(&self.w_dec2, d),
-            skip: self.skip.as_ref().map(|s| super::SkipSpec {
-                factors: s.factors.clone(),
-                w: dq(&s.w, s.terms()),
-            }),
             ..self.clone()
         }
     }
@@ -183,8 +179,9 @@ pub fn encode_with_forcing_range(
         .as_ref()
         .map(skip::factor_bytes)
         .unwrap_or_default();
+    // f32 in f32 and int8 files (the f32 engine), i32 with row exponents in fixed point.
     let mut skip_w = match &spec.skip {
-        Some(s) => wire_matrix(&s.w, s.terms(), precision),
+        Some(s) => wire_matrix(&s.w, s.terms(), Precision::F32),
         None => (Vec::new(), Vec::new()),
     };
     if precision.is_fixed() {
@@ -214,13 +211,8 @@ pub fn encode_with_forcing_range(
         let ints = |v: &[i32]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
         play = (ints(&parts.play_thresholds), ints(&parts.play_rest));
         if let Some(sk) = &spec.skip {
-            let qmax = if precision == Precision::Fixed8 {
-                127
-            } else {
-                32767
-            };
-            let (q, e) = skip::quantise(spec, sk, qmax, forcing_range)?;
-            skip_w = (q_bytes(&q, precision), e.iter().map(|&v| v as u8).collect());
+            let (q, e) = skip::quantise(spec, sk, crate::fixed::skip::W_MAX, forcing_range)?;
+            skip_w = (ints(&q), e.iter().map(|&v| v as u8).collect());
         }
     }
     let env = spec.envelope.as_ref().map(|e| {
