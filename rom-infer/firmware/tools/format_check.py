@@ -112,6 +112,26 @@ def read(path):
         mean, inv, lo, hi = (floats(blob()) for _ in range(4))
         m["envelope"] = {"limit": limit, "mean": mean, "min": lo, "max": hi,
                          "inv_cov": [inv[i * f:(i + 1) * f] for i in range(f)]}
+    # Field 26d, the latent skip: T, T x 3 u16 factor slots, the [L][T] weight matrix.
+    t = varint()
+    slots = blob()
+    if t:
+        slots = struct.unpack("<%dH" % (3 * t), slots)
+        raw, e_raw = blob(), blob()
+        # f32 in f32 files; i32 with one i8 exponent per row in fixed-point files.
+        flat = floats(raw) if precision == 0 else ints(raw, 4)
+        w_skip, e_skip = [flat[i:i + t] for i in range(0, len(flat), t)], ints(e_raw, 1)
+    elif blob() or blob():
+        sys.exit("%s: skip weights without a term count" % path)
+    if t:
+        factors = [[q for q in slots[3 * i:3 * i + 3] if q != 0xFFFF] for i in range(t)]
+        if any(q >= f * (1 + p) for fs in factors for q in fs):
+            sys.exit("%s: latent skip factor index outside the forcing input" % path)
+        if (precision == 0) == bool(e_skip) or not all(-31 <= e <= 0 for e in e_skip):
+            sys.exit("%s: skip row exponents absent in fixed point, present in f32, or outside -31..0" % path)
+        m["skip"] = {"factors": factors, "w": w_skip}
+    elif slots:
+        sys.exit("%s: skip factors without a term count" % path)
     cols = f * (1 + p) + l
     flat = [v for row in w_ih for v in row]
     m["w_ih"] = [flat[i:i + cols] for i in range(0, len(flat), cols)]
@@ -158,10 +178,11 @@ def main():
             want, model = read(path)
             same = w["write_model"](model, w["F32"]) == want
             ok &= same
-            print("%s: FORMAT.md writer %s (%d bytes, %d play operators per channel, envelope %s)" % (
+            print("%s: FORMAT.md writer %s (%d bytes, %d play operators per channel, envelope %s, "
+                  "%d skip terms)" % (
                 path.split("/")[-1], "reproduces rom-infer byte for byte" if same else "DIFFERS",
                 len(want), len(model.get("play", {"thresholds": [[]]})["thresholds"][0]),
-                "yes" if "envelope" in model else "no"))
+                "yes" if "envelope" in model else "no", len(model.get("skip", {"factors": []})["factors"])))
             continue
         _, fixed = read(path)
         worst = max(max(abs(q) for q in row) for row in fixed["w_hh"])

@@ -6,7 +6,7 @@ use std::string::String;
 use std::vec::Vec;
 
 use super::fixed::{raw, unfold, FixedSpec};
-use super::{EnvelopeSpec, ModelSpec, PlaySpec};
+use super::{skip, EnvelopeSpec, ModelSpec, PlaySpec, SkipSpec};
 use crate::error::Error;
 use crate::format::Precision;
 use crate::load::{parse, Parsed, Weights};
@@ -26,7 +26,42 @@ fn aligned<T>(bytes: &[u8], f: impl FnOnce(&[u8]) -> Result<T, Error>) -> Result
     f(buf)
 }
 
-/// Reads any valid file (format v1, v2 or v3), whatever its dimensions, into an owned spec; int8
+/// The raw integers of a fixed-point file's latent skip: each term's factor indices into the
+/// engine's Q15 forcing input `[s_q ; y_q]`, the `[latent][terms]` i32 weights and one
+/// exponent per row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FixedSkip {
+    /// Factor indices of each term (at most three; none: the constant).
+    pub factors: Vec<Vec<usize>>,
+    /// `[latent][terms]`, row-major.
+    pub w: Vec<i32>,
+    /// `[latent]` exponents (−31..=0): row l's sum `>>ᵣ −e[l]` is its Q15 contribution.
+    pub e: Vec<i8>,
+}
+
+/// The fixed-point file's latent skip as integers (`None` without a skip); any valid file of
+/// another precision gives [`Error::Decode`].
+pub fn decode_fixed_skip(bytes: &[u8]) -> Result<Option<FixedSkip>, Error> {
+    aligned(bytes, |bytes| {
+        let p = parse(bytes, None)?;
+        if !p.precision.is_fixed() {
+            return Err(Error::Decode("not a fixed-point model file"));
+        }
+        Ok(p.skip.map(|view| {
+            let (w, e) = match view.w {
+                crate::load::SkipWeights::Fixed { w, e } => (w.to_vec(), e.to_vec()),
+                crate::load::SkipWeights::Float(_) => (Vec::new(), Vec::new()),
+            };
+            FixedSkip {
+                factors: skip::factors_from(&view),
+                w,
+                e,
+            }
+        }))
+    })
+}
+
+/// Reads any valid file (format v1 to v4), whatever its dimensions, into an owned spec; int8
 /// weights come back dequantised as `scale[r] · q[r][k]` (so
 /// `decode(encode(s, Int8)) == s.quantised()`), fixed-point weights as `q · 2^e` with the
 /// folded scalings taken out again (the weights the integer engine computes with, in the spec's
@@ -99,6 +134,14 @@ fn decode_aligned(bytes: &[u8]) -> Result<(ModelSpec, Precision), Error> {
             )
         }
     };
+    let fixed = match &p.weights {
+        Weights::Fixed(w) => Some((p.latent_scale, p.forcing_scale, w.forcing_gain)),
+        Weights::Float(_) => None,
+    };
+    let skip = p.skip.map(|view| SkipSpec {
+        factors: skip::factors_from(&view),
+        w: skip::weights_from(&view, l, f, p.play, fixed),
+    });
     let spec = ModelSpec {
         dims: p.dims,
         dt_s: p.dt_s,
@@ -131,6 +174,7 @@ fn decode_aligned(bytes: &[u8]) -> Result<(ModelSpec, Precision), Error> {
             min: v(e.min),
             max: v(e.max),
         }),
+        skip,
     };
     Ok((spec, p.precision))
 }
