@@ -449,8 +449,19 @@ fn reversals(r: &mut ChaCha20Rng, level: f64, length: f64) -> Shape {
     }
 }
 
+/// Fraction of the water depth the generated sea states' Hs is capped at. A sea state is
+/// depth-limited in shallow water (waves break near H ≈ 0.78 d, and Hs ≈ H_max / 1.86), and
+/// [`CaseParams`] refuses Hs > 0.42 d; the wind-driven rules below would exceed that on sites
+/// shallower than about 25 m (a 50 m/s storm asks for Hs ≈ 10 m).
+const DEPTH_LIMITED_HS: f64 = 0.4;
+
+/// The wind rule's Hs, limited by the depth of `base`'s site ([`DEPTH_LIMITED_HS`]).
+fn sea_state_height(rule_hs: f64, base: &CaseParams) -> f64 {
+    rule_hs.min(DEPTH_LIMITED_HS * base.site.water_depth)
+}
+
 /// A production case at a random wind speed, direction and misalignment, with the presets'
-/// sea-state rule (Hs ≈ 0.23 V, Tp ≈ 4.3 + 0.24 V, each ±20 %).
+/// sea-state rule (Hs ≈ 0.23 V, Tp ≈ 4.3 + 0.24 V, each ±20 %; Hs ≤ 0.4 d).
 fn production(r: &mut ChaCha20Rng, base: &CaseParams, length: f64) -> Shape {
     let v = uniform(r, 3.0, 25.0);
     Shape::Physical(Box::new(CaseParams {
@@ -458,7 +469,7 @@ fn production(r: &mut ChaCha20Rng, base: &CaseParams, length: f64) -> Shape {
         mode: Mode::Production,
         wind_speed: v,
         turbulence_intensity: None,
-        wave_height: 0.23 * v * uniform(r, 0.8, 1.2),
+        wave_height: sea_state_height(0.23 * v * uniform(r, 0.8, 1.2), base),
         wave_period: (4.3 + 0.24 * v) * uniform(r, 0.8, 1.2),
         wave_gamma: None,
         wind_direction: uniform(r, 0.0, 360.0),
@@ -471,7 +482,7 @@ fn production(r: &mut ChaCha20Rng, base: &CaseParams, length: f64) -> Shape {
 }
 
 /// A parked storm at 25–50 m/s with the storm preset's sea-state rule (Hs ≈ 0.19 V,
-/// Tp ≈ 4 + 0.2 V, each ±10 %), from a random direction.
+/// Tp ≈ 4 + 0.2 V, each ±10 %; Hs ≤ 0.4 d), from a random direction.
 fn storm(r: &mut ChaCha20Rng, base: &CaseParams, length: f64) -> Shape {
     let v = uniform(r, 25.0, 50.0);
     Shape::Physical(Box::new(CaseParams {
@@ -479,7 +490,7 @@ fn storm(r: &mut ChaCha20Rng, base: &CaseParams, length: f64) -> Shape {
         mode: Mode::Idle,
         wind_speed: v,
         turbulence_intensity: None,
-        wave_height: 0.19 * v * uniform(r, 0.9, 1.1),
+        wave_height: sea_state_height(0.19 * v * uniform(r, 0.9, 1.1), base),
         wave_period: (4.0 + 0.2 * v) * uniform(r, 0.9, 1.1),
         wave_gamma: None,
         wind_direction: uniform(r, 0.0, 360.0),
@@ -791,6 +802,38 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn sea_states_on_a_shallow_site_stay_below_the_breaking_limit() {
+        // 12 m of water: the wind rules ask for Hs up to ~10 m; CaseParams refuses > 0.42 d.
+        let mut base = CaseParams::default();
+        base.site.water_depth = 12.0;
+        let (mut physical, mut capped) = (0, 0);
+        for seed in 1..=40 {
+            for seg in plan(seed, 500.0, &base) {
+                if let Shape::Physical(p) = &seg.shape {
+                    physical += 1;
+                    assert!(
+                        p.wave_height <= 0.4 * 12.0 + 1e-12,
+                        "seed {seed}: {}",
+                        p.wave_height
+                    );
+                    capped += usize::from(p.wave_height == 0.4 * 12.0);
+                    p.validate().unwrap();
+                }
+            }
+        }
+        // The cap acted (the test would pass vacuously on a deep site) but not everywhere.
+        assert!(
+            capped > 0 && capped < physical,
+            "{capped} of {physical} capped"
+        );
+        let shallow = CaseParams {
+            site: base.site.clone(),
+            ..excite(4, 400.0)
+        };
+        generate(&shallow).unwrap();
     }
 
     #[test]
