@@ -464,37 +464,42 @@ fn sea_state_height(rule_hs: f64, base: &CaseParams) -> f64 {
 /// sea-state rule (Hs ≈ 0.23 V, Tp ≈ 4.3 + 0.24 V, each ±20 %; Hs ≤ 0.4 d).
 fn production(r: &mut ChaCha20Rng, base: &CaseParams, length: f64) -> Shape {
     let v = uniform(r, 3.0, 25.0);
-    Shape::Physical(Box::new(CaseParams {
-        kind: LoadKind::Physical,
-        mode: Mode::Production,
-        wind_speed: v,
-        turbulence_intensity: None,
-        wave_height: sea_state_height(0.23 * v * uniform(r, 0.8, 1.2), base),
-        wave_period: (4.3 + 0.24 * v) * uniform(r, 0.8, 1.2),
-        wave_gamma: None,
-        wind_direction: uniform(r, 0.0, 360.0),
-        misalignment: uniform(r, -90.0, 90.0),
-        duration: length,
-        seed: r.random::<u64>(),
-        ramp: 0.0,
-        ..base.clone()
-    }))
+    let hs = 0.23 * v * uniform(r, 0.8, 1.2);
+    let tp = (4.3 + 0.24 * v) * uniform(r, 0.8, 1.2);
+    physical(r, base, length, Mode::Production, v, (hs, tp), 90.0)
 }
 
 /// A parked storm at 25–50 m/s with the storm preset's sea-state rule (Hs ≈ 0.19 V,
 /// Tp ≈ 4 + 0.2 V, each ±10 %; Hs ≤ 0.4 d), from a random direction.
 fn storm(r: &mut ChaCha20Rng, base: &CaseParams, length: f64) -> Shape {
     let v = uniform(r, 25.0, 50.0);
+    let hs = 0.19 * v * uniform(r, 0.9, 1.1);
+    let tp = (4.0 + 0.2 * v) * uniform(r, 0.9, 1.1);
+    physical(r, base, length, Mode::Idle, v, (hs, tp), 45.0)
+}
+
+/// A physical segment of `base`'s turbine and site at wind speed `v` with the sea state
+/// `(Hs, Tp)` (Hs capped by [`sea_state_height`]), from a random wind direction with a
+/// misalignment within ±`misalignment` degrees, NTM turbulence, no ramp.
+fn physical(
+    r: &mut ChaCha20Rng,
+    base: &CaseParams,
+    length: f64,
+    mode: Mode,
+    v: f64,
+    (hs, tp): (f64, f64),
+    misalignment: f64,
+) -> Shape {
     Shape::Physical(Box::new(CaseParams {
         kind: LoadKind::Physical,
-        mode: Mode::Idle,
+        mode,
         wind_speed: v,
         turbulence_intensity: None,
-        wave_height: sea_state_height(0.19 * v * uniform(r, 0.9, 1.1), base),
-        wave_period: (4.0 + 0.2 * v) * uniform(r, 0.9, 1.1),
+        wave_height: sea_state_height(hs, base),
+        wave_period: tp,
         wave_gamma: None,
         wind_direction: uniform(r, 0.0, 360.0),
-        misalignment: uniform(r, -45.0, 45.0),
+        misalignment: uniform(r, -misalignment, misalignment),
         duration: length,
         seed: r.random::<u64>(),
         ramp: 0.0,
