@@ -11,7 +11,7 @@ use crate::band::Band;
 use crate::beam::{Element, Theory};
 use crate::error::Result;
 use crate::model::{BeamTheory, Coupling, MassKind, Model, Unloading};
-use crate::soil::{tributary_length, Backbone, Masing, MasingTrial, PisaNode, Site};
+use crate::soil::{Backbone, Masing, MasingTrial, PisaNode};
 
 /// How the unknowns are ordered.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -439,23 +439,11 @@ impl System {
         let mut backbones = Vec::with_capacity(nodes);
         let mut extras = Vec::new();
         let mut base = Vec::new();
-        for (i, &z) in depths.iter().enumerate() {
-            // A node on a layer boundary takes the lower layer's law (the last node the last
-            // layer's); the layers tile the pile, so one always matches.
-            let layers = &model.soil.layers;
-            let layer = layers
-                .iter()
-                .find(|ly| z >= ly.top - 1e-9 && z < ly.bottom - 1e-9)
-                .unwrap_or(&layers[layers.len() - 1]);
-            let site = Site {
-                z,
-                diameter: pile.outer_diameter,
-                length: tributary_length(i, nodes, l),
-                top: layer.top,
-                bottom: layer.bottom,
-                pile_length: pile.length,
-                toe: i + 1 == nodes,
-            };
+        for i in 0..nodes {
+            // A node on a layer boundary takes the lower layer's law (Model::node_soil).
+            let (layer, site) = model.node_soil(i).ok_or_else(|| {
+                crate::error::Error::invalid("soil.layers", "no soil layers to place springs in")
+            })?;
             backbones.push(Backbone::at_node(&layer.py, &site));
             if let Some(p) = PisaNode::at_node(&layer.py, &site) {
                 extras.push(ExtraSpec {

@@ -578,6 +578,33 @@ impl Model {
 }
 
 impl Model {
+    /// The soil layer of node `i` (0 at the mudline) and the node's [`crate::soil::Site`]: a
+    /// node on a layer boundary takes the lower layer's law, a node below every layer (the
+    /// last, where the layers end at the toe) the last layer's; `None` without layers. The
+    /// assembly and the lateral-resistance check both place the springs through it.
+    pub fn node_soil(&self, i: usize) -> Option<(&Layer, crate::soil::Site)> {
+        let pile = &self.pile;
+        let (nodes, l) = (pile.nodes(), pile.element_length());
+        let z = i as f64 * l;
+        let layers = &self.soil.layers;
+        let layer = layers
+            .iter()
+            .find(|ly| z >= ly.top - 1e-9 && z < ly.bottom - 1e-9)
+            .or(layers.last())?;
+        let site = crate::soil::Site {
+            z,
+            diameter: pile.outer_diameter,
+            length: crate::soil::tributary_length(i, nodes, l),
+            top: layer.top,
+            bottom: layer.bottom,
+            pile_length: pile.length,
+            toe: i + 1 == nodes,
+        };
+        Some((layer, site))
+    }
+}
+
+impl Model {
     /// Checks the PISA layers: soil parameters positive, and every conic, at every node
     /// depth of the layer (and at the toe for the base components), a valid curve: x̄u > 0,
     /// k̄ > 0, n in [0, 1), ȳu ≥ 0. The rule-based depth functions leave that range outside

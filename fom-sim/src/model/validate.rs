@@ -3,7 +3,7 @@
 
 use super::{Coupling, Integrator, Model, PyLaw, Unloading};
 use crate::error::{non_negative, positive, Error, Result};
-use crate::soil::{tributary_length, Backbone, Site};
+use crate::soil::Backbone;
 
 /// Layers must tile `[0, pile.length]` without gaps or overlaps; a millimetre of slack
 /// absorbs decimal round-off in hand-written files.
@@ -156,30 +156,12 @@ impl Model {
     /// still a valid model for the natural modes of a clamped or free beam.
     pub fn validate_lateral_resistance(&self) -> Result<()> {
         self.validate()?;
-        let pile = &self.pile;
-        let nodes = pile.nodes();
-        let l = pile.element_length();
-        let y = crate::failure::limit_m(pile.outer_diameter);
-        let layers = &self.soil.layers;
+        let nodes = self.pile.nodes();
+        let y = crate::failure::limit_m(self.pile.outer_diameter);
         let resisting = (0..nodes)
             .filter(|&i| {
-                let z = i as f64 * l;
-                let layer = layers
-                    .iter()
-                    .find(|ly| z >= ly.top - 1e-9 && z < ly.bottom - 1e-9)
-                    .or(layers.last());
-                layer.is_some_and(|ly| {
-                    let site = Site {
-                        z,
-                        diameter: pile.outer_diameter,
-                        length: tributary_length(i, nodes, l),
-                        top: ly.top,
-                        bottom: ly.bottom,
-                        pile_length: pile.length,
-                        toe: i + 1 == nodes,
-                    };
-                    Backbone::at_node(&ly.py, &site).eval(y).0 > 0.0
-                })
+                self.node_soil(i)
+                    .is_some_and(|(ly, site)| Backbone::at_node(&ly.py, &site).eval(y).0 > 0.0)
             })
             .count();
         if resisting < 2 {
