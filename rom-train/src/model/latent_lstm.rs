@@ -8,6 +8,12 @@
 //! or the model's own clamped prediction (scheduled sampling / multi-step rollout), with the
 //! gradient flowing back through the fed-back prediction. Evaluation always runs free.
 //!
+//! With a latent skip ([`LatentSkip`]) the head's output is `w_head·h + b_head + w_skip·m(v_f)`,
+//! the skip's terms of this step's forcing input added before the clamp, so the fed-back
+//! latent includes it. The skip is fixed (fitted before training), and it depends on the
+//! forcing alone, not on the fed-back latent, so it adds a constant to each step's prediction:
+//! the backward pass is the one without a skip, evaluated at the predictions with it.
+//!
 //! A window is `batch` columns wide (parallel streams) and carries the LSTM state in from the
 //! previous window (detached), as a stateful Keras LSTM does, so every product is
 //! matrix–matrix.
@@ -154,6 +160,7 @@ impl LatentLstm {
         let mut gates = vec![0.0; 4 * nh * tb];
         let mut tanh_c = vec![0.0; nh * tb];
         let mut zhat = vec![0.0; nl * tb];
+        let skip_z = self.skip.as_ref().map(|s| s.latent_all(w.loads));
         for t in 0..steps {
             let cols = t * b..(t + 1) * b;
             for j in cols.clone() {
@@ -188,6 +195,11 @@ impl LatentLstm {
                 view(&h_new[..nh * b], nh),
             );
             add_bias(zt, self.head.b.data());
+            if let Some(sz) = &skip_z {
+                for (z, s) in zt.iter_mut().zip(&sz[nl * t * b..nl * (t + 1) * b]) {
+                    *z += s;
+                }
+            }
         }
         let norm = 1.0 / (nl * tb) as f64;
         let loss: f64 = zhat
@@ -301,6 +313,10 @@ impl LatentLstm {
         let mut tanh_c = vec![0.0; nh * b];
         let mut zprev: Vec<f64> = (0..b).flat_map(|_| z0.iter().copied()).collect();
         let mut zt = vec![0.0; nl * b];
+        // The skip's latent, computed for a block of steps at a time: the terms of a whole
+        // history at once would be `terms × steps` large.
+        const BLOCK: usize = 1024;
+        let mut skip_z = Vec::new();
         for k in 0..steps {
             for j in 0..b {
                 let col = k * b + j;
@@ -322,6 +338,16 @@ impl LatentLstm {
                     view(&h, nh),
                 );
                 add_bias(&mut zt, self.head.b.data());
+            }
+            if let Some(skip) = &self.skip {
+                if k % BLOCK == 0 {
+                    let end = (k + BLOCK).min(steps);
+                    skip_z = skip.latent_all(&loads[nf * k * b..nf * end * b]);
+                }
+                let at = nl * (k % BLOCK) * b;
+                for (z, s) in zt.iter_mut().zip(&skip_z[at..at + nl * b]) {
+                    *z += s;
+                }
             }
             let zk = &mut out[nl * k * b..nl * (k + 1) * b];
             for j in 0..b {
@@ -345,8 +371,29 @@ mod tests {
     use crate::tensor::Tensor;
     use rand::SeedableRng;
 
+    /// A latent skip with random weights: cubic in the first two forcing entries, the others
+    /// linear and times those two up to degree 2 (the layout the trainer uses with play).
+    fn random_skip(rng: &mut ChaCha8Rng, inputs: usize, latent: usize) -> LatentSkip {
+        use crate::baseline::poly::monomials;
+        let mut skip = LatentSkip::zeros(monomials(inputs, 3, 2.min(inputs), 1), latent);
+        let w = rand_vec(rng, latent * skip.terms(), 0.1);
+        skip.w.data_mut().copy_from_slice(&w);
+        skip
+    }
+
     #[test]
     fn window_gradient_matches_finite_differences() {
+        window_gradient_check(false);
+    }
+
+    #[test]
+    fn window_gradient_matches_finite_differences_with_a_skip() {
+        // The skip's terms enter every prediction, hence every fed-back latent and the
+        // clamp's operating point: the gradient of the same loss, still through the feedback.
+        window_gradient_check(true);
+    }
+
+    fn window_gradient_check(with_skip: bool) {
         // A whole truncated-BPTT window, with a random mix of teacher-fed and own-fed steps
         // so that the gradient through the fed-back prediction is checked too.
         let mut rng = ChaCha8Rng::seed_from_u64(5);
@@ -359,6 +406,9 @@ mod tests {
         };
         let mut model = LatentLstm::new(nf, scaling, nh, &mut rng);
         model.head.b = Tensor::from_fn(nl, 1, |i, _| 0.1 * i as f64 - 0.05);
+        if with_skip {
+            model.skip = Some(random_skip(&mut rng, nf, nl));
+        }
         let tb = steps * b;
         let loads = rand_vec(&mut rng, nf * tb, 1.0);
         let teacher = rand_vec(&mut rng, nl * tb, 1.0);
@@ -377,7 +427,14 @@ mod tests {
             batch: b,
         };
         let mut grad = model.zeros_like();
-        model.window(Some(&mut grad), &w, &mut carry0.clone());
+        let loss = model.window(Some(&mut grad), &w, &mut carry0.clone());
+        if with_skip {
+            // The skip changes the predictions: the loss differs from the head's alone.
+            let mut bare = model.clone();
+            bare.skip = None;
+            let l0 = bare.window(None, &w, &mut carry0.clone());
+            assert!((loss - l0).abs() > 1e-3 * l0, "{loss} vs {l0}");
+        }
         let g = grad.tensors();
         for (t, gt) in g.iter().enumerate() {
             let mut p = model.tensors()[t].data().to_vec();
@@ -398,6 +455,16 @@ mod tests {
 
     #[test]
     fn free_run_equals_window_with_all_own_feeds() {
+        free_run_against_window(false, 20);
+    }
+
+    #[test]
+    fn free_run_equals_window_with_all_own_feeds_with_a_skip() {
+        // More steps than free_run's block of skip terms, so the block boundary is crossed.
+        free_run_against_window(true, 1100);
+    }
+
+    fn free_run_against_window(with_skip: bool, steps: usize) {
         // Two implementations of the same free run: `free_run` and `window` with every step
         // fed its own prediction, starting from rest.
         let mut rng = ChaCha8Rng::seed_from_u64(6);
@@ -405,8 +472,11 @@ mod tests {
             offset: vec![0.0, 0.2, -0.1],
             scale: vec![0.3, 0.2, 0.25],
         };
-        let model = LatentLstm::new(4, scaling, 5, &mut rng);
-        let (b, steps) = (3, 20);
+        let mut model = LatentLstm::new(4, scaling, 5, &mut rng);
+        if with_skip {
+            model.skip = Some(random_skip(&mut rng, 4, 3));
+        }
+        let b = 3;
         let loads = rand_vec(&mut rng, 4 * steps * b, 2.0);
         let z0 = vec![0.1, -0.2, 0.3];
         let free = model.free_run(&loads, b, &z0);
@@ -422,6 +492,13 @@ mod tests {
         let mut carry = model.carry(b, (0..b).flat_map(|_| z0.clone()).collect());
         model.window(None, &w, &mut carry);
         let last = &free[3 * (steps - 1) * b..];
+        if with_skip {
+            // The clamp stays inactive often enough that the skip shows in the output.
+            let mut bare = model.clone();
+            bare.skip = None;
+            let free0 = bare.free_run(&loads, b, &z0);
+            assert!(free0 != free, "the skip must change the free run");
+        }
         for (j, (a, c)) in last.iter().zip(&carry.z_prev).enumerate() {
             let sc = &model.latent_scaling;
             let a = (a - sc.offset[j % 3]) / sc.scale[j % 3];

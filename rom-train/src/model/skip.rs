@@ -96,6 +96,30 @@ impl LatentSkip {
         crate::model::lstm_cell::matvec_add(z, &self.w, &m);
     }
 
+    /// `w · m(v)` of every column `v` of `forcing` (`inputs() × cols`, column-major):
+    /// `latent() × cols`, column-major. This is what the skip adds to the head's output at
+    /// each step; the terms are formed from their factor lists ([`LatentSkip::factors`]), at
+    /// most three products each, rather than as powers of every input, which matters with
+    /// play inputs (hundreds of terms over 36 entries).
+    ///
+    /// # Panics
+    /// If `forcing` is not a whole number of columns.
+    pub fn latent_all(&self, forcing: &[f64]) -> Vec<f64> {
+        let (n, t, nl) = (self.inputs(), self.terms(), self.latent());
+        assert_eq!(forcing.len() % n.max(1), 0, "forcing is inputs × cols");
+        let cols = forcing.len().checked_div(n).unwrap_or(0);
+        let factors = self.factors();
+        let mut m = vec![0.0; t];
+        let mut out = vec![0.0; nl * cols];
+        for (v, z) in forcing.chunks_exact(n).zip(out.chunks_exact_mut(nl)) {
+            for (mt, f) in m.iter_mut().zip(&factors) {
+                *mt = f.iter().map(|&i| v[i]).product();
+            }
+            crate::model::lstm_cell::matvec_add(z, &self.w, &m);
+        }
+        out
+    }
+
     /// Each term as the indices of its factors into the forcing input, in ascending order
     /// (an index repeats for a power; a constant term has none): what rom-infer stores.
     pub fn factors(&self) -> Vec<Vec<usize>> {
@@ -161,5 +185,15 @@ mod tests {
             .map(|(t, x)| (t as f64 + 1.0) * x)
             .sum();
         assert_eq!(z, [10.0 + z0, -0.5 * m.iter().sum::<f64>()]);
+        // latent_all (factor lists) against add_to (powers), column by column.
+        let cols = [2.0, 3.0, -0.5, 1.5, 0.0, 0.0];
+        let all = skip.latent_all(&cols);
+        for (v, got) in cols.chunks(2).zip(all.chunks(2)) {
+            let mut z = [0.0, 0.0];
+            skip.add_to(v, &mut z);
+            for (a, b) in got.iter().zip(&z) {
+                assert!((a - b).abs() <= 1e-14 * b.abs().max(1.0), "{a} vs {b}");
+            }
+        }
     }
 }
