@@ -103,6 +103,71 @@ impl Default for PlayInputs {
     }
 }
 
+/// The latent skip (TOML section `[lstm.skip]`): a static polynomial map of the LSTM's forcing
+/// input added to the head's output ([`crate::model::skip::LatentSkip`]), fitted by ridge
+/// least squares of the normalised training latents on its terms before the LSTM trains
+/// ([`crate::train::skip::fit`]), so the LSTM learns only the dynamic remainder.
+///
+/// The terms are [`crate::baseline::poly::monomials`]`(width, degree, loads, play_degree)`
+/// of the forcing `[s_k ; y]`: every monomial of the scaled loads up to `degree`, and with play
+/// inputs the play outputs up to `play_degree` times loads up to the rest of the degree (the
+/// static map's [`crate::baseline::PolyConfig`] layout: 35 terms without play, 515 with 32
+/// operators entering linearly).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SkipInputs {
+    /// Largest total degree of a term (default 3, at most
+    /// [`crate::model::skip::MAX_DEGREE`]).
+    pub degree: usize,
+    /// Largest total degree of the play outputs within one term (default 1; unused without
+    /// play inputs).
+    pub play_degree: usize,
+    /// Ridge `λ = ridge · rows` on the weights (default 1e-10, the static map's: the terms
+    /// have mean squares of order one, so it only damps numerically collinear terms).
+    pub ridge: f64,
+    /// Factor on the head's random initial weights and bias (default 1; 0 starts the model as
+    /// the skip's map alone).
+    pub head_init: f64,
+}
+
+impl Default for SkipInputs {
+    fn default() -> Self {
+        Self {
+            degree: 3,
+            play_degree: 1,
+            ridge: 1e-10,
+            head_init: 1.0,
+        }
+    }
+}
+
+impl SkipInputs {
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<(), Error> {
+        let bad = |m: String| Err(Error::Config(format!("lstm.skip: {m}")));
+        let max = crate::model::skip::MAX_DEGREE;
+        if self.degree > max {
+            return bad(format!("degree {} is above {max}", self.degree));
+        }
+        if self.play_degree > self.degree {
+            return bad(format!(
+                "play_degree {} exceeds degree {}",
+                self.play_degree, self.degree
+            ));
+        }
+        if !(self.ridge.is_finite() && self.ridge >= 0.0) {
+            return bad(format!("ridge {} must be finite and ≥ 0", self.ridge));
+        }
+        if !(self.head_init.is_finite() && self.head_init >= 0.0) {
+            return bad(format!(
+                "head_init {} must be finite and ≥ 0",
+                self.head_init
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// LSTM hyperparameters (TOML section `[lstm]`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -149,6 +214,9 @@ pub struct LstmConfig {
     /// study).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub play: Option<PlayInputs>,
+    /// The latent skip (default none: the head alone, as in the study).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub skip: Option<SkipInputs>,
 }
 
 impl Default for LstmConfig {
@@ -169,6 +237,7 @@ impl Default for LstmConfig {
             validate_every: 1,
             patience: 6,
             play: None,
+            skip: None,
         }
     }
 }
@@ -202,6 +271,9 @@ impl LstmConfig {
             if let Some(f) = p.fractions.iter().find(|f| !(f.is_finite() && **f >= 0.0)) {
                 return bad(&format!("play.fractions: {f} is not a finite value ≥ 0"));
             }
+        }
+        if let Some(s) = &self.skip {
+            s.validate()?;
         }
         Ok(())
     }
@@ -349,6 +421,23 @@ mod tests {
             .contains("play.fractions"));
         let cfg: Config = toml::from_str("[lstm.play]\nfractions = [0.1, -1.0]\n").unwrap();
         assert!(cfg.validate().unwrap_err().to_string().contains("-1"));
+    }
+
+    #[test]
+    fn skip_ranges_are_checked() {
+        let cfg: Config = toml::from_str("[lstm.skip]\n").unwrap();
+        cfg.validate().unwrap();
+        assert_eq!(cfg.lstm.skip, Some(SkipInputs::default()));
+        for (text, word) in [
+            ("degree = 4", "degree 4"),
+            ("degree = 1\nplay_degree = 2", "play_degree"),
+            ("ridge = -1.0", "ridge"),
+            ("head_init = -0.5", "head_init"),
+        ] {
+            let cfg: Config = toml::from_str(&format!("[lstm.skip]\n{text}\n")).unwrap();
+            let e = cfg.validate().unwrap_err().to_string();
+            assert!(e.contains("lstm.skip") && e.contains(word), "{text}: {e}");
+        }
     }
 
     #[test]

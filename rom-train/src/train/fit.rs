@@ -22,6 +22,7 @@ use crate::train::autoencoder::{self as ae_stage, AeState, EpochLoss};
 use crate::train::checkpoint;
 use crate::train::latent_lstm::{self as lstm_stage, LstmState, SeqData, SeqEpoch};
 use crate::train::progress::{bar, Progress};
+use crate::train::skip as skip_stage;
 
 /// Where checkpoints go.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -258,11 +259,34 @@ pub fn fit_lstm(
     };
     let width = seq.loads.first().map_or(0, Tensor::rows);
     let fp = format!("{fp}/{}", toml::to_string(lcfg).unwrap_or_default());
-    let mut state = match ckpt_path {
+    let resumed = match ckpt_path {
         Some(p) => checkpoint::load(p, &fp)?,
         None => None,
-    }
-    .unwrap_or_else(|| LstmState::new(lcfg, width, data.latent.clone(), seed.wrapping_add(17)));
+    };
+    let mut state = match resumed {
+        Some(s) => s,
+        None => {
+            // The skip is fitted once, before the first epoch; a resumed run carries it in
+            // the checkpoint's model.
+            let skip = match &lcfg.skip {
+                Some(sc) => Some(skip_stage::fit(
+                    sc,
+                    data.load_scaling.len(),
+                    &seq.loads,
+                    &seq.latent,
+                    &lstm_stage::train_lengths(lcfg, &seq),
+                )?),
+                None => None,
+            };
+            LstmState::new(
+                lcfg,
+                width,
+                data.latent.clone(),
+                seed.wrapping_add(17),
+                skip,
+            )
+        }
+    };
     let pb = bar(progress, lcfg.epochs, name);
     pb.set_position(state.epoch as u64);
     if state.model.load_channels() != width {

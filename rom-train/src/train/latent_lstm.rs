@@ -15,6 +15,7 @@ use crate::data::scaling::Scaling;
 use crate::error::Error;
 use crate::model::latent_lstm::{LatentLstm, Window};
 use crate::model::params::Params;
+use crate::model::skip::LatentSkip;
 use crate::tensor::Tensor;
 use crate::train::adam::{Adam, AdamConfig};
 use crate::train::schedule::{cosine_lr, rollout_probability};
@@ -48,12 +49,35 @@ pub struct SeqEpoch {
 pub type LstmState = TrainState<LatentLstm, SeqEpoch>;
 
 impl LstmState {
-    /// Fresh state with random weights from `seed`, for `load_channels` load channels.
-    pub fn new(cfg: &LstmConfig, load_channels: usize, latent_scaling: Scaling, seed: u64) -> Self {
+    /// Fresh state with random weights from `seed`, for `load_channels` load channels
+    /// (the forcing's width), with a fitted latent `skip` if any; then the head's weights and
+    /// bias are scaled by the configuration's `lstm.skip.head_init`.
+    pub fn new(
+        cfg: &LstmConfig,
+        load_channels: usize,
+        latent_scaling: Scaling,
+        seed: u64,
+        skip: Option<LatentSkip>,
+    ) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let model = LatentLstm::new(load_channels, latent_scaling, cfg.hidden, &mut rng);
+        let mut model = LatentLstm::new(load_channels, latent_scaling, cfg.hidden, &mut rng);
+        if let (Some(_), Some(c)) = (&skip, &cfg.skip) {
+            for t in [&mut model.head.w, &mut model.head.b] {
+                t.data_mut().iter_mut().for_each(|x| *x *= c.head_init);
+            }
+        }
+        model.skip = skip;
         TrainState::start(model.clone(), Adam::for_model(&model))
     }
+}
+
+/// Steps of each case the LSTM (and the skip) are fitted on: all but the last
+/// `validation_fraction`, which early stopping scores.
+pub fn train_lengths(cfg: &LstmConfig, data: &SeqData) -> Vec<usize> {
+    data.latent
+        .iter()
+        .map(|z| ((z.cols() as f64) * (1.0 - cfg.validation_fraction)).floor() as usize)
+        .collect()
 }
 
 /// A standard normal sample (Box–Muller).
@@ -118,11 +142,7 @@ pub fn train(
     let (nf, nl, nh) = (model0.load_channels(), model0.latent(), model0.hidden());
     let s = cfg.streams_per_case;
     let t_len = cfg.window;
-    let train_len: Vec<usize> = data
-        .latent
-        .iter()
-        .map(|z| ((z.cols() as f64) * (1.0 - cfg.validation_fraction)).floor() as usize)
-        .collect();
+    let train_len = train_lengths(cfg, data);
     // Each case is cut into `s` streams of equal length that run through it window by window,
     // so with one stream per case the LSTM state runs along the whole training part of every
     // history from rest, as in the free run. Cases of different lengths give streams of
@@ -267,6 +287,43 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_zero_head_starts_the_model_as_the_skips_map() {
+        // With `head_init = 0` the untrained model's free run is the skip's map of the
+        // forcing alone (second implementation: `LatentSkip::latent_all`, then the clamp).
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let cfg = LstmConfig {
+            hidden: 5,
+            skip: Some(crate::config::SkipInputs {
+                head_init: 0.0,
+                ..Default::default()
+            }),
+            ..LstmConfig::default()
+        };
+        let scaling = Scaling {
+            offset: vec![0.1, -0.2],
+            scale: vec![0.3, 0.4],
+        };
+        let mut skip = LatentSkip::zeros(crate::baseline::poly::monomials(3, 3, 3, 0), 2);
+        for x in skip.w.data_mut() {
+            *x = rng.random_range(-0.2..0.2);
+        }
+        let state = LstmState::new(&cfg, 3, scaling.clone(), 4, Some(skip.clone()));
+        assert!(state.model.head.w.data().iter().all(|&x| x == 0.0));
+        let loads: Vec<f64> = (0..3 * 50).map(|_| rng.random_range(-1.5..1.5)).collect();
+        let z = state.model.free_run(&loads, 1, &[0.0, 0.0]);
+        let want = skip.latent_all(&loads);
+        for (k, (zk, wk)) in z.chunks(2).zip(want.chunks(2)).enumerate() {
+            for l in 0..2 {
+                let clamped = (wk[l] * scaling.scale[l] + scaling.offset[l]).clamp(-1.0, 1.0);
+                assert!(
+                    (zk[l] - clamped).abs() < 1e-14,
+                    "step {k}: {zk:?} vs {wk:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn training_learns_a_linear_filter_and_resumes_identically() {
         // Latent = first-order low-pass of the load: z_k = 0.9 z_{k−1} + 0.1 s_k. The
         // free-run score must drop well below that of predicting zeros (≈ the variance).
@@ -304,7 +361,7 @@ mod tests {
             offset: vec![0.0],
             scale: vec![0.5],
         };
-        let mut state = LstmState::new(&cfg, 1, scaling, 2);
+        let mut state = LstmState::new(&cfg, 1, scaling, 2, None);
         let mut saved = None;
         train(&cfg, 2, &data, &mut state, &mut |s| {
             if s.epoch == 5 {

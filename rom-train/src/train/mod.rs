@@ -1,7 +1,7 @@
 //! The training stage: everything that changes weights.
 //!
 //! [`fit`](mod@fit) runs the whole job (normalisation → [`autoencoder`] loop → encoded latents →
-//! [`latent_lstm`] loop → the assembled [`Rom`](crate::model::rom::Rom)); the loops use
+//! [`skip`] fit → [`latent_lstm`] loop → the assembled [`Rom`](crate::model::rom::Rom)); the loops use
 //! [`adam`], the [`schedule`]s, a [`state`] that both stages [`checkpoint`] after every
 //! epoch, and [`progress`] bars. [`ablation`] lists the LSTM variants the pipeline trains on
 //! the same autoencoder.
@@ -14,4 +14,5 @@ pub mod fit;
 pub mod latent_lstm;
 pub mod progress;
 pub mod schedule;
+pub mod skip;
 pub mod state;
