@@ -168,6 +168,50 @@ impl SkipInputs {
     }
 }
 
+/// Serde of `lstm.skip`: a table (the skip's settings, defaults for the keys left out),
+/// `false` for no skip, or `true` for every default; written back as the table or `false`,
+/// so a configuration printed by `rom-train config` reads back as itself.
+mod skip_switch {
+    use std::fmt;
+
+    use serde::de::{self, MapAccess, Visitor};
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    use super::SkipInputs;
+
+    pub fn serialize<S: Serializer>(v: &Option<SkipInputs>, s: S) -> Result<S::Ok, S::Error> {
+        match v {
+            Some(c) => c.serialize(s),
+            None => s.serialize_bool(false),
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<SkipInputs>, D::Error> {
+        struct Switch;
+        impl<'de> Visitor<'de> for Switch {
+            type Value = Option<SkipInputs>;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a [lstm.skip] table, or false for no latent skip")
+            }
+            fn visit_bool<E: de::Error>(self, on: bool) -> Result<Self::Value, E> {
+                Ok(on.then(SkipInputs::default))
+            }
+            fn visit_unit<E: de::Error>(self) -> Result<Self::Value, E> {
+                Ok(None)
+            }
+            fn visit_none<E: de::Error>(self) -> Result<Self::Value, E> {
+                Ok(None)
+            }
+            fn visit_map<A: MapAccess<'de>>(self, m: A) -> Result<Self::Value, A::Error> {
+                // Through the table's own deserialiser, so an unknown or mistyped key is
+                // named in the error.
+                SkipInputs::deserialize(de::value::MapAccessDeserializer::new(m)).map(Some)
+            }
+        }
+        d.deserialize_any(Switch)
+    }
+}
+
 /// LSTM hyperparameters (TOML section `[lstm]`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -214,8 +258,9 @@ pub struct LstmConfig {
     /// study).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub play: Option<PlayInputs>,
-    /// The latent skip (default none: the head alone, as in the study).
-    #[serde(skip_serializing_if = "Option::is_none")]
+    /// The latent skip (default on, with [`SkipInputs`]'s defaults; `skip = false` in
+    /// `[lstm]` leaves it out, the head alone, as in the study).
+    #[serde(with = "skip_switch")]
     pub skip: Option<SkipInputs>,
 }
 
@@ -237,7 +282,7 @@ impl Default for LstmConfig {
             validate_every: 1,
             patience: 6,
             play: None,
-            skip: None,
+            skip: Some(SkipInputs::default()),
         }
     }
 }
@@ -421,6 +466,27 @@ mod tests {
             .contains("play.fractions"));
         let cfg: Config = toml::from_str("[lstm.play]\nfractions = [0.1, -1.0]\n").unwrap();
         assert!(cfg.validate().unwrap_err().to_string().contains("-1"));
+    }
+
+    #[test]
+    fn the_skip_switch_reads_tables_and_flags_and_writes_back_what_it_read() {
+        let read = |t: &str| toml::from_str::<Config>(t).map(|c| c.lstm.skip);
+        assert_eq!(read("").unwrap(), Some(SkipInputs::default()));
+        assert_eq!(read("[lstm]\nskip = false\n").unwrap(), None);
+        assert_eq!(read("[lstm]\nskip = true\n").unwrap(), Some(SkipInputs::default()));
+        let half = read("[lstm.skip]\nhead_init = 0.5\n").unwrap().unwrap();
+        assert_eq!((half.head_init, half.degree), (0.5, 3));
+        // A mistyped key is named, not swallowed by the switch.
+        let e = read("[lstm.skip]\nhead_int = 0.5\n").unwrap_err().to_string();
+        assert!(e.contains("head_int"), "{e}");
+        for skip in [None, Some(half)] {
+            let mut cfg = Config::default();
+            cfg.lstm.skip = skip;
+            let back: Config = toml::from_str(&cfg.to_toml()).unwrap();
+            assert_eq!(back, cfg);
+            let json = serde_json::to_string(&cfg.lstm).unwrap();
+            assert_eq!(serde_json::from_str::<LstmConfig>(&json).unwrap(), cfg.lstm);
+        }
     }
 
     #[test]

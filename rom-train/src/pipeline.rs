@@ -197,13 +197,17 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
             description: format!(
                 "this run: noise {} + scheduled sampling to p = {} over {} epochs (rollouts \
                  restart from truth each window: {}), {} play operators per load channel, {} \
-                 stream(s) per case, {} epochs",
+                 stream(s) per case, {}, {} epochs",
                 cfg.lstm.feedback_noise,
                 cfg.lstm.rollout_probability,
                 cfg.lstm.rollout_ramp_epochs,
                 cfg.lstm.restart_from_truth,
                 cfg.lstm.play.as_ref().map_or(0, |p| p.fractions.len()),
                 cfg.lstm.streams_per_case,
+                match &rom.lstm.skip {
+                    Some(s) => format!("latent skip of {} terms", s.terms()),
+                    None => "no latent skip".to_string(),
+                },
                 cfg.lstm.epochs
             ),
             other_held_out: other_held_out

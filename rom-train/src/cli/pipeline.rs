@@ -50,8 +50,14 @@ pub struct Args {
     /// `--suite hysteretic` the shipped rom-train/configs/hysteretic.toml).
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Skip the ablation of the free-run measures (saves three LSTM trainings).
+    /// Also train and report the ablation: the study's setup and each step towards the
+    /// default (teacher forcing, before, play, stream, play+stream, the latent skip), each an
+    /// extra LSTM training on the same autoencoder (five or six; the suite then takes about
+    /// twice as long).
     #[arg(long)]
+    ablation: bool,
+    /// No ablation (the default; kept so older commands still run).
+    #[arg(long, hide = true, conflicts_with = "ablation")]
     no_ablation: bool,
 }
 
@@ -99,7 +105,7 @@ pub fn run(args: Args, progress: Progress) -> anyhow::Result<()> {
         loaded.description = format!("{s}; {}", loaded.description);
     }
     let opts = pipeline::Options {
-        ablation: !args.no_ablation,
+        ablation: args.ablation && !args.no_ablation,
         progress,
         data_source: loaded.description,
         fom_seconds: loaded.fom_seconds,

@@ -76,6 +76,11 @@ pub struct Window<'a> {
     pub own: &'a [bool],
     /// Samples per step.
     pub batch: usize,
+    /// The latent skip's output for each column (`latent × (steps·batch)`), when the caller
+    /// has it already: the skip is fixed during training, so its terms need computing once
+    /// per history, not once per epoch. `None`: computed here from `loads` (if the model
+    /// has a skip).
+    pub skip: Option<&'a [f64]>,
 }
 
 impl LatentLstm {
@@ -160,7 +165,18 @@ impl LatentLstm {
         let mut gates = vec![0.0; 4 * nh * tb];
         let mut tanh_c = vec![0.0; nh * tb];
         let mut zhat = vec![0.0; nl * tb];
-        let skip_z = self.skip.as_ref().map(|s| s.latent_all(w.loads));
+        let own_skip;
+        let skip_z = match (w.skip, &self.skip) {
+            (Some(z), _) => {
+                assert_eq!(z.len(), nl * tb, "skip shape");
+                Some(z)
+            }
+            (None, Some(s)) => {
+                own_skip = s.latent_all(w.loads);
+                Some(&own_skip[..])
+            }
+            (None, None) => None,
+        };
         for t in 0..steps {
             let cols = t * b..(t + 1) * b;
             for j in cols.clone() {
@@ -195,7 +211,7 @@ impl LatentLstm {
                 view(&h_new[..nh * b], nh),
             );
             add_bias(zt, self.head.b.data());
-            if let Some(sz) = &skip_z {
+            if let Some(sz) = skip_z {
                 for (z, s) in zt.iter_mut().zip(&sz[nl * t * b..nl * (t + 1) * b]) {
                     *z += s;
                 }
@@ -302,6 +318,21 @@ impl LatentLstm {
     /// `z0` the normalised rest latent (`latent`). Returns the clamped bottleneck latent `z_k` of every step,
     /// same layout: exactly what the decoder receives (docs/rom-math.md, steps 1–5).
     pub fn free_run(&self, loads: &[f64], batch: usize, z0: &[f64]) -> Vec<f64> {
+        self.free_run_with(loads, batch, z0, None)
+    }
+
+    /// [`LatentLstm::free_run`] with the latent skip's output of every column given
+    /// (`latent × (steps·batch)`, as [`Window::skip`]); `None` computes it from `loads`.
+    ///
+    /// # Panics
+    /// If `skip` has another length.
+    pub fn free_run_with(
+        &self,
+        loads: &[f64],
+        batch: usize,
+        z0: &[f64],
+        skip: Option<&[f64]>,
+    ) -> Vec<f64> {
         let (nf, nl, nh, b) = (self.load_channels(), self.latent(), self.hidden(), batch);
         let ni = nf + nl;
         let steps = loads.len() / (nf * b);
@@ -339,7 +370,12 @@ impl LatentLstm {
                 );
                 add_bias(&mut zt, self.head.b.data());
             }
-            if let Some(skip) = &self.skip {
+            if let Some(given) = skip {
+                assert_eq!(given.len(), nl * steps * b, "skip shape");
+                for (z, s) in zt.iter_mut().zip(&given[nl * k * b..nl * (k + 1) * b]) {
+                    *z += s;
+                }
+            } else if let Some(skip) = &self.skip {
                 if k % BLOCK == 0 {
                     let end = (k + BLOCK).min(steps);
                     skip_z = skip.latent_all(&loads[nf * k * b..nf * end * b]);
@@ -425,6 +461,7 @@ mod tests {
             target: &target,
             own: &own,
             batch: b,
+            skip: None,
         };
         let mut grad = model.zeros_like();
         let loss = model.window(Some(&mut grad), &w, &mut carry0.clone());
@@ -488,6 +525,7 @@ mod tests {
             target: &zeros,
             own: &own,
             batch: b,
+            skip: None,
         };
         let mut carry = model.carry(b, (0..b).flat_map(|_| z0.clone()).collect());
         model.window(None, &w, &mut carry);
@@ -498,6 +536,17 @@ mod tests {
             bare.skip = None;
             let free0 = bare.free_run(&loads, b, &z0);
             assert!(free0 != free, "the skip must change the free run");
+            // The skip's output passed in, as training does, gives the same bits.
+            let given = model.skip.as_ref().unwrap().latent_all(&loads);
+            assert_eq!(model.free_run_with(&loads, b, &z0, Some(&given)), free);
+            let mut c2 = model.carry(b, (0..b).flat_map(|_| z0.clone()).collect());
+            let w2 = Window {
+                skip: Some(&given),
+                ..w
+            };
+            let mut c1 = model.carry(b, (0..b).flat_map(|_| z0.clone()).collect());
+            assert_eq!(model.window(None, &w2, &mut c2), model.window(None, &w, &mut c1));
+            assert_eq!(c1, c2);
         }
         for (j, (a, c)) in last.iter().zip(&carry.z_prev).enumerate() {
             let sc = &model.latent_scaling;

@@ -25,7 +25,9 @@ pub struct Variant {
 /// The study's setup and the steps towards `base`, each a variant unless it is `base`
 /// itself: the study's pure teacher forcing (`configs/study.toml`), this crate's free-run
 /// training on the loads alone with three streams per case (`before`), then with play-operator
-/// inputs (`play`), with one stream per case (`stream`), and with both (`play+stream`). Every
+/// inputs (`play`), with one stream per case (`stream`), with both (`play+stream`), and the
+/// last of `stream` / `play+stream` that matches `base`'s play inputs with the latent skip
+/// (`stream+skip` / `play+stream+skip`; `base`'s skip settings, or the defaults). Every
 /// variant trains for the default epochs and patience, so where `base` trains longer, `base`
 /// itself is the row that shows what the extra epochs buy.
 pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
@@ -35,8 +37,13 @@ pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
         .clone()
         .or_else(|| Some(crate::config::PlayInputs::default()));
     let n_play = play.as_ref().map_or(0, |p| p.fractions.len());
+    let skip = base
+        .skip
+        .clone()
+        .or_else(|| Some(crate::config::SkipInputs::default()));
     let before = LstmConfig {
         play: None,
+        skip: None,
         streams_per_case: BEFORE_STREAMS,
         epochs: defaults.epochs,
         patience: defaults.patience,
@@ -58,6 +65,15 @@ pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
     let both = LstmConfig {
         play,
         ..stream.clone()
+    };
+    let (skip_name, skip_of) = if base.play.is_some() {
+        ("play+stream+skip", &both)
+    } else {
+        ("stream+skip", &stream)
+    };
+    let with_skip = LstmConfig {
+        skip,
+        ..skip_of.clone()
     };
     let candidates = [
         (
@@ -90,6 +106,19 @@ pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
             format!("before + {n_play} play operators per channel + one stream per case"),
             both,
         ),
+        (
+            skip_name,
+            format!(
+                "{} + the latent skip (a static polynomial map of the forcing added to the \
+                 head, fitted first)",
+                if base.play.is_some() {
+                    "play+stream"
+                } else {
+                    "stream"
+                }
+            ),
+            with_skip,
+        ),
     ];
     candidates
         .into_iter()
@@ -112,15 +141,29 @@ mod tests {
         let names = |b: &LstmConfig| -> Vec<String> {
             ablation_variants(b).into_iter().map(|v| v.name).collect()
         };
+        // The default is `stream+skip`, so that row is the default's own.
         assert_eq!(
             names(&d),
-            ["teacher-forcing", "before", "play", "play+stream"]
-        );
-        let hyst = crate::config::Config::hysteretic().lstm;
-        assert_eq!(
-            names(&hyst),
             ["teacher-forcing", "before", "play", "stream", "play+stream"]
         );
+        let no_skip = LstmConfig {
+            skip: None,
+            ..d.clone()
+        };
+        assert_eq!(
+            names(&no_skip),
+            ["teacher-forcing", "before", "play", "play+stream", "stream+skip"]
+        );
+        let hyst = crate::config::Config::hysteretic().lstm;
+        let hyst_names = names(&hyst);
+        assert_eq!(
+            &hyst_names[..5],
+            ["teacher-forcing", "before", "play", "stream", "play+stream"]
+        );
+        // Only the skip's own row differs from the study's setup in the skip.
+        for v in ablation_variants(&hyst) {
+            assert_eq!(v.lstm.skip.is_some(), v.name.ends_with("+skip"), "{}", v.name);
+        }
         for v in ablation_variants(&hyst) {
             assert_ne!(v.lstm, hyst);
             assert_eq!((v.lstm.epochs, v.lstm.patience), (d.epochs, d.patience));

@@ -89,6 +89,31 @@ fn normal(rng: &mut ChaCha8Rng) -> f64 {
 
 /// Free-run latent MSE of `model` on every case of `data`, scored on steps `≥ from[c]`.
 pub fn free_run_mse(model: &LatentLstm, data: &SeqData, from: &[usize]) -> f64 {
+    free_run_mse_with(model, data, from, None)
+}
+
+/// The latent skip's output on every case (`latent × steps` each), or `None` without a skip.
+fn skip_latents(model: &LatentLstm, data: &SeqData) -> Option<Vec<Tensor>> {
+    let skip = model.skip.as_ref()?;
+    let nl = skip.latent();
+    Some(
+        data.loads
+            .iter()
+            .map(|f| {
+                let z = skip.latent_all(f.data());
+                Tensor::from_fn(nl, f.cols(), |l, k| z[k * nl + l])
+            })
+            .collect(),
+    )
+}
+
+/// [`free_run_mse`] with the skip's output per case precomputed ([`skip_latents`]).
+fn free_run_mse_with(
+    model: &LatentLstm,
+    data: &SeqData,
+    from: &[usize],
+    skip: Option<&[Tensor]>,
+) -> f64 {
     let nl = model.latent();
     let (mut sum, mut n) = (0.0, 0usize);
     // Cases of equal length run as one batch.
@@ -108,7 +133,17 @@ pub fn free_run_mse(model: &LatentLstm, data: &SeqData, from: &[usize]) -> f64 {
                 loads[col * nf..(col + 1) * nf].copy_from_slice(data.loads[c].col(k));
             }
         }
-        let z = model.free_run(&loads, b, &data.z0);
+        let skip_z = skip.map(|sk| {
+            let mut out = vec![0.0; nl * len * b];
+            for (jb, &c) in group.iter().enumerate() {
+                for k in 0..len {
+                    let col = k * b + jb;
+                    out[col * nl..(col + 1) * nl].copy_from_slice(sk[c].col(k));
+                }
+            }
+            out
+        });
+        let z = model.free_run_with(&loads, b, &data.z0, skip_z.as_deref());
         for (jb, &c) in group.iter().enumerate() {
             for k in from[c]..len {
                 let col = k * b + jb;
@@ -183,6 +218,9 @@ pub fn train(
         vec![0.0; nl * tb_max],
     );
     let mut own = vec![false; tb_max];
+    // The skip is not trained: its output on every history is computed once.
+    let skip_lat = skip_latents(model0, data);
+    let mut skip_buf = vec![0.0; if skip_lat.is_some() { nl * tb_max } else { 0 }];
     while !state.done && state.epoch < cfg.epochs {
         let e = state.epoch;
         let lr = cosine_lr(cfg.lr, cfg.lr_final_factor, e, cfg.epochs);
@@ -210,6 +248,9 @@ pub fn train(
                     let k = start + wi * t_len + t;
                     let j = t * b + jb;
                     loads[j * nf..(j + 1) * nf].copy_from_slice(data.loads[c].col(k));
+                    if let Some(sk) = &skip_lat {
+                        skip_buf[j * nl..(j + 1) * nl].copy_from_slice(sk[c].col(k));
+                    }
                     for l in 0..nl {
                         let noise = if cfg.feedback_noise > 0.0 {
                             cfg.feedback_noise * normal(&mut rng)
@@ -233,6 +274,7 @@ pub fn train(
                 target: &target[..nl * tb],
                 own: &own[..tb],
                 batch: b,
+                skip: skip_lat.as_ref().map(|_| &skip_buf[..nl * tb]),
             };
             grad.fill_zero();
             let loss = model.window(Some(&mut grad), &w, &mut carry);
@@ -265,7 +307,7 @@ pub fn train(
         let train_loss = sum / updates.max(1) as f64;
         let validate = (e + 1) % cfg.validate_every == 0 || e + 1 == cfg.epochs;
         let val = if validate {
-            free_run_mse(&model, data, &from)
+            free_run_mse_with(&model, data, &from, skip_lat.as_deref())
         } else {
             f64::NAN
         };
