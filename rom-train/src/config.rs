@@ -450,6 +450,9 @@ mod tests {
         assert_eq!(cfg.lstm.streams_per_case, 1);
         assert_eq!(cfg.lstm.play, Some(PlayInputs::default()));
         assert_eq!(cfg.lstm.play.unwrap().fractions.len(), 8);
+        // No latent skip on hysteretic soil; on by default otherwise.
+        assert_eq!(cfg.lstm.skip, None);
+        assert_eq!(Config::default().lstm.skip, Some(SkipInputs::default()));
         assert!(cfg.baselines.poly.play.is_some());
         // The study setup keeps the study's forcing: the scaled loads alone.
         let study: Config = toml::from_str(include_str!("../configs/study.toml")).unwrap();
@@ -473,11 +476,16 @@ mod tests {
         let read = |t: &str| toml::from_str::<Config>(t).map(|c| c.lstm.skip);
         assert_eq!(read("").unwrap(), Some(SkipInputs::default()));
         assert_eq!(read("[lstm]\nskip = false\n").unwrap(), None);
-        assert_eq!(read("[lstm]\nskip = true\n").unwrap(), Some(SkipInputs::default()));
+        assert_eq!(
+            read("[lstm]\nskip = true\n").unwrap(),
+            Some(SkipInputs::default())
+        );
         let half = read("[lstm.skip]\nhead_init = 0.5\n").unwrap().unwrap();
         assert_eq!((half.head_init, half.degree), (0.5, 3));
         // A mistyped key is named, not swallowed by the switch.
-        let e = read("[lstm.skip]\nhead_int = 0.5\n").unwrap_err().to_string();
+        let e = read("[lstm.skip]\nhead_int = 0.5\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("head_int"), "{e}");
         for skip in [None, Some(half)] {
             let mut cfg = Config::default();

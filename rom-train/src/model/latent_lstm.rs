@@ -545,7 +545,10 @@ mod tests {
                 ..w
             };
             let mut c1 = model.carry(b, (0..b).flat_map(|_| z0.clone()).collect());
-            assert_eq!(model.window(None, &w2, &mut c2), model.window(None, &w, &mut c1));
+            assert_eq!(
+                model.window(None, &w2, &mut c2),
+                model.window(None, &w, &mut c1)
+            );
             assert_eq!(c1, c2);
         }
         for (j, (a, c)) in last.iter().zip(&carry.z_prev).enumerate() {

@@ -152,7 +152,13 @@ mod tests {
         };
         assert_eq!(
             names(&no_skip),
-            ["teacher-forcing", "before", "play", "play+stream", "stream+skip"]
+            [
+                "teacher-forcing",
+                "before",
+                "play",
+                "play+stream",
+                "stream+skip"
+            ]
         );
         let hyst = crate::config::Config::hysteretic().lstm;
         let hyst_names = names(&hyst);
@@ -162,14 +168,24 @@ mod tests {
         );
         // Only the skip's own row differs from the study's setup in the skip.
         for v in ablation_variants(&hyst) {
-            assert_eq!(v.lstm.skip.is_some(), v.name.ends_with("+skip"), "{}", v.name);
+            assert_eq!(
+                v.lstm.skip.is_some(),
+                v.name.ends_with("+skip"),
+                "{}",
+                v.name
+            );
         }
         for v in ablation_variants(&hyst) {
             assert_ne!(v.lstm, hyst);
             assert_eq!((v.lstm.epochs, v.lstm.patience), (d.epochs, d.patience));
         }
-        // The last variant is the hysteretic configuration at the default epochs.
-        let last = ablation_variants(&hyst).pop().unwrap().lstm;
+        // The hysteretic configuration has no skip: the skip row is extra, and the one
+        // before it is the hysteretic configuration at the default epochs.
+        assert_eq!(hyst.skip, None);
+        assert_eq!(hyst_names.last().unwrap(), "play+stream+skip");
+        let mut variants = ablation_variants(&hyst);
+        variants.pop();
+        let last = variants.pop().unwrap().lstm;
         assert_eq!(
             LstmConfig {
                 epochs: hyst.epochs,
