@@ -103,6 +103,115 @@ impl Default for PlayInputs {
     }
 }
 
+/// The latent skip (TOML section `[lstm.skip]`): a static polynomial map of the LSTM's forcing
+/// input added to the head's output ([`crate::model::skip::LatentSkip`]), fitted by ridge
+/// least squares of the normalised training latents on its terms before the LSTM trains
+/// ([`crate::train::skip::fit`]), so the LSTM learns only the dynamic remainder.
+///
+/// The terms are [`crate::baseline::poly::monomials`]`(width, degree, loads, play_degree)`
+/// of the forcing `[s_k ; y]`: every monomial of the scaled loads up to `degree`, and with play
+/// inputs the play outputs up to `play_degree` times loads up to the rest of the degree (the
+/// static map's [`crate::baseline::PolyConfig`] layout: 35 terms without play, 515 with 32
+/// operators entering linearly).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SkipInputs {
+    /// Largest total degree of a term (default 3, at most
+    /// [`crate::model::skip::MAX_DEGREE`]).
+    pub degree: usize,
+    /// Largest total degree of the play outputs within one term (default 1; unused without
+    /// play inputs).
+    pub play_degree: usize,
+    /// Ridge `λ = ridge · rows` on the weights (default 1e-10, the static map's: the terms
+    /// have mean squares of order one, so it only damps numerically collinear terms).
+    pub ridge: f64,
+    /// Factor on the head's random initial weights and bias (default 1; 0 starts the model as
+    /// the skip's map alone).
+    pub head_init: f64,
+}
+
+impl Default for SkipInputs {
+    fn default() -> Self {
+        Self {
+            degree: 3,
+            play_degree: 1,
+            ridge: 1e-10,
+            head_init: 1.0,
+        }
+    }
+}
+
+impl SkipInputs {
+    /// Checks ranges.
+    pub fn validate(&self) -> Result<(), Error> {
+        let bad = |m: String| Err(Error::Config(format!("lstm.skip: {m}")));
+        let max = crate::model::skip::MAX_DEGREE;
+        if self.degree > max {
+            return bad(format!("degree {} is above {max}", self.degree));
+        }
+        if self.play_degree > self.degree {
+            return bad(format!(
+                "play_degree {} exceeds degree {}",
+                self.play_degree, self.degree
+            ));
+        }
+        if !(self.ridge.is_finite() && self.ridge >= 0.0) {
+            return bad(format!("ridge {} must be finite and ≥ 0", self.ridge));
+        }
+        if !(self.head_init.is_finite() && self.head_init >= 0.0) {
+            return bad(format!(
+                "head_init {} must be finite and ≥ 0",
+                self.head_init
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Serde of `lstm.skip`: a table (the skip's settings, defaults for the keys left out),
+/// `false` for no skip, or `true` for every default; written back as the table or `false`,
+/// so a configuration printed by `rom-train config` reads back as itself.
+mod skip_switch {
+    use std::fmt;
+
+    use serde::de::{self, MapAccess, Visitor};
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    use super::SkipInputs;
+
+    pub fn serialize<S: Serializer>(v: &Option<SkipInputs>, s: S) -> Result<S::Ok, S::Error> {
+        match v {
+            Some(c) => c.serialize(s),
+            None => s.serialize_bool(false),
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<SkipInputs>, D::Error> {
+        struct Switch;
+        impl<'de> Visitor<'de> for Switch {
+            type Value = Option<SkipInputs>;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str("a [lstm.skip] table, or false for no latent skip")
+            }
+            fn visit_bool<E: de::Error>(self, on: bool) -> Result<Self::Value, E> {
+                Ok(on.then(SkipInputs::default))
+            }
+            fn visit_unit<E: de::Error>(self) -> Result<Self::Value, E> {
+                Ok(None)
+            }
+            fn visit_none<E: de::Error>(self) -> Result<Self::Value, E> {
+                Ok(None)
+            }
+            fn visit_map<A: MapAccess<'de>>(self, m: A) -> Result<Self::Value, A::Error> {
+                // Through the table's own deserialiser, so an unknown or mistyped key is
+                // named in the error.
+                SkipInputs::deserialize(de::value::MapAccessDeserializer::new(m)).map(Some)
+            }
+        }
+        d.deserialize_any(Switch)
+    }
+}
+
 /// LSTM hyperparameters (TOML section `[lstm]`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -149,6 +258,10 @@ pub struct LstmConfig {
     /// study).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub play: Option<PlayInputs>,
+    /// The latent skip (default on, with [`SkipInputs`]'s defaults; `skip = false` in
+    /// `[lstm]` leaves it out, the head alone, as in the study).
+    #[serde(with = "skip_switch")]
+    pub skip: Option<SkipInputs>,
 }
 
 impl Default for LstmConfig {
@@ -169,6 +282,7 @@ impl Default for LstmConfig {
             validate_every: 1,
             patience: 6,
             play: None,
+            skip: Some(SkipInputs::default()),
         }
     }
 }
@@ -202,6 +316,9 @@ impl LstmConfig {
             if let Some(f) = p.fractions.iter().find(|f| !(f.is_finite() && **f >= 0.0)) {
                 return bad(&format!("play.fractions: {f} is not a finite value ≥ 0"));
             }
+        }
+        if let Some(s) = &self.skip {
+            s.validate()?;
         }
         Ok(())
     }
@@ -333,6 +450,9 @@ mod tests {
         assert_eq!(cfg.lstm.streams_per_case, 1);
         assert_eq!(cfg.lstm.play, Some(PlayInputs::default()));
         assert_eq!(cfg.lstm.play.unwrap().fractions.len(), 8);
+        // No latent skip on hysteretic soil; on by default otherwise.
+        assert_eq!(cfg.lstm.skip, None);
+        assert_eq!(Config::default().lstm.skip, Some(SkipInputs::default()));
         assert!(cfg.baselines.poly.play.is_some());
         // The study setup keeps the study's forcing: the scaled loads alone.
         let study: Config = toml::from_str(include_str!("../configs/study.toml")).unwrap();
@@ -349,6 +469,49 @@ mod tests {
             .contains("play.fractions"));
         let cfg: Config = toml::from_str("[lstm.play]\nfractions = [0.1, -1.0]\n").unwrap();
         assert!(cfg.validate().unwrap_err().to_string().contains("-1"));
+    }
+
+    #[test]
+    fn the_skip_switch_reads_tables_and_flags_and_writes_back_what_it_read() {
+        let read = |t: &str| toml::from_str::<Config>(t).map(|c| c.lstm.skip);
+        assert_eq!(read("").unwrap(), Some(SkipInputs::default()));
+        assert_eq!(read("[lstm]\nskip = false\n").unwrap(), None);
+        assert_eq!(
+            read("[lstm]\nskip = true\n").unwrap(),
+            Some(SkipInputs::default())
+        );
+        let half = read("[lstm.skip]\nhead_init = 0.5\n").unwrap().unwrap();
+        assert_eq!((half.head_init, half.degree), (0.5, 3));
+        // A mistyped key is named, not swallowed by the switch.
+        let e = read("[lstm.skip]\nhead_int = 0.5\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("head_int"), "{e}");
+        for skip in [None, Some(half)] {
+            let mut cfg = Config::default();
+            cfg.lstm.skip = skip;
+            let back: Config = toml::from_str(&cfg.to_toml()).unwrap();
+            assert_eq!(back, cfg);
+            let json = serde_json::to_string(&cfg.lstm).unwrap();
+            assert_eq!(serde_json::from_str::<LstmConfig>(&json).unwrap(), cfg.lstm);
+        }
+    }
+
+    #[test]
+    fn skip_ranges_are_checked() {
+        let cfg: Config = toml::from_str("[lstm.skip]\n").unwrap();
+        cfg.validate().unwrap();
+        assert_eq!(cfg.lstm.skip, Some(SkipInputs::default()));
+        for (text, word) in [
+            ("degree = 4", "degree 4"),
+            ("degree = 1\nplay_degree = 2", "play_degree"),
+            ("ridge = -1.0", "ridge"),
+            ("head_init = -0.5", "head_init"),
+        ] {
+            let cfg: Config = toml::from_str(&format!("[lstm.skip]\n{text}\n")).unwrap();
+            let e = cfg.validate().unwrap_err().to_string();
+            assert!(e.contains("lstm.skip") && e.contains(word), "{text}: {e}");
+        }
     }
 
     #[test]

@@ -15,6 +15,7 @@ use crate::data::scaling::Scaling;
 use crate::error::Error;
 use crate::model::latent_lstm::{LatentLstm, Window};
 use crate::model::params::Params;
+use crate::model::skip::LatentSkip;
 use crate::tensor::Tensor;
 use crate::train::adam::{Adam, AdamConfig};
 use crate::train::schedule::{cosine_lr, rollout_probability};
@@ -48,12 +49,35 @@ pub struct SeqEpoch {
 pub type LstmState = TrainState<LatentLstm, SeqEpoch>;
 
 impl LstmState {
-    /// Fresh state with random weights from `seed`, for `load_channels` load channels.
-    pub fn new(cfg: &LstmConfig, load_channels: usize, latent_scaling: Scaling, seed: u64) -> Self {
+    /// Fresh state with random weights from `seed`, for `load_channels` load channels
+    /// (the forcing's width), with a fitted latent `skip` if any; then the head's weights and
+    /// bias are scaled by the configuration's `lstm.skip.head_init`.
+    pub fn new(
+        cfg: &LstmConfig,
+        load_channels: usize,
+        latent_scaling: Scaling,
+        seed: u64,
+        skip: Option<LatentSkip>,
+    ) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let model = LatentLstm::new(load_channels, latent_scaling, cfg.hidden, &mut rng);
+        let mut model = LatentLstm::new(load_channels, latent_scaling, cfg.hidden, &mut rng);
+        if let (Some(_), Some(c)) = (&skip, &cfg.skip) {
+            for t in [&mut model.head.w, &mut model.head.b] {
+                t.data_mut().iter_mut().for_each(|x| *x *= c.head_init);
+            }
+        }
+        model.skip = skip;
         TrainState::start(model.clone(), Adam::for_model(&model))
     }
+}
+
+/// Steps of each case the LSTM (and the skip) are fitted on: all but the last
+/// `validation_fraction`, which early stopping scores.
+pub fn train_lengths(cfg: &LstmConfig, data: &SeqData) -> Vec<usize> {
+    data.latent
+        .iter()
+        .map(|z| ((z.cols() as f64) * (1.0 - cfg.validation_fraction)).floor() as usize)
+        .collect()
 }
 
 /// A standard normal sample (Box–Muller).
@@ -65,6 +89,31 @@ fn normal(rng: &mut ChaCha8Rng) -> f64 {
 
 /// Free-run latent MSE of `model` on every case of `data`, scored on steps `≥ from[c]`.
 pub fn free_run_mse(model: &LatentLstm, data: &SeqData, from: &[usize]) -> f64 {
+    free_run_mse_with(model, data, from, None)
+}
+
+/// The latent skip's output on every case (`latent × steps` each), or `None` without a skip.
+fn skip_latents(model: &LatentLstm, data: &SeqData) -> Option<Vec<Tensor>> {
+    let skip = model.skip.as_ref()?;
+    let nl = skip.latent();
+    Some(
+        data.loads
+            .iter()
+            .map(|f| {
+                let z = skip.latent_all(f.data());
+                Tensor::from_fn(nl, f.cols(), |l, k| z[k * nl + l])
+            })
+            .collect(),
+    )
+}
+
+/// [`free_run_mse`] with the skip's output per case precomputed ([`skip_latents`]).
+fn free_run_mse_with(
+    model: &LatentLstm,
+    data: &SeqData,
+    from: &[usize],
+    skip: Option<&[Tensor]>,
+) -> f64 {
     let nl = model.latent();
     let (mut sum, mut n) = (0.0, 0usize);
     // Cases of equal length run as one batch.
@@ -84,7 +133,17 @@ pub fn free_run_mse(model: &LatentLstm, data: &SeqData, from: &[usize]) -> f64 {
                 loads[col * nf..(col + 1) * nf].copy_from_slice(data.loads[c].col(k));
             }
         }
-        let z = model.free_run(&loads, b, &data.z0);
+        let skip_z = skip.map(|sk| {
+            let mut out = vec![0.0; nl * len * b];
+            for (jb, &c) in group.iter().enumerate() {
+                for k in 0..len {
+                    let col = k * b + jb;
+                    out[col * nl..(col + 1) * nl].copy_from_slice(sk[c].col(k));
+                }
+            }
+            out
+        });
+        let z = model.free_run_with(&loads, b, &data.z0, skip_z.as_deref());
         for (jb, &c) in group.iter().enumerate() {
             for k in from[c]..len {
                 let col = k * b + jb;
@@ -118,11 +177,7 @@ pub fn train(
     let (nf, nl, nh) = (model0.load_channels(), model0.latent(), model0.hidden());
     let s = cfg.streams_per_case;
     let t_len = cfg.window;
-    let train_len: Vec<usize> = data
-        .latent
-        .iter()
-        .map(|z| ((z.cols() as f64) * (1.0 - cfg.validation_fraction)).floor() as usize)
-        .collect();
+    let train_len = train_lengths(cfg, data);
     // Each case is cut into `s` streams of equal length that run through it window by window,
     // so with one stream per case the LSTM state runs along the whole training part of every
     // history from rest, as in the free run. Cases of different lengths give streams of
@@ -163,6 +218,9 @@ pub fn train(
         vec![0.0; nl * tb_max],
     );
     let mut own = vec![false; tb_max];
+    // The skip is not trained: its output on every history is computed once.
+    let skip_lat = skip_latents(model0, data);
+    let mut skip_buf = vec![0.0; if skip_lat.is_some() { nl * tb_max } else { 0 }];
     while !state.done && state.epoch < cfg.epochs {
         let e = state.epoch;
         let lr = cosine_lr(cfg.lr, cfg.lr_final_factor, e, cfg.epochs);
@@ -190,6 +248,9 @@ pub fn train(
                     let k = start + wi * t_len + t;
                     let j = t * b + jb;
                     loads[j * nf..(j + 1) * nf].copy_from_slice(data.loads[c].col(k));
+                    if let Some(sk) = &skip_lat {
+                        skip_buf[j * nl..(j + 1) * nl].copy_from_slice(sk[c].col(k));
+                    }
                     for l in 0..nl {
                         let noise = if cfg.feedback_noise > 0.0 {
                             cfg.feedback_noise * normal(&mut rng)
@@ -213,6 +274,7 @@ pub fn train(
                 target: &target[..nl * tb],
                 own: &own[..tb],
                 batch: b,
+                skip: skip_lat.as_ref().map(|_| &skip_buf[..nl * tb]),
             };
             grad.fill_zero();
             let loss = model.window(Some(&mut grad), &w, &mut carry);
@@ -245,7 +307,7 @@ pub fn train(
         let train_loss = sum / updates.max(1) as f64;
         let validate = (e + 1) % cfg.validate_every == 0 || e + 1 == cfg.epochs;
         let val = if validate {
-            free_run_mse(&model, data, &from)
+            free_run_mse_with(&model, data, &from, skip_lat.as_deref())
         } else {
             f64::NAN
         };
@@ -265,6 +327,43 @@ pub fn train(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_zero_head_starts_the_model_as_the_skips_map() {
+        // With `head_init = 0` the untrained model's free run is the skip's map of the
+        // forcing alone (second implementation: `LatentSkip::latent_all`, then the clamp).
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let cfg = LstmConfig {
+            hidden: 5,
+            skip: Some(crate::config::SkipInputs {
+                head_init: 0.0,
+                ..Default::default()
+            }),
+            ..LstmConfig::default()
+        };
+        let scaling = Scaling {
+            offset: vec![0.1, -0.2],
+            scale: vec![0.3, 0.4],
+        };
+        let mut skip = LatentSkip::zeros(crate::baseline::poly::monomials(3, 3, 3, 0), 2);
+        for x in skip.w.data_mut() {
+            *x = rng.random_range(-0.2..0.2);
+        }
+        let state = LstmState::new(&cfg, 3, scaling.clone(), 4, Some(skip.clone()));
+        assert!(state.model.head.w.data().iter().all(|&x| x == 0.0));
+        let loads: Vec<f64> = (0..3 * 50).map(|_| rng.random_range(-1.5..1.5)).collect();
+        let z = state.model.free_run(&loads, 1, &[0.0, 0.0]);
+        let want = skip.latent_all(&loads);
+        for (k, (zk, wk)) in z.chunks(2).zip(want.chunks(2)).enumerate() {
+            for l in 0..2 {
+                let clamped = (wk[l] * scaling.scale[l] + scaling.offset[l]).clamp(-1.0, 1.0);
+                assert!(
+                    (zk[l] - clamped).abs() < 1e-14,
+                    "step {k}: {zk:?} vs {wk:?}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn training_learns_a_linear_filter_and_resumes_identically() {
@@ -304,7 +403,7 @@ mod tests {
             offset: vec![0.0],
             scale: vec![0.5],
         };
-        let mut state = LstmState::new(&cfg, 1, scaling, 2);
+        let mut state = LstmState::new(&cfg, 1, scaling, 2, None);
         let mut saved = None;
         train(&cfg, 2, &data, &mut state, &mut |s| {
             if s.epoch == 5 {
