@@ -95,11 +95,19 @@ fn engine_with_skip_matches_reference<
 proptest! {
     #![proptest_config(check::config(24))]
 
-    /// The reference is the host model: on skip-free models with and without play, it agrees
-    /// with `Rom::predict` far inside the tolerance (both f64; only the summation order differs).
+    /// The reference is the host model: with and without play and latent skip, it agrees with
+    /// `Rom::predict` far inside the tolerance (both f64; only the summation order differs).
     #[test]
-    fn the_reference_computes_what_the_host_model_computes(sc in check::scenario(200), play in 0usize..=8) {
-        let spec = sc.spec_play(Dims::STUDY, play, false);
+    fn the_reference_computes_what_the_host_model_computes(
+        sc in check::scenario(200),
+        play in 0usize..=8,
+        skip in any::<bool>(),
+        products in any::<bool>(),
+    ) {
+        let mut spec = sc.spec_play(Dims::STUDY, play, false);
+        if skip {
+            spec = spec.with_random_skip(sc.model_seed ^ 0x5c1f, products && play > 0);
+        }
         let forcing = sc.forcing(&spec);
         let host = run_host(&rom_from_spec(&spec, sc.model_seed), &forcing);
         let reference = run_reference(&spec, &forcing);
