@@ -8,7 +8,7 @@
 //!   embedded engine ([`rom_infer::Model`], f32/int8) and the host model over the same forcing.
 //! - [`fixed_ref`]: a second implementation of rom-infer's fixed-point arithmetic (FORMAT.md),
 //!   integer for integer, for the bit-exact comparison.
-//! - [`reference`]: a plain f64 implementation of docs/rom-math.md with play operators and
+//! - [`mod@reference`]: a plain f64 implementation of docs/rom-math.md with play operators and
 //!   the latent skip, the reference of the skip's equivalence tests.
 //! - [`check`]: the proptest configuration (fixed seed, case count from
 //!   `SSI_ROM_PROPTEST_CASES`), the shared strategies, and the error metrics and tolerances with
