@@ -27,8 +27,6 @@ epochs = 3
 window = 50
 streams_per_case = 2
 rollout_ramp_epochs = 2
-# No latent skip: fitted on two tiny cases its weights exceed the fixed-point range.
-skip = false
 [eval]
 steady_from_s = 4.0
 transient_to_s = 4.0
