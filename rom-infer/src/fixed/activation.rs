@@ -1,10 +1,12 @@
 //! σ and tanh in integer arithmetic: one table of tanh on [0, 8] and linear interpolation.
 //!
 //! Input: a pre-activation in Q16 (`x = q / 2¹⁶`, any i32); output: Q15 (`y = q / 2¹⁵`, i16).
-//! tanh is odd, so the table covers |x| ∈ [0, 8] in steps of 1/64 (513 entries,
-//! `T[i] = round(tanh(i / 64) · 2¹⁵)`, capped at 32767; 1 026 bytes of flash); beyond 8 the
-//! result is ±32767 (1 − tanh 8 = 2.3e-7, under 0.01 of a Q15 step). σ(x) = (1 + tanh(x/2)) / 2
-//! uses the same table at half the input.
+//! tanh is odd, so the table is defined on |x| ∈ [0, 8] in steps of 1/64 (513 entries,
+//! `T[i] = round(tanh(i / 64) · 2¹⁵)`, capped at 32767) and the result's sign is x's; beyond 8
+//! the result is ±32767 (1 − tanh 8 = 2.3e-7, under 0.01 of a Q15 step). σ(x) = (1 + tanh(x/2))
+//! / 2 uses the same table at half the input. The step reads a mirrored copy over [−8, 8]
+//! (1 025 entries, 2 050 bytes of flash), which computes the same values with fewer
+//! instructions (no |x|, no sign restored; see `tanh_frac`).
 //!
 //! Error against the exact function, in Q15 steps (2⁻¹⁵ ≈ 3.05e-5), for every input:
 //! tanh ≤ 1.77 (linear interpolation h²/8 · max|tanh″| = (1/64)²/8 · 0.770 = 0.77, table
@@ -20,7 +22,7 @@ const INTERVALS: usize = 512;
 /// `T[i] = min(32767, round(tanh(i / 64) · 32768))`, i = 0..=512 (checked against f64 tanh by
 /// the tests below).
 #[rustfmt::skip]
-pub(crate) static TANH_Q15: [i16; INTERVALS + 1] = [
+pub(crate) const TANH_Q15: [i16; INTERVALS + 1] = [
     0, 512, 1024, 1535, 2045, 2555, 3063, 3570, 4075, 4578, 5079, 5577,
     6073, 6566, 7056, 7542, 8025, 8505, 8980, 9452, 9919, 10382, 10840, 11294,
     11743, 12186, 12625, 13058, 13486, 13909, 14326, 14737, 15143, 15542, 15936, 16324,
@@ -66,24 +68,46 @@ pub(crate) static TANH_Q15: [i16; INTERVALS + 1] = [
     32767, 32767, 32767, 32767, 32767, 32767, 32767, 32767, 32767,
 ];
 
-/// tanh of `x / 2^frac_bits` in Q15, for `frac_bits` ≥ 6 + 1.
+/// The table over the whole interval [−8, 8]: `TANH_FULL[512 + k] = T[k]` and
+/// `TANH_FULL[512 − k] = −T[k]`, so a lookup needs neither |x| nor the sign restored after it.
+static TANH_FULL: [i16; 2 * INTERVALS + 1] = mirror(&TANH_Q15);
+
+const fn mirror(half: &[i16; INTERVALS + 1]) -> [i16; 2 * INTERVALS + 1] {
+    let mut full = [0i16; 2 * INTERVALS + 1];
+    let mut k = 0;
+    while k <= INTERVALS {
+        full[INTERVALS + k] = half[k];
+        full[INTERVALS - k] = -half[k];
+        k += 1;
+    }
+    full
+}
+
+/// tanh of `x / 2^frac_bits` in Q15, for `frac_bits` ≥ 6 + 1: `sign(x) · (T[i] + ⌊(T[i+1] −
+/// T[i]) · f / 2^s + ½⌋)` with `|x| = i · 2^s + f`, `s = frac_bits − 6`, and ±32767 for
+/// |x| ≥ 8 (FORMAT.md).
+///
+/// Computed from the left node of `x`'s interval in the mirrored table: for `x < 0` the node
+/// below is `−T[i+1]`, the fraction `2^s − f`, and a rounding constant one less than `2^(s−1)`
+/// turns the interpolation from below into exactly the negated interpolation from `|x|` (if
+/// `(T[i+1] − T[i]) · f + 2^(s−1) = q · 2^s + r`, then `2^(s−1) − 1 − (T[i+1] − T[i]) · f =
+/// −q · 2^s + (2^s − 1 − r)`, which floors to `−q`). Clamping `x` to `[−8, 8)` gives the
+/// saturated values, since the table ends in `T[511] = T[512] = 32767`.
 #[inline(always)]
 fn tanh_frac(x: i32, frac_bits: u32) -> i16 {
     let shift = frac_bits - STEP_BITS;
-    let a = x.unsigned_abs();
-    let idx = (a >> shift) as usize;
-    // One bounds test for both entries.
-    let pair = TANH_Q15.get(idx..idx + 2).map(<&[i16; 2]>::try_from);
-    let y = match pair {
-        Some(Ok(&[t0, t1])) => {
-            let fr = (a & ((1 << shift) - 1)) as i32;
-            // |t1 − t0| ≤ 512 and fr < 2^shift ≤ 2^11: the product fits easily.
-            let d = (i32::from(t1) - i32::from(t0)) * fr;
-            i32::from(t0) + ((d + (1 << (shift - 1))) >> shift)
-        }
-        _ => 32767,
+    let lim = (INTERVALS as i32) << shift;
+    let u = (x.clamp(-lim, lim - 1) + lim) as u32;
+    let idx = (u >> shift) as usize;
+    let fr = (u & ((1 << shift) - 1)) as i32;
+    // idx ≤ 2·INTERVALS − 1, so both entries exist; the fallback is never taken.
+    let (t0, t1) = match TANH_FULL.get(idx..idx + 2) {
+        Some(&[t0, t1]) => (i32::from(t0), i32::from(t1)),
+        _ => (0, 0),
     };
-    (if x < 0 { -y } else { y }) as i16
+    // |t1 − t0| ≤ 512 and fr < 2^shift ≤ 2^11: the product fits easily.
+    let round = (1 << (shift - 1)) + (x >> 31);
+    (t0 + (((t1 - t0) * fr + round) >> shift)) as i16
 }
 
 /// tanh(x) for `x` in Q16, result in Q15 (within 1.77 Q15 steps of the exact value).
@@ -115,6 +139,38 @@ mod tests {
         for (i, &t) in TANH_Q15.iter().enumerate() {
             let want = ((i as f64 / 64.0).tanh() * Q15).round().min(32767.0);
             assert_eq!(f64::from(t), want, "entry {i}");
+        }
+    }
+
+    /// The documented lookup, from |x| and the half table, with the sign restored at the end.
+    fn tanh_from_abs(x: i32, frac_bits: u32) -> i16 {
+        let shift = frac_bits - STEP_BITS;
+        let a = x.unsigned_abs();
+        let idx = (a >> shift) as usize;
+        let y = if idx + 1 < TANH_Q15.len() {
+            let (t0, t1) = (i32::from(TANH_Q15[idx]), i32::from(TANH_Q15[idx + 1]));
+            let fr = (a & ((1 << shift) - 1)) as i32;
+            t0 + (((t1 - t0) * fr + (1 << (shift - 1))) >> shift)
+        } else {
+            32767
+        };
+        (if x < 0 { -y } else { y }) as i16
+    }
+
+    #[test]
+    fn the_mirrored_table_computes_the_documented_lookup_for_every_input() {
+        // Against the lookup written from |x| (FORMAT.md's formula), for every Q16 (tanh) and
+        // Q17 (σ) input in [−10, 10], which covers both saturations, and the extremes of i32.
+        for frac_bits in [16u32, 17] {
+            let lim = 10i32 << frac_bits;
+            let extremes = [i32::MIN, i32::MIN + 1, -1, 0, 1, i32::MAX - 1, i32::MAX];
+            for x in (-lim..=lim).chain(extremes) {
+                assert_eq!(
+                    tanh_frac(x, frac_bits),
+                    tanh_from_abs(x, frac_bits),
+                    "x = {x}, {frac_bits} fraction bits"
+                );
+            }
         }
     }
 

@@ -292,15 +292,14 @@ fn dot<T>(w: &[T], x: &[i16], get: impl Fn(&T) -> i32 + Copy) -> i32 {
     acc
 }
 
-/// `round(v / 2^s)`, halves rounded up, for `s` in 0..=31, without overflow.
+/// `round(v / 2^s)`, halves rounded up, for `s` in 0..=31, without overflow and without a
+/// branch: `⌊v / 2^s⌋` plus the bit just below the cut, which is bit `s` of `2v` (0 for
+/// `s = 0`; the shift of `2v` is done on the u32 bits, where the lost top bit of `v` is never
+/// the one read).
 #[inline(always)]
 pub(crate) fn shr_round(v: i32, s: u32) -> i32 {
-    if s == 0 {
-        v
-    } else {
-        let r = v.wrapping_shr(s - 1);
-        (r >> 1) + (r & 1)
-    }
+    let half = ((v as u32) << 1).wrapping_shr(s) & 1;
+    v.wrapping_shr(s) + half as i32
 }
 
 #[cfg(test)]
@@ -482,9 +481,13 @@ mod tests {
 
     #[test]
     fn rounding_shift_rounds_halves_up_and_never_overflows() {
-        for v in [-7i32, -6, -5, -4, -3, -2, -1, 0, 1, 2, 3, 5, 6, 7, 1 << 20] {
-            for s in 0..8u32 {
-                let want = (f64::from(v) / f64::from(1u32 << s) + 0.5).floor();
+        // Against f64 (exact for these values) for every shift, halves and the extremes of
+        // i32 among the values.
+        let values = [-7i32, -6, -5, -4, -3, -2, -1, 0, 1, 2, 3, 5, 6, 7, 1 << 20, -(1 << 20)];
+        let extremes = [i32::MIN, i32::MIN + 1, i32::MAX - 1, i32::MAX, 0x4000_0000, -0x4000_0001];
+        for v in values.into_iter().chain(extremes) {
+            for s in 0..32u32 {
+                let want = (f64::from(v) / 2f64.powi(s as i32) + 0.5).floor();
                 assert_eq!(f64::from(shr_round(v, s)), want, "{v} >> {s}");
             }
         }

@@ -263,12 +263,12 @@ pub(crate) fn step<
 
 /// From the accumulator's unit `2^(e − 15)` to Q15 (`extra` 0) or Q16 (`extra` 1):
 /// `acc[r] ← round(acc[r] · 2^(e[r] + extra))`, a rounding right shift by `−(e[r] + extra)`,
-/// which the loader has checked lies in 0..=31.
+/// which the loader has checked lies in 0..=31 (`shr_round` masks it to that range anyway, so
+/// no file can make it panic).
 #[inline(always)]
 fn requantise(acc: &mut [i32], e: &[i8], extra: i32) {
     for (v, &e) in acc.iter_mut().zip(e) {
-        let s = -(i32::from(e) + extra);
-        *v = shr_round(*v, s.clamp(0, 31) as u32);
+        *v = shr_round(*v, (-(i32::from(e) + extra)) as u32);
     }
 }
 
