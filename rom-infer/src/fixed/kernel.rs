@@ -112,6 +112,10 @@ fn rows2<T>(
 /// feature to `cfg` (`dsp` included), so the test is the atomics that ARMv6-M lacks.
 const I8_PAIRED: bool = cfg!(all(target_arch = "arm", target_has_atomic = "32"));
 
+/// Whether `rows` takes its whole-row path: everywhere but on ARMv6-M (no 32-bit atomics, the
+/// same test as `I8_PAIRED`).
+const WHOLE_ROWS: bool = !cfg!(all(target_arch = "arm", not(target_has_atomic = "32")));
+
 /// `PAIRED`: rows in pairs sharing each input load (i8 weights, which get `LDRSB` + `SMLABB`
 /// either way), else one row at a time, four columns per iteration (i16 weights: two `SMLAD`
 /// per iteration, 2 instructions per multiply-accumulate in the loop against the pairs' 2.5;
@@ -139,6 +143,16 @@ fn rows<T, const PAIRED: bool>(
     // rows sharing each input word measured 9 000 more (no SMLAD, spills).
     let n = x.len();
     if !PAIRED {
+        // Whole rows (the recurrent, head and output products): consecutive chunks, without
+        // the general path's offsets and bounds tests (Cortex-M4F fixed16 1 120 instructions
+        // per step fewer; on the Cortex-M0 340 fewer but 40 bytes more stack, which the 2 KB
+        // budget has no room for, so not there).
+        if WHOLE_ROWS && col0 == 0 && cols == n && n > 0 {
+            for (a, row) in acc.iter_mut().zip(q.chunks_exact(n)) {
+                *a = a.wrapping_add(dot4(row, x, get));
+            }
+            return;
+        }
         let mut start = col0;
         for a in acc.iter_mut() {
             if let Some(row) = q.get(start..start + n) {
