@@ -212,11 +212,14 @@ fn rows_short<T, const N: usize>(
     let mut start = col0;
     for a in acc.iter_mut() {
         if let Some(Ok(row)) = q.get(start..start + N).map(<&[T; N]>::try_from) {
-            let mut s = 0i32;
+            // i8 rows start the sum from the accumulator (Cortex-M4F fixed8 1 040 instructions
+            // per step fewer); i16 rows measured 360 more that way.
+            let from_acc = core::mem::size_of::<T>() == 1;
+            let mut s = if from_acc { *a } else { 0 };
             for (w, &xv) in row.iter().zip(x) {
                 s = s.wrapping_add(get(w) * i32::from(xv));
             }
-            *a = a.wrapping_add(s);
+            *a = if from_acc { s } else { a.wrapping_add(s) };
         }
         start += cols;
     }
