@@ -507,8 +507,32 @@ mod tests {
     fn rounding_shift_rounds_halves_up_and_never_overflows() {
         // Against f64 (exact for these values) for every shift, halves and the extremes of
         // i32 among the values.
-        let values = [-7i32, -6, -5, -4, -3, -2, -1, 0, 1, 2, 3, 5, 6, 7, 1 << 20, -(1 << 20)];
-        let extremes = [i32::MIN, i32::MIN + 1, i32::MAX - 1, i32::MAX, 0x4000_0000, -0x4000_0001];
+        let values = [
+            -7i32,
+            -6,
+            -5,
+            -4,
+            -3,
+            -2,
+            -1,
+            0,
+            1,
+            2,
+            3,
+            5,
+            6,
+            7,
+            1 << 20,
+            -(1 << 20),
+        ];
+        let extremes = [
+            i32::MIN,
+            i32::MIN + 1,
+            i32::MAX - 1,
+            i32::MAX,
+            0x4000_0000,
+            -0x4000_0001,
+        ];
         for v in values.into_iter().chain(extremes) {
             for s in 0..32u32 {
                 let want = (f64::from(v) / 2f64.powi(s as i32) + 0.5).floor();
