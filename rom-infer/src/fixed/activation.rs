@@ -72,6 +72,9 @@ pub(crate) const TANH_Q15: [i16; INTERVALS + 1] = [
 /// `TANH_FULL[512 − k] = −T[k]`, so a lookup needs neither |x| nor the sign restored after it.
 static TANH_FULL: [i16; 2 * INTERVALS + 1] = mirror(&TANH_Q15);
 
+// Only ever evaluated at compile time (the `static` above): an index out of range would be a
+// build error, never a run-time panic.
+#[allow(clippy::indexing_slicing)]
 const fn mirror(half: &[i16; INTERVALS + 1]) -> [i16; 2 * INTERVALS + 1] {
     let mut full = [0i16; 2 * INTERVALS + 1];
     let mut k = 0;
