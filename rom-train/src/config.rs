@@ -254,6 +254,17 @@ pub struct LstmConfig {
     pub validate_every: usize,
     /// Stop after this many validations without improvement (default 6).
     pub patience: usize,
+    /// The latents the LSTM is trained to reproduce (default `"encoder"`, as in the study):
+    /// `"encoder"`, the encoder's latent of each training snapshot, or `"decoder"`, the latent
+    /// the decoder reconstructs the snapshot best from, searched from the encoder's
+    /// ([`crate::train::latent_targets`]). The latent skip and the rest latent `z_init` use the
+    /// same targets.
+    pub targets: LatentTargets,
+    /// With `targets = "decoder"`: the weight α of the term `α ‖z − encode(x̂)‖²` (raw latent
+    /// units²) added to the decoder's squared reconstruction error `‖decode(z) − x̂‖²` (summed
+    /// over the normalised outputs), pulling each target toward the encoder's latent
+    /// (default 0: the decoder's best latent alone).
+    pub target_anchor: f64,
     /// Play-operator inputs (default none: the forcing is the scaled loads alone, as in the
     /// study).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -281,6 +292,8 @@ impl Default for LstmConfig {
             validation_fraction: 0.1,
             validate_every: 1,
             patience: 6,
+            targets: LatentTargets::Encoder,
+            target_anchor: 0.0,
             play: None,
             skip: Some(SkipInputs::default()),
         }
@@ -309,6 +322,9 @@ impl LstmConfig {
         if self.feedback_noise.is_nan() || self.feedback_noise < 0.0 {
             return bad("feedback_noise must be ≥ 0");
         }
+        if !(self.target_anchor.is_finite() && self.target_anchor >= 0.0) {
+            return bad("target_anchor must be finite and ≥ 0");
+        }
         if let Some(p) = &self.play {
             if p.fractions.is_empty() {
                 return bad("play.fractions is empty (leave out [lstm.play] for no play inputs)");
@@ -322,6 +338,18 @@ impl LstmConfig {
         }
         Ok(())
     }
+}
+
+/// The latents the LSTM is trained to reproduce (`[lstm] targets`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LatentTargets {
+    /// The encoder's latent of each training snapshot (the study's targets).
+    #[default]
+    Encoder,
+    /// The latent in `[−1, 1]ⁿ` the decoder reconstructs each training snapshot best from,
+    /// searched from the encoder's (`[lstm] target_anchor` pulls it toward that).
+    Decoder,
 }
 
 /// Evaluation windows (TOML section `[eval]`).

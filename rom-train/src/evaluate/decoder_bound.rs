@@ -10,7 +10,8 @@
 //! latent (the encoder's), so it is not a bound on the ROM: an encoder that inverts the decoder
 //! poorly scores above a ROM whose latents land nearer `z*`.
 //!
-//! `z*_k` is searched by projected Levenberg–Marquardt on the decoder's analytic Jacobian,
+//! `z*_k` is searched by projected Levenberg–Marquardt on the decoder's analytic Jacobian
+//! ([`crate::train::latent_search`], in physical units with the window's weights),
 //! started from each supplied latent (the encoder's and the ROM's) and accepting only steps that
 //! lower the objective. So for every snapshot the result is at most the objective of every start:
 //! the reported NMSE is ≤ that of the autoencoder and of the ROM by construction (to rounding:
@@ -19,16 +20,9 @@
 //! minimum over the box; it concerns the f64 decoder, not the int8 one.
 
 use crate::evaluate::nmse::{nmse, window_variance, Nmse};
-use crate::model::activation::tanh_slice;
 use crate::model::rom::Rom;
 use crate::tensor::Tensor;
-
-/// Levenberg–Marquardt iterations per start, at most.
-const MAX_ITERATIONS: usize = 40;
-/// Damping trials per iteration before the start is declared converged.
-const MAX_TRIALS: usize = 12;
-/// Stop when a step lowers the objective by less than this fraction.
-const REL_TOL: f64 = 1e-12;
+use crate::train::latent_search::{DecoderFit, Work};
 
 /// The decoder bound over steps `start..end` of `truth` (`dofs × steps`, m).
 ///
@@ -54,15 +48,20 @@ pub fn decoder_bound(
         .iter()
         .map(|&v| if v > 0.0 { 1.0 / v } else { 0.0 })
         .collect();
-    let dec = Decoder::new(rom, &weight);
+    let dec = DecoderFit::physical(
+        &rom.autoencoder,
+        &rom.output.scale,
+        &rom.output.offset,
+        &weight,
+    );
     let mut best_x = Tensor::zeros(dofs, end);
     let mut work = Work::new(&dec);
     for k in start..end {
         let x = truth.col(k);
         let mut best: Option<(f64, Vec<f64>)> = None;
         for s in starts {
-            assert_eq!(s.rows(), dec.latent, "latent size");
-            let (f, z) = dec.minimise(x, s.col(k), &mut work);
+            assert_eq!(s.rows(), dec.latent(), "latent size");
+            let (f, z) = dec.minimise(x, s.col(k), None, &mut work);
             // A NaN start (a poisoned free run) never beats a finite one.
             if best.as_ref().is_none_or(|(bf, _)| f < *bf || bf.is_nan()) {
                 best = Some((f, z));
@@ -76,218 +75,6 @@ pub fn decoder_bound(
     nmse(truth, &best_x, start, end)
 }
 
-/// The decoder in physical units with the window's weights folded in.
-struct Decoder<'a> {
-    latent: usize,
-    hidden: usize,
-    dofs: usize,
-    /// `hidden × latent`, column-major.
-    w1: &'a [f64],
-    b1: &'a [f64],
-    /// `dofs × hidden`, column-major.
-    w2: &'a [f64],
-    b2: &'a [f64],
-    /// Output scale and offset (normalised → m).
-    scale: &'a [f64],
-    offset: &'a [f64],
-    /// √(1/σ_j²), 0 for constant DOFs.
-    sqrt_w: Vec<f64>,
-}
-
-/// Scratch for one snapshot.
-struct Work {
-    d: Vec<f64>,
-    /// Unweighted residual `decode(z) − x` (m).
-    raw: Vec<f64>,
-    /// Weighted Jacobian, `dofs × latent`, column-major.
-    jac: Vec<f64>,
-    /// `(1 − d²) ⊙ W1[:, l]` for one `l`.
-    dw: Vec<f64>,
-}
-
-impl Work {
-    fn new(dec: &Decoder<'_>) -> Self {
-        Self {
-            d: vec![0.0; dec.hidden],
-            raw: vec![0.0; dec.dofs],
-            jac: vec![0.0; dec.dofs * dec.latent],
-            dw: vec![0.0; dec.hidden],
-        }
-    }
-}
-
-impl<'a> Decoder<'a> {
-    fn new(rom: &'a Rom, weight: &[f64]) -> Self {
-        let ae = &rom.autoencoder;
-        Self {
-            latent: ae.latent(),
-            hidden: ae.dec1.n_out(),
-            dofs: ae.dofs(),
-            w1: ae.dec1.w.data(),
-            b1: ae.dec1.b.data(),
-            w2: ae.dec2.w.data(),
-            b2: ae.dec2.b.data(),
-            scale: &rom.output.scale,
-            offset: &rom.output.offset,
-            sqrt_w: weight.iter().map(|w| w.sqrt()).collect(),
-        }
-    }
-
-    /// Physical displacements of latent `z` into `out`; the hidden layer is left in `work.d`.
-    fn decode_into(&self, z: &[f64], out: &mut [f64], work: &mut Work) {
-        work.d.copy_from_slice(self.b1);
-        for (col, &zl) in self.w1.chunks_exact(self.hidden).zip(z) {
-            for (d, w) in work.d.iter_mut().zip(col) {
-                *d += w * zl;
-            }
-        }
-        // The model's own tanh (`Rom::decode` uses it too).
-        tanh_slice(&mut work.d);
-        out.copy_from_slice(self.b2);
-        for (col, &dh) in self.w2.chunks_exact(self.dofs).zip(&work.d) {
-            for (r, w) in out.iter_mut().zip(col) {
-                *r += w * dh;
-            }
-        }
-        for (r, (s, o)) in out.iter_mut().zip(self.scale.iter().zip(self.offset)) {
-            *r = *r * s + o;
-        }
-    }
-
-    /// Fills `work.d` and the residual `work.raw = decode(z) − x`; returns the weighted
-    /// objective.
-    fn residual(&self, z: &[f64], x: &[f64], work: &mut Work) -> f64 {
-        let mut raw = std::mem::take(&mut work.raw);
-        self.decode_into(z, &mut raw, work);
-        let mut f = 0.0;
-        for ((r, &xj), sw) in raw.iter_mut().zip(x).zip(&self.sqrt_w) {
-            *r -= xj;
-            f += (sw * *r).powi(2);
-        }
-        work.raw = raw;
-        f
-    }
-
-    /// Weighted Jacobian of the residual at the `work.d` of the last [`Decoder::residual`].
-    fn jacobian(&self, work: &mut Work) {
-        for l in 0..self.latent {
-            let w1l = &self.w1[l * self.hidden..(l + 1) * self.hidden];
-            for ((dw, d), w) in work.dw.iter_mut().zip(&work.d).zip(w1l) {
-                *dw = (1.0 - d * d) * w;
-            }
-            let jl = &mut work.jac[l * self.dofs..(l + 1) * self.dofs];
-            jl.fill(0.0);
-            for (col, &g) in self.w2.chunks_exact(self.dofs).zip(&work.dw) {
-                for (j, w) in jl.iter_mut().zip(col) {
-                    *j += w * g;
-                }
-            }
-            for (j, (s, sw)) in jl.iter_mut().zip(self.scale.iter().zip(&self.sqrt_w)) {
-                *j *= s * sw;
-            }
-        }
-    }
-
-    /// Projected Levenberg–Marquardt from `z0` (clamped into the box first); returns the best
-    /// objective and latent found, never worse than the clamped start.
-    fn minimise(&self, x: &[f64], z0: &[f64], work: &mut Work) -> (f64, Vec<f64>) {
-        let nl = self.latent;
-        let mut z: Vec<f64> = z0.iter().map(|v| v.clamp(-1.0, 1.0)).collect();
-        let mut f = self.residual(&z, x, work);
-        let mut lambda = 1e-3;
-        let (mut a, mut g) = (vec![0.0; nl * nl], vec![0.0; nl]);
-        for _ in 0..MAX_ITERATIONS {
-            // The residual of `z` is in `work` (the last accepted evaluation).
-            self.jacobian(work);
-            for p in 0..nl {
-                let jp = &work.jac[p * self.dofs..(p + 1) * self.dofs];
-                g[p] = jp
-                    .iter()
-                    .zip(&work.raw)
-                    .zip(&self.sqrt_w)
-                    .map(|((j, r), sw)| j * r * sw)
-                    .sum();
-                for q in 0..=p {
-                    let jq = &work.jac[q * self.dofs..(q + 1) * self.dofs];
-                    let v: f64 = jp.iter().zip(jq).map(|(a, b)| a * b).sum();
-                    a[p * nl + q] = v;
-                    a[q * nl + p] = v;
-                }
-            }
-            let mut accepted = false;
-            for _ in 0..MAX_TRIALS {
-                let mut m = a.clone();
-                for p in 0..nl {
-                    m[p * nl + p] += lambda * a[p * nl + p] + 1e-300;
-                }
-                let rhs: Vec<f64> = g.iter().map(|v| -v).collect();
-                let trial: Option<Vec<f64>> = solve_spd(&mut m, rhs, nl).map(|step| {
-                    z.iter()
-                        .zip(&step)
-                        .map(|(zl, s)| (zl + s).clamp(-1.0, 1.0))
-                        .collect()
-                });
-                if let Some(zt) = trial {
-                    let ft = self.residual(&zt, x, work);
-                    if ft < f {
-                        let gain = (f - ft) / f.max(f64::MIN_POSITIVE);
-                        z = zt;
-                        f = ft;
-                        lambda = (lambda * 0.3).max(1e-12);
-                        accepted = gain > REL_TOL;
-                        break;
-                    }
-                }
-                lambda *= 10.0;
-            }
-            if !accepted {
-                break;
-            }
-        }
-        // Leave the residual of the returned latent in `work`.
-        let f = self.residual(&z, x, work);
-        (f, z)
-    }
-}
-
-/// Solves `m · s = rhs` for a symmetric positive (semi)definite `n × n` matrix by Cholesky;
-/// `None` if a pivot is not positive.
-fn solve_spd(m: &mut [f64], mut rhs: Vec<f64>, n: usize) -> Option<Vec<f64>> {
-    for c in 0..n {
-        let mut d = m[c * n + c];
-        for k in 0..c {
-            d -= m[c * n + k] * m[c * n + k];
-        }
-        if d.is_nan() || d <= 0.0 {
-            return None;
-        }
-        let d = d.sqrt();
-        m[c * n + c] = d;
-        for r in c + 1..n {
-            let mut v = m[r * n + c];
-            for k in 0..c {
-                v -= m[r * n + k] * m[c * n + k];
-            }
-            m[r * n + c] = v / d;
-        }
-    }
-    for r in 0..n {
-        let mut v = rhs[r];
-        for k in 0..r {
-            v -= m[r * n + k] * rhs[k];
-        }
-        rhs[r] = v / m[r * n + r];
-    }
-    for r in (0..n).rev() {
-        let mut v = rhs[r];
-        for k in r + 1..n {
-            v -= m[k * n + r] * rhs[k];
-        }
-        rhs[r] = v / m[r * n + r];
-    }
-    Some(rhs)
-}
-
 #[cfg(test)]
 mod tests {
     use rand::{RngExt, SeedableRng};
@@ -297,36 +84,6 @@ mod tests {
 
     fn rom(seed: u64) -> Rom {
         crate::model::rom::tests::random_rom(seed, 4, 4, 8, 10)
-    }
-
-    #[test]
-    fn jacobian_matches_finite_differences() {
-        let rom = rom(3);
-        let weight: Vec<f64> = (0..rom.dofs()).map(|j| 1.0 + j as f64).collect();
-        let dec = Decoder::new(&rom, &weight);
-        let mut work = Work::new(&dec);
-        let x: Vec<f64> = (0..rom.dofs()).map(|j| 0.01 * j as f64).collect();
-        let z = [0.3, -0.2, 0.5, 0.1];
-        dec.residual(&z, &x, &mut work);
-        dec.jacobian(&mut work);
-        let jac = work.jac.clone();
-        let h = 1e-6;
-        for l in 0..4 {
-            let (mut zp, mut zm) = (z, z);
-            zp[l] += h;
-            zm[l] -= h;
-            dec.residual(&zp, &x, &mut work);
-            let rp: Vec<f64> = work.raw.clone();
-            dec.residual(&zm, &x, &mut work);
-            for j in 0..rom.dofs() {
-                let fd = dec.sqrt_w[j] * (rp[j] - work.raw[j]) / (2.0 * h);
-                let an = jac[l * rom.dofs() + j];
-                assert!(
-                    (fd - an).abs() <= 1e-6 * an.abs().max(1e-3),
-                    "J[{j}][{l}]: {an} vs {fd}"
-                );
-            }
-        }
     }
 
     #[test]
@@ -355,35 +112,24 @@ mod tests {
     }
 
     #[test]
-    fn stays_in_the_bottleneck_range() {
-        // A snapshot the decoder produces only from a latent outside [−1, 1]⁴: the search
-        // must stop on the box's edge, although the unconstrained optimum lies beyond it.
-        let rom = rom(7);
-        let z_beyond = [1.8, -1.6, 1.5, 0.2];
-        let x = rom.decode(&Tensor::from_fn(4, 1, |l, _| z_beyond[l]));
-        let weight = vec![1.0; rom.dofs()];
-        let dec = Decoder::new(&rom, &weight);
-        let mut work = Work::new(&dec);
-        let f_beyond = dec.residual(&z_beyond, x.col(0), &mut work);
-        let (f, z) = dec.minimise(x.col(0), &[0.0; 4], &mut work);
-        assert!(z.iter().all(|v| (-1.0..=1.0).contains(v)), "{z:?}");
-        assert!(
-            z.iter().any(|v| v.abs() == 1.0),
-            "no component on the edge: {z:?}"
-        );
-        assert!(f_beyond < 1e-20 && f > f_beyond, "{f} vs {f_beyond}");
-        // A start outside the box is clamped into it first.
-        let (_, z) = dec.minimise(x.col(0), &[5.0, -5.0, 5.0, 5.0], &mut work);
-        assert!(z.iter().all(|v| (-1.0..=1.0).contains(v)), "{z:?}");
-    }
-
-    #[test]
-    fn cholesky_solves_a_known_system() {
-        let mut m = vec![4.0, 2.0, 2.0, 3.0];
-        let s = solve_spd(&mut m, vec![2.0, 1.0], 2).unwrap();
-        // [4 2; 2 3] · [0.5, 0] = [2, 1].
-        assert!((s[0] - 0.5).abs() < 1e-15 && s[1].abs() < 1e-15);
-        let mut bad = vec![1.0, 2.0, 2.0, 1.0];
-        assert!(solve_spd(&mut bad, vec![1.0, 1.0], 2).is_none());
+    fn same_figures_as_the_implementation_before_the_search_was_shared() {
+        for seed in [3u64, 5, 11] {
+            let rom = rom(seed);
+            let mut rng = ChaCha8Rng::seed_from_u64(seed + 100);
+            let steps = 200;
+            let z_true = Tensor::from_fn(4, steps, |l, k| {
+                1.3 * (0.03 * k as f64 + l as f64).sin() + rng.random_range(-0.2..0.2)
+            });
+            let x = rom.decode(&z_true);
+            let x = Tensor::from_fn(x.rows(), steps, |j, k| {
+                x.get(j, k) + 0.05 * (0.1 * (j * k) as f64).cos()
+            });
+            let a = Tensor::from_fn(4, steps, |_, _| rng.random_range(-1.0..1.0));
+            let b = Tensor::from_fn(4, steps, |_, _| rng.random_range(-1.0..1.0));
+            let r = decoder_bound(&rom, &x, &[&a, &b], 10, steps);
+            let old = super::super::old_bound_tmp::decoder_bound(&rom, &x, &[&a, &b], 10, steps);
+            println!("GOLDEN seed {seed} mean {:e} per_dof {:?}", r.mean_percent, r.per_dof_percent);
+            assert_eq!(r, old);
+        }
     }
 }

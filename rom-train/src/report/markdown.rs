@@ -3,6 +3,7 @@
 
 use std::fmt::Write as _;
 
+use crate::config::LatentTargets;
 use crate::evaluate::windows::WindowNmse;
 use crate::report::figures::Figure;
 use crate::report::metrics::{EmbeddedResult, Metrics};
@@ -143,6 +144,28 @@ pub fn markdown(m: &Metrics, figures: &[Figure]) -> String {
              envelope, where the ROM extrapolates; the baselines are fitted on the same loads."
         );
         let _ = writeln!(s);
+    }
+    if let Some(ts) = &m.training.targets {
+        let _ = writeln!(s, "## LSTM targets\n");
+        let kind = match ts.targets {
+            LatentTargets::Encoder => "the encoder's latents",
+            LatentTargets::Decoder => "the decoder's best latents near the encoder's",
+        };
+        let _ = writeln!(
+            s,
+            "The LSTM was trained on {kind} ({} training snapshots). Mean squared \
+             reconstruction error in the autoencoder's normalised output space: encoder's \
+             latents {:.3e}, targets {:.3e}; roughness (mean squared second difference, raw \
+             latent units): encoder's latents {:.3e}, targets {:.3e}; RMS distance of the \
+             targets from the encoder's latents {:.3e}; derived in {:.1} s wall.\n",
+            ts.snapshots,
+            ts.encoded_error,
+            ts.target_error,
+            ts.encoded_roughness,
+            ts.target_roughness,
+            ts.rms_shift,
+            m.training.targets_seconds
+        );
     }
     let _ = writeln!(s, "## Cost\n");
     let _ = writeln!(

@@ -22,6 +22,7 @@ use crate::train::autoencoder::{self as ae_stage, AeState, EpochLoss};
 use crate::train::checkpoint;
 use crate::train::latent_lstm::{self as lstm_stage, LstmState, SeqData, SeqEpoch};
 use crate::train::progress::{bar, Progress};
+use crate::train::latent_targets::{self, TargetStats};
 use crate::train::skip as skip_stage;
 
 /// Where checkpoints go.
@@ -52,6 +53,13 @@ pub struct TrainSummary {
     pub ae_cpu_seconds: f64,
     /// On-CPU time of the LSTM stage (s).
     pub lstm_cpu_seconds: f64,
+    /// The LSTM's latent targets against the encoder's latents (absent in summaries written
+    /// before the targets were configurable).
+    #[serde(default)]
+    pub targets: Option<TargetStats>,
+    /// Time spent deriving the latent targets in this process (s, wall).
+    #[serde(default)]
+    pub targets_seconds: f64,
 }
 
 fn fingerprint(parts: &[&str], cases: &[Case]) -> String {
@@ -166,8 +174,10 @@ pub struct LatentData {
     /// Rest latent (raw).
     pub z_init: Vec<f64>,
     /// Scaled sequences (`seq.loads`: the scaled loads alone; [`fit_lstm`] adds the play
-    /// outputs its configuration asks for).
+    /// outputs its configuration asks for; `seq.latent`: the normalised latent targets).
     pub seq: SeqData,
+    /// How the latent targets compare with the encoder's latents.
+    pub target_stats: TargetStats,
 }
 
 impl LatentData {
@@ -189,16 +199,40 @@ impl LatentData {
     }
 }
 
-/// Encodes the training cases and fits the loads' and the latent scalings.
-pub fn latent_data(ae: &Autoencoder, output: &Scaling, cases: &[Case]) -> LatentData {
-    let z: Vec<Tensor> = cases
+/// Encodes the training cases, derives the LSTM's latent targets of `lcfg.targets` from the
+/// encoded latents ([`latent_targets`](crate::train::latent_targets), on every core) and fits
+/// the loads' and the latent scalings (the latter on the targets).
+pub fn latent_data(
+    ae: &Autoencoder,
+    output: &Scaling,
+    cases: &[Case],
+    lcfg: &LstmConfig,
+) -> LatentData {
+    let normalised: Vec<Tensor> = cases
         .iter()
-        .map(|c| ae.encode(&output.normalise(&c.response)))
+        .map(|c| output.normalise(&c.response))
         .collect();
+    let encoded: Vec<Tensor> = normalised.iter().map(|x| ae.encode(x)).collect();
+    let threads = std::thread::available_parallelism().map_or(1, usize::from);
+    let (z, target_stats) = latent_targets::targets(
+        lcfg.targets,
+        lcfg.target_anchor,
+        ae,
+        &normalised,
+        &encoded,
+        threads,
+    );
+    drop((normalised, encoded));
     let latent = Scaling::fit(&z.iter().collect::<Vec<_>>());
     let load_scaling = Scaling::fit(&cases.iter().map(|c| &c.loads).collect::<Vec<_>>());
-    let rest = Tensor::zeros(ae.dofs(), 1);
-    let z_init = ae.encode(&output.normalise(&rest)).data().to_vec();
+    let rest = output.normalise(&Tensor::zeros(ae.dofs(), 1));
+    let z_init = latent_targets::rest_target(
+        lcfg.targets,
+        lcfg.target_anchor,
+        ae,
+        rest.col(0),
+        ae.encode(&rest).col(0),
+    );
     let z0 = z_init
         .iter()
         .enumerate()
@@ -217,6 +251,7 @@ pub fn latent_data(ae: &Autoencoder, output: &Scaling, cases: &[Case]) -> Latent
         latent,
         z_init,
         seq,
+        target_stats,
     }
 }
 
@@ -380,7 +415,9 @@ pub fn fit(
         elapsed: ae_time,
         fingerprint: fp,
     } = fit_autoencoder(cfg, cases, ckpt, progress)?;
-    let latent = latent_data(&ae_state.best, &output, cases);
+    let t_targets = Stopwatch::start();
+    let latent = latent_data(&ae_state.best, &output, cases, &cfg.lstm);
+    let targets_seconds = t_targets.elapsed().wall_s;
     let lpath = match ckpt {
         Checkpoints::In(dir) => Some(dir.join("lstm.ckpt.json")),
         Checkpoints::Off => None,
@@ -417,6 +454,8 @@ pub fn fit(
             lstm_seconds: lstm_time.wall_s,
             ae_cpu_seconds: ae_time.cpu_s,
             lstm_cpu_seconds: lstm_time.cpu_s,
+            targets: Some(latent.target_stats.clone()),
+            targets_seconds,
         },
         latent,
         fingerprint: fp,
