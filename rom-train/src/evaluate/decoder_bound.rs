@@ -113,7 +113,16 @@ mod tests {
 
     #[test]
     fn same_figures_as_the_implementation_before_the_search_was_shared() {
-        for seed in [3u64, 5, 11] {
+        // Reference: the mean NMSE of the decoder bound's own Levenberg–Marquardt code before
+        // it moved to `train::latent_search` (commit 33b1680 compared both bit for bit on these
+        // fixtures). Off-manifold snapshots (decoded latents beyond the box plus a ripple) and
+        // random starts, so the search runs many iterations and ends on the box's edges.
+        let reference = [
+            (3u64, 1.8136356224027117),
+            (5, 6.717178585570023e-1),
+            (11, 6.851522249747283e-1),
+        ];
+        for (seed, want) in reference {
             let rom = rom(seed);
             let mut rng = ChaCha8Rng::seed_from_u64(seed + 100);
             let steps = 200;
@@ -126,10 +135,13 @@ mod tests {
             });
             let a = Tensor::from_fn(4, steps, |_, _| rng.random_range(-1.0..1.0));
             let b = Tensor::from_fn(4, steps, |_, _| rng.random_range(-1.0..1.0));
-            let r = decoder_bound(&rom, &x, &[&a, &b], 10, steps);
-            let old = super::super::old_bound_tmp::decoder_bound(&rom, &x, &[&a, &b], 10, steps);
-            println!("GOLDEN seed {seed} mean {:e} per_dof {:?}", r.mean_percent, r.per_dof_percent);
-            assert_eq!(r, old);
+            let got = decoder_bound(&rom, &x, &[&a, &b], 10, steps).mean_percent;
+            // The same operations in the same order give the same bits; the 1e-12 relative
+            // margin is rounding room only, far below any change of the search.
+            assert!(
+                (got - want).abs() <= 1e-12 * want,
+                "seed {seed}: {got:e} vs {want:e}"
+            );
         }
     }
 }

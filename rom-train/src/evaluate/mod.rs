@@ -5,8 +5,6 @@
 //! the trained ROM in full (free run, the autoencoder alone and the [`decoder_bound`]).
 
 pub mod decoder_bound;
-#[cfg(test)]
-mod old_bound_tmp;
 pub mod nmse;
 pub mod predictor;
 pub mod score;
