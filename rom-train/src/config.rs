@@ -254,11 +254,13 @@ pub struct LstmConfig {
     pub validate_every: usize,
     /// Stop after this many validations without improvement (default 6).
     pub patience: usize,
-    /// The latents the LSTM is trained to reproduce (default `"encoder"`, as in the study):
-    /// `"encoder"`, the encoder's latent of each training snapshot, or `"decoder"`, the latent
-    /// the decoder reconstructs the snapshot best from, searched from the encoder's
+    /// The latents the LSTM is trained to reproduce: `"encoder"`, the encoder's latent of each
+    /// training snapshot (the study's, `configs/study.toml`), or `"decoder"` (the default), the
+    /// latent the decoder reconstructs the snapshot best from, searched from the encoder's
     /// ([`crate::train::latent_targets`]). The latent skip and the rest latent `z_init` use the
-    /// same targets.
+    /// same targets. On the study suite (seed 1, the same autoencoder checkpoint) decoder
+    /// targets gave 0.0031 % steady-state NMSE on `prod-13` where the encoder's gave 0.0077 %,
+    /// and lower errors on all five out-of-distribution cases (`ood-sweep` 2.65 → 2.30 %).
     pub targets: LatentTargets,
     /// With `targets = "decoder"`: the weight α of the term `α ‖z − encode(x̂)‖²` (raw latent
     /// units²) added to the decoder's squared reconstruction error `‖decode(z) − x̂‖²` (summed
@@ -292,7 +294,7 @@ impl Default for LstmConfig {
             validation_fraction: 0.1,
             validate_every: 1,
             patience: 6,
-            targets: LatentTargets::Encoder,
+            targets: LatentTargets::Decoder,
             target_anchor: 0.0,
             play: None,
             skip: Some(SkipInputs::default()),
@@ -344,7 +346,8 @@ impl LstmConfig {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum LatentTargets {
-    /// The encoder's latent of each training snapshot (the study's targets).
+    /// The encoder's latent of each training snapshot (the study's targets; `Default` of
+    /// this type, which summaries written without the field read as).
     #[default]
     Encoder,
     /// The latent in `[−1, 1]ⁿ` the decoder reconstructs each training snapshot best from,

@@ -11,7 +11,7 @@
 //! |---|---|
 //! | [`data`] | cases as tensors, dataset directories (through [`fom_sim::dataset`]), data sources, the FOM suites, scalings, the synthetic test system |
 //! | [`model`] | layers, [`Autoencoder`], [`LatentLstm`], the host model [`Rom`]: architecture, forward and backward only |
-//! | [`train`] | the training loops, Adam, schedules, training state, checkpoints, progress, the ablation variants |
+//! | [`train`] | the training loops, Adam, schedules, training state, checkpoints, progress, the ablation variants, the LSTM's latent targets and the latent search through the decoder |
 //! | [`evaluate`] | NMSE, the evaluation windows, the decoder bound, scoring any [`Predictor`] |
 //! | [`baseline`] | what the ROM must beat: the static cubic map of the loads and ARX, fitted on the same cases; leave-one-out |
 //! | [`export`] | rom-infer's model file, and rom-infer's engine as a predictor |

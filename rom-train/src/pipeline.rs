@@ -13,7 +13,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use crate::baseline::fit_all;
-use crate::config::Config;
+use crate::config::{Config, LatentTargets};
 use crate::data::dataset::Dataset;
 use crate::error::Error;
 use crate::evaluate;
@@ -26,7 +26,7 @@ use crate::report::markdown::markdown;
 use crate::report::metrics::{CaseNmse, EmbeddedResult, Metrics, VariantResult};
 use crate::timing::Stopwatch;
 use crate::train::ablation::ablation_variants;
-use crate::train::fit::{assemble, fit, fit_lstm, Checkpoints};
+use crate::train::fit::{assemble, fit, fit_lstm, latent_data, Checkpoints, LatentData};
 use crate::train::progress::Progress;
 
 /// File names inside the output directory.
@@ -153,12 +153,29 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
 
     let mut ablation = Vec::new();
     if opts.ablation {
+        // Latent data of the variants whose targets differ from the main run's, derived once
+        // per kind of target.
+        let mut other_targets: Vec<(LatentTargets, f64, LatentData)> = Vec::new();
         for v in ablation_variants(&cfg.lstm) {
+            let key = (v.lstm.targets, v.lstm.target_anchor);
+            let latent = if key == (cfg.lstm.targets, cfg.lstm.target_anchor) {
+                &fitted.latent
+            } else {
+                let i = match other_targets.iter().position(|(t, a, _)| (*t, *a) == key) {
+                    Some(i) => i,
+                    None => {
+                        let d = latent_data(&rom.autoencoder, &rom.output, &ds.train, &v.lstm);
+                        other_targets.push((key.0, key.1, d));
+                        other_targets.len() - 1
+                    }
+                };
+                &other_targets[i].2
+            };
             let path = ckpt_dir.join(format!("lstm-{}.ckpt.json", v.name));
             let run = fit_lstm(
                 &v.lstm,
                 cfg.seed,
-                &fitted.latent,
+                latent,
                 Some(&path),
                 &fitted.fingerprint,
                 opts.progress,
@@ -168,7 +185,7 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
                 &ds.train,
                 rom.output.clone(),
                 rom.autoencoder.clone(),
-                &fitted.latent,
+                latent,
                 run.state.best.clone(),
                 run.play.clone(),
             )?;
@@ -197,7 +214,7 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
             description: format!(
                 "this run: noise {} + scheduled sampling to p = {} over {} epochs (rollouts \
                  restart from truth each window: {}), {} play operators per load channel, {} \
-                 stream(s) per case, {}, {} epochs",
+                 stream(s) per case, {}, {} epochs, {} latents as targets",
                 cfg.lstm.feedback_noise,
                 cfg.lstm.rollout_probability,
                 cfg.lstm.rollout_ramp_epochs,
@@ -208,7 +225,11 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
                     Some(s) => format!("latent skip of {} terms", s.terms()),
                     None => "no latent skip".to_string(),
                 },
-                cfg.lstm.epochs
+                cfg.lstm.epochs,
+                match cfg.lstm.targets {
+                    LatentTargets::Encoder => "the encoder's",
+                    LatentTargets::Decoder => "the decoder's",
+                }
             ),
             other_held_out: other_held_out
                 .iter()

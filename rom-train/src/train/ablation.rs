@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::LstmConfig;
+use crate::config::{LatentTargets, LstmConfig};
 
 /// Streams per case of the `before` and `teacher-forcing` variants: three streams per case, the
 /// earlier default, two of which start mid-history from a zero state.
@@ -27,7 +27,9 @@ pub struct Variant {
 /// training on the loads alone with three streams per case (`before`), then with play-operator
 /// inputs (`play`), with one stream per case (`stream`), with both (`play+stream`), and the
 /// last of `stream` / `play+stream` that matches `base`'s play inputs with the latent skip
-/// (`stream+skip` / `play+stream+skip`; `base`'s skip settings, or the defaults). Every
+/// (`stream+skip` / `play+stream+skip`; `base`'s skip settings, or the defaults), and, when
+/// `base` trains on the decoder's latents, `base` on the encoder's (`encoder-targets`; the
+/// study's setup always uses the encoder's, the other variants `base`'s targets). Every
 /// variant trains for the default epochs and patience, so where `base` trains longer, `base`
 /// itself is the row that shows what the extra epochs buy.
 pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
@@ -52,7 +54,14 @@ pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
     let teacher = LstmConfig {
         feedback_noise: 0.0,
         rollout_probability: 0.0,
+        targets: LatentTargets::Encoder,
+        target_anchor: 0.0,
         ..before.clone()
+    };
+    let encoder_targets = LstmConfig {
+        targets: LatentTargets::Encoder,
+        target_anchor: 0.0,
+        ..base.clone()
     };
     let with_play = LstmConfig {
         play: play.clone(),
@@ -75,11 +84,11 @@ pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
         skip,
         ..skip_of.clone()
     };
-    let candidates = [
+    let mut candidates = vec![
         (
             "teacher-forcing",
             "study: pure teacher forcing, no noise, no own-prediction feeds, loads alone, \
-             3 streams per case"
+             3 streams per case, the encoder's latents as targets"
                 .to_string(),
             teacher,
         ),
@@ -120,6 +129,13 @@ pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
             with_skip,
         ),
     ];
+    if base.targets == LatentTargets::Decoder {
+        candidates.push((
+            "encoder-targets",
+            "this run's configuration with the encoder's latents as the LSTM's targets".into(),
+            encoder_targets,
+        ));
+    }
     candidates
         .into_iter()
         .filter(|(_, _, l)| l != base)
@@ -141,13 +157,30 @@ mod tests {
         let names = |b: &LstmConfig| -> Vec<String> {
             ablation_variants(b).into_iter().map(|v| v.name).collect()
         };
-        // The default is `stream+skip`, so that row is the default's own.
+        // The default is `stream+skip` on the decoder's latents, so that row is the
+        // default's own, and the default on the encoder's latents is a row of its own.
         assert_eq!(
             names(&d),
-            ["teacher-forcing", "before", "play", "stream", "play+stream"]
+            [
+                "teacher-forcing",
+                "before",
+                "play",
+                "stream",
+                "play+stream",
+                "encoder-targets"
+            ]
         );
+        for v in ablation_variants(&d) {
+            let want = if ["teacher-forcing", "encoder-targets"].contains(&v.name.as_str()) {
+                LatentTargets::Encoder
+            } else {
+                d.targets
+            };
+            assert_eq!(v.lstm.targets, want, "{}", v.name);
+        }
         let no_skip = LstmConfig {
             skip: None,
+            targets: LatentTargets::Encoder,
             ..d.clone()
         };
         assert_eq!(
@@ -161,13 +194,28 @@ mod tests {
             ]
         );
         let hyst = crate::config::Config::hysteretic().lstm;
-        let hyst_names = names(&hyst);
+        // The training-measure rows; the `encoder-targets` row (present when the suite trains
+        // on decoder targets) is the suite's own configuration with the other targets.
+        let (targets_row, hyst_variants): (Vec<Variant>, Vec<Variant>) = ablation_variants(&hyst)
+            .into_iter()
+            .partition(|v| v.name == "encoder-targets");
+        assert_eq!(
+            targets_row.first().map(|v| &v.lstm),
+            (hyst.targets == LatentTargets::Decoder)
+                .then(|| LstmConfig {
+                    targets: LatentTargets::Encoder,
+                    target_anchor: 0.0,
+                    ..hyst.clone()
+                })
+                .as_ref()
+        );
+        let hyst_names: Vec<&str> = hyst_variants.iter().map(|v| v.name.as_str()).collect();
         assert_eq!(
             &hyst_names[..5],
             ["teacher-forcing", "before", "play", "stream", "play+stream"]
         );
         // Only the skip's own row differs from the study's setup in the skip.
-        for v in ablation_variants(&hyst) {
+        for v in &hyst_variants {
             assert_eq!(
                 v.lstm.skip.is_some(),
                 v.name.ends_with("+skip"),
@@ -175,15 +223,15 @@ mod tests {
                 v.name
             );
         }
-        for v in ablation_variants(&hyst) {
+        for v in &hyst_variants {
             assert_ne!(v.lstm, hyst);
             assert_eq!((v.lstm.epochs, v.lstm.patience), (d.epochs, d.patience));
         }
         // The hysteretic configuration has no skip: the skip row is extra, and the one
         // before it is the hysteretic configuration at the default epochs.
         assert_eq!(hyst.skip, None);
-        assert_eq!(hyst_names.last().unwrap(), "play+stream+skip");
-        let mut variants = ablation_variants(&hyst);
+        assert_eq!(hyst_names.last().unwrap(), &"play+stream+skip");
+        let mut variants = hyst_variants;
         variants.pop();
         let last = variants.pop().unwrap().lstm;
         assert_eq!(

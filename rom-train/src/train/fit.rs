@@ -21,8 +21,8 @@ use crate::timing::{Elapsed, Stopwatch};
 use crate::train::autoencoder::{self as ae_stage, AeState, EpochLoss};
 use crate::train::checkpoint;
 use crate::train::latent_lstm::{self as lstm_stage, LstmState, SeqData, SeqEpoch};
-use crate::train::progress::{bar, Progress};
 use crate::train::latent_targets::{self, TargetStats};
+use crate::train::progress::{bar, Progress};
 use crate::train::skip as skip_stage;
 
 /// Where checkpoints go.

@@ -42,10 +42,7 @@ enum Output<'a> {
     /// The decoder's own (normalised) output.
     Normalised,
     /// `decode(z) ⊙ scale + offset`.
-    Physical {
-        scale: &'a [f64],
-        offset: &'a [f64],
-    },
+    Physical { scale: &'a [f64], offset: &'a [f64] },
 }
 
 /// The decoder of a trained autoencoder with the output map and weights of one search.
@@ -485,7 +482,9 @@ mod tests {
         let mut work = Work::new(&fit);
         let mut rng = ChaCha8Rng::seed_from_u64(2);
         for _ in 0..200 {
-            let x: Vec<f64> = (0..rom.dofs()).map(|_| rng.random_range(-2.0..2.0)).collect();
+            let x: Vec<f64> = (0..rom.dofs())
+                .map(|_| rng.random_range(-2.0..2.0))
+                .collect();
             let z0: Vec<f64> = (0..4).map(|_| rng.random_range(-1.5..1.5)).collect();
             let clamped: Vec<f64> = z0.iter().map(|v| v.clamp(-1.0, 1.0)).collect();
             let f0 = fit.error(&clamped, &x, &mut work);

@@ -204,7 +204,8 @@ fn refine_case(ae: &Autoencoder, x: &Tensor, e: &Tensor, anchor: f64) -> (Tensor
     let mut warm_kept = 0;
     for k in 0..e.cols() {
         let warm = (k > 0).then(|| t.col(k - 1).to_vec());
-        let (z, kept) = refine_snapshot(&fit, x.col(k), e.col(k), warm.as_deref(), anchor, &mut work);
+        let (z, kept) =
+            refine_snapshot(&fit, x.col(k), e.col(k), warm.as_deref(), anchor, &mut work);
         warm_kept += usize::from(kept);
         t.col_mut(k).copy_from_slice(&z);
     }
@@ -263,7 +264,9 @@ mod tests {
                     0.7 * (0.02 * k as f64 + l as f64 + c as f64).sin()
                 });
                 let x = ae.decode(&z);
-                Tensor::from_fn(10, steps, |j, k| x.get(j, k) + rng.random_range(-0.05..0.05))
+                Tensor::from_fn(10, steps, |j, k| {
+                    x.get(j, k) + rng.random_range(-0.05..0.05)
+                })
             })
             .collect();
         let es = xs.iter().map(|x| ae.encode(x)).collect();
@@ -316,7 +319,10 @@ mod tests {
         // implementation: `Autoencoder::loss`), to rounding.
         let all = Tensor::from_fn(10, 100, |j, k| xs[k / 50].get(j, k % 50));
         let loss = ae.loss(&all);
-        assert!((stats.encoded_error - loss).abs() <= 1e-12 * loss, "{stats:?} vs {loss}");
+        assert!(
+            (stats.encoded_error - loss).abs() <= 1e-12 * loss,
+            "{stats:?} vs {loss}"
+        );
     }
 
     #[test]
@@ -325,7 +331,10 @@ mod tests {
         let (_, free) = targets(LatentTargets::Decoder, 0.0, &ae, &xs, &es, 1);
         let (_, pulled) = targets(LatentTargets::Decoder, 1.0, &ae, &xs, &es, 1);
         assert!(pulled.rms_shift < free.rms_shift, "{pulled:?} vs {free:?}");
-        assert!(pulled.target_error >= free.target_error, "{pulled:?} vs {free:?}");
+        assert!(
+            pulled.target_error >= free.target_error,
+            "{pulled:?} vs {free:?}"
+        );
         assert!(pulled.target_error <= pulled.encoded_error);
     }
 
