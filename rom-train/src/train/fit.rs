@@ -270,6 +270,7 @@ pub struct LstmRun {
 ///
 /// `ckpt_path` is its checkpoint (none: no checkpoints); `fp` the autoencoder stage's
 /// fingerprint, to which the LSTM configuration is added; `name` labels the progress bar.
+/// `data` must hold the targets `lcfg.targets` asks for ([`latent_data`] with `lcfg`).
 pub fn fit_lstm(
     lcfg: &LstmConfig,
     seed: u64,
@@ -281,6 +282,12 @@ pub fn fit_lstm(
 ) -> Result<LstmRun, Error> {
     let t0 = Stopwatch::start();
     lcfg.validate()?;
+    if data.target_stats.targets != lcfg.targets {
+        return Err(Error::Config(format!(
+            "lstm: the latent data holds {:?} targets, the configuration asks for {:?}",
+            data.target_stats.targets, lcfg.targets
+        )));
+    }
     let play = data.play_bank(lcfg)?;
     // The forcing through the same function the model predicts with.
     let seq = SeqData {
@@ -468,6 +475,39 @@ mod tests {
     use crate::config::PlayInputs;
     use crate::data::synthetic::{dataset, SyntheticSpec};
     use crate::train::latent_lstm::free_run_mse;
+
+    #[test]
+    fn an_lstm_is_refused_latent_data_of_the_other_targets() {
+        use crate::config::LatentTargets;
+        use rand::SeedableRng;
+        let spec = SyntheticSpec {
+            nodes: 3,
+            cases: 2,
+            duration_s: 10.0,
+            dt_s: 0.02,
+        };
+        let ds = dataset(&spec, 4);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let ae = Autoencoder::new(ds.train[0].response.rows(), 5, 2, &mut rng);
+        let output = Scaling::fit(&ds.train.iter().map(|c| &c.response).collect::<Vec<_>>());
+        let mut lcfg = LstmConfig {
+            targets: LatentTargets::Encoder,
+            epochs: 1,
+            hidden: 3,
+            window: 20,
+            ..LstmConfig::default()
+        };
+        let data = latent_data(&ae, &output, &ds.train, &lcfg);
+        assert_eq!(data.target_stats.targets, LatentTargets::Encoder);
+        lcfg.targets = LatentTargets::Decoder;
+        let e = fit_lstm(&lcfg, 1, &data, None, "fp", Progress::Hide, "lstm").unwrap_err();
+        assert!(e.to_string().contains("targets"), "{e}");
+        // With matching targets it trains.
+        let data = latent_data(&ae, &output, &ds.train, &lcfg);
+        assert_eq!(data.target_stats.targets, LatentTargets::Decoder);
+        assert!(data.target_stats.target_error <= data.target_stats.encoded_error);
+        fit_lstm(&lcfg, 1, &data, None, "fp", Progress::Hide, "lstm").unwrap();
+    }
 
     #[test]
     fn a_play_model_is_trained_on_the_forcing_it_predicts_with_and_carries_its_envelope() {
