@@ -200,7 +200,7 @@ impl LatentData {
 }
 
 /// Encodes the training cases, derives the LSTM's latent targets of `lcfg.targets` from the
-/// encoded latents ([`latent_targets`](crate::train::latent_targets), on every core) and fits
+/// encoded latents ([`latent_targets`], on every core) and fits
 /// the loads' and the latent scalings (the latter on the targets).
 pub fn latent_data(
     ae: &Autoencoder,
