@@ -17,6 +17,7 @@
 //! | [`export`] | rom-infer's model file, and rom-infer's engine as a predictor |
 //! | [`report`] | the `metrics.json` schema, Markdown, tables and figures |
 //! | [`pipeline`] | the main job wiring the stages together |
+//! | [`loo`] | leave-one-out over the presets: the whole ROM retrained per fold, beside the baselines |
 //!
 //! Shared by all: [`config`] (every TOML section), [`tensor`] (column-major f64 storage
 //! viewed by faer), [`error`], [`io`] (atomic writes), [`timing`] (wall and on-CPU time).
@@ -47,6 +48,7 @@ pub mod error;
 pub mod evaluate;
 pub mod export;
 pub mod io;
+pub mod loo;
 pub mod model;
 pub mod pipeline;
 pub mod report;

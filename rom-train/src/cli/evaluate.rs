@@ -44,7 +44,7 @@ pub struct Args {
     /// Also run leave-one-out over the twelve fom-sim presets found in the dataset, for the
     /// baselines only: each preset in turn is left out, the static map and the ARX model are
     /// refitted (with `[baselines]` of `--config`) on every other training case and scored on
-    /// it. The ROM is not retrained per fold.
+    /// it. The ROM is not retrained per fold; `rom-train loo` retrains it.
     #[arg(long)]
     leave_one_out: bool,
     /// Also score rom-infer's engine on the host model exported at this precision

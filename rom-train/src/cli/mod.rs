@@ -4,6 +4,7 @@
 mod bench;
 mod config;
 mod evaluate;
+mod loo;
 mod pipeline;
 mod predict;
 mod synth_dataset;
@@ -38,6 +39,10 @@ enum Command {
     /// ROM, the autoencoder alone and the decoder bound, steady state, transient and after
     /// the onset.
     Evaluate(evaluate::Args),
+    /// Leave-one-out over fom-sim's presets for the ROM: each preset in turn is left out, the
+    /// whole ROM is retrained without it and scored on it, beside the baselines fitted on the
+    /// same cases (loo.json, loo.md; resumable).
+    Loo(loo::Args),
     /// Write a synthetic dataset directory (manifest layout) for tests and demos.
     SynthDataset(synth_dataset::Args),
     /// Time ROM predictions of a 500 s operational load history (host f64 and rom-infer).
@@ -58,6 +63,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Train(a) => train::run(a, progress),
         Command::Predict(a) => predict::run(a),
         Command::Evaluate(a) => evaluate::run(a),
+        Command::Loo(a) => loo::run(a, progress),
         Command::SynthDataset(a) => synth_dataset::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Config => config::run(),

@@ -8,7 +8,7 @@ use crate::report::figures::Figure;
 use crate::report::metrics::{EmbeddedResult, Metrics};
 
 /// A percentage with three decimals, or two significant digits below 0.01 %.
-fn pct(v: f64) -> String {
+pub fn pct(v: f64) -> String {
     let decimals = if v.is_finite() && v > 0.0 && v < 0.01 {
         (1 - v.log10().floor() as i64) as usize
     } else {

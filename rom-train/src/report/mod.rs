@@ -1,8 +1,9 @@
 //! The report stage: what a run measured ([`metrics`], the schema of `metrics.json`), as text
 //! ([`markdown`]: `report.md` and the headline; [`table`]: `evaluate`'s table) and as
-//! [`figures`].
+//! [`figures`]; [`loo`] is the schema and table of the ROM's leave-one-out.
 
 pub mod figures;
+pub mod loo;
 pub mod markdown;
 pub mod metrics;
 pub mod table;

@@ -385,3 +385,122 @@ fn int8_costs_a_trained_model_no_more_than_documented() {
     );
     int8_within_documented_cost(&q.x, &f.x, dofs);
 }
+
+/// The leave-one-out test's configuration: a model far below the study's sizes (`loo` exports
+/// nothing, so rom-infer's study dimensions do not apply), trained in milliseconds per fold.
+const LOO_CONFIG: &str = "seed = 2
+[autoencoder]
+epochs = 2
+[lstm]
+epochs = 1
+hidden = 4
+window = 20
+[eval]
+steady_from_s = 4.0
+transient_to_s = 4.0
+onset_s = 1.0
+[baselines.arx]
+components = 4
+";
+
+#[test]
+fn cli_leave_one_out_retrains_per_fold_resumes_and_names_a_bad_fold() {
+    let exe = rom_train_exe();
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name);
+    // Four synthetic cases named after fom-sim presets: three training, `prod-13` held out as
+    // in the study. Folds: `prod-07` (a training case) and `prod-13` (the held-out preset).
+    let spec = rom_train::data::synthetic::SyntheticSpec {
+        nodes: 3,
+        cases: 4,
+        duration_s: 12.0,
+        dt_s: 0.02,
+    };
+    let mut ds = rom_train::data::synthetic::dataset(&spec, 11);
+    for (c, name) in ds
+        .train
+        .iter_mut()
+        .chain(ds.test.iter_mut())
+        .zip(["prod-05", "prod-07", "storm-50y", "prod-13"])
+    {
+        c.name = name.into();
+    }
+    ds.write_dir(&p("data")).unwrap();
+    std::fs::write(p("loo.toml"), LOO_CONFIG).unwrap();
+    let run = |folds: &str| {
+        Command::new(&exe)
+            .arg("--quiet")
+            .args(["loo", "--data"])
+            .arg(p("data"))
+            .arg("--out")
+            .arg(p("out"))
+            .arg("--config")
+            .arg(p("loo.toml"))
+            .args(["--folds", folds])
+            .output()
+            .expect("running rom-train loo")
+    };
+    let first = run("prod-07,prod-13");
+    let stderr = String::from_utf8_lossy(&first.stderr);
+    assert!(first.status.success(), "{stderr}");
+    assert!(stderr.contains("fold prod-07: training on 3 cases"), "{stderr}");
+
+    let report: rom_train::report::loo::LooReport =
+        serde_json::from_str(&std::fs::read_to_string(p("out/loo.json")).unwrap()).unwrap();
+    let names: Vec<&str> = report.folds.iter().map(|f| f.case.as_str()).collect();
+    assert_eq!(names, ["prod-07", "prod-13"]);
+    // A second implementation of the baselines' folds: the library's baseline leave-one-out
+    // over all four presets (the same pool) gives the same figures, bit for bit.
+    let cfg: rom_train::Config = toml::from_str(LOO_CONFIG).unwrap();
+    let read = rom_train::Dataset::read_dir(&p("data")).unwrap();
+    let baselines = rom_train::baseline::loo::leave_one_out(
+        &read,
+        &["prod-05", "prod-07", "prod-13", "storm-50y"],
+        &cfg.baselines,
+        &cfg.eval,
+    )
+    .unwrap();
+    for f in &report.folds {
+        assert_eq!(f.train_case_count, 3);
+        assert!(!f.train_cases.contains(&f.case), "{}", f.case);
+        let by_lib = baselines.iter().find(|b| b.case == f.case).unwrap();
+        assert_eq!(f.eval.baselines, by_lib.baselines);
+        // The ROM's figure is the fold's saved model free-running the left-out case, scored
+        // here again through the evaluation windows.
+        let rom = rom_train::Rom::load(&p("out/folds").join(&f.case).join("model-host.json"))
+            .unwrap();
+        let case = read.train.iter().chain(&read.test).find(|c| c.name == f.case).unwrap();
+        let again = rom_train::evaluate::windows::window_nmse(
+            &cfg.eval,
+            &case.response,
+            &rom.predict(&case.loads),
+            case.dt,
+        );
+        assert_eq!(f.eval.rom, again);
+    }
+    let md = std::fs::read_to_string(p("out/loo.md")).unwrap();
+    for row in ["| `prod-07` | 3 |", "| `prod-13` | 3 |", "| **median** |"] {
+        assert!(md.contains(row), "{row}: {md}");
+    }
+
+    // A rerun finds both folds finished: nothing is retrained, the fold files stay as they were.
+    let fold_json = p("out/folds/prod-07/fold.json");
+    let before = std::fs::read(&fold_json).unwrap();
+    let again = run("prod-07,prod-13");
+    let stderr = String::from_utf8_lossy(&again.stderr);
+    assert!(again.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("fold prod-07: finished earlier, skipped")
+            && stderr.contains("fold prod-13: finished earlier, skipped")
+            && !stderr.contains("training on"),
+        "{stderr}"
+    );
+    assert_eq!(std::fs::read(&fold_json).unwrap(), before);
+
+    // A fold that is not a preset of the dataset: refused by name, nothing trained.
+    let bad = run("prod-07,prod-99");
+    let stderr = String::from_utf8_lossy(&bad.stderr);
+    assert!(!bad.status.success(), "{stderr}");
+    assert!(stderr.contains("`prod-99`"), "{stderr}");
+    assert!(!p("out/folds/prod-99").exists());
+}

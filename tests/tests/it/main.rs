@@ -5,7 +5,8 @@
 //!   bit) and against its f32 engine (within a derived decoder bound).
 //! - `format`: export round trips, corrupted files, arbitrary bytes.
 //! - `skip`: the latent skip in rom-infer's f32 and int8 engines against an f64 reference.
-//! - `end_to_end`: dataset → training → export → prediction by both engines.
+//! - `end_to_end`: dataset → training → export → prediction by both engines; the ROM's
+//!   leave-one-out through the CLI.
 
 mod end_to_end;
 mod equivalence;
