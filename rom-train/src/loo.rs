@@ -230,8 +230,7 @@ pub fn run(
     let mut plans = Vec::new();
     for (i, case) in cases.iter().enumerate() {
         let train = fold_training(&pool, &case.name);
-        let train_digests: Vec<[u8; 32]> =
-            train.iter().filter_map(|c| digest(&c.name)).collect();
+        let train_digests: Vec<[u8; 32]> = train.iter().filter_map(|c| digest(&c.name)).collect();
         let left = digest(&case.name).unwrap_or_else(|| case_digest(case));
         let fingerprint = fold_fingerprint(&config_toml, left, &train_digests);
         let dir = out.join(files::FOLDS).join(&case.name);
@@ -423,7 +422,12 @@ mod tests {
         );
         let (_, folds) = requested(&ds, &options(None)).unwrap();
         assert_eq!(folds, presets_in(&ds));
-        for bad in [&["prod-05", "prod-99"][..], &["ood-x"], &["prod-05", "prod-05"], &[]] {
+        for bad in [
+            &["prod-05", "prod-99"][..],
+            &["ood-x"],
+            &["prod-05", "prod-05"],
+            &[],
+        ] {
             let e = requested(&ds, &options(Some(bad))).unwrap_err().to_string();
             let named = bad.last().map_or("no folds", |n| n);
             assert!(e.contains(named), "{bad:?}: {e}");
@@ -466,7 +470,11 @@ mod tests {
             first.folds[0].train_cases,
             ["prod-05", "storm-50y", "prod-13"]
         );
-        let path = dir.path().join(files::FOLDS).join("prod-07").join(files::FOLD);
+        let path = dir
+            .path()
+            .join(files::FOLDS)
+            .join("prod-07")
+            .join(files::FOLD);
         let written = std::fs::read(&path).unwrap();
         // Asking again for it and one more: the finished fold is read back, not retrained.
         let second = run(
@@ -522,6 +530,9 @@ mod tests {
         let mut changed = ds.train[1].clone();
         let v = changed.response.get(0, 5);
         changed.response.set(0, 5, v + 1e-9);
-        assert_ne!(base, fold_fingerprint("seed = 1", a, &[case_digest(&changed)]));
+        assert_ne!(
+            base,
+            fold_fingerprint("seed = 1", a, &[case_digest(&changed)])
+        );
     }
 }

@@ -45,7 +45,10 @@ pub fn run(args: Args, progress: Progress) -> anyhow::Result<()> {
     };
     let on_event = |ev: Event<'_>| match ev {
         Event::Skipped { case, path } => {
-            eprintln!("fold {case}: finished earlier, skipped ({})", path.display())
+            eprintln!(
+                "fold {case}: finished earlier, skipped ({})",
+                path.display()
+            )
         }
         Event::Started {
             case,

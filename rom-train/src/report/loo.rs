@@ -134,10 +134,11 @@ pub fn summarise(folds: &[RomFold]) -> Vec<ModelSummary> {
                 .collect();
             let n = vals.len().max(1) as f64;
             let mean = vals.iter().map(|v| v.0).sum::<f64>() / n;
-            let worst = vals
-                .iter()
-                .copied()
-                .fold((f64::NEG_INFINITY, ""), |a, b| if b.0 > a.0 { b } else { a });
+            let worst =
+                vals.iter().copied().fold(
+                    (f64::NEG_INFINITY, ""),
+                    |a, b| if b.0 > a.0 { b } else { a },
+                );
             vals.sort_by(|a, b| a.0.total_cmp(&b.0));
             let median = match vals.len() {
                 0 => f64::NAN,
@@ -228,7 +229,10 @@ pub fn markdown(r: &LooReport) -> String {
         }
     });
     s += "\n";
-    header(&mut s, "Transient after its onset: NMSE, mean over the DOFs");
+    header(
+        &mut s,
+        "Transient after its onset: NMSE, mean over the DOFs",
+    );
     for f in &r.folds {
         let cells: Vec<String> = names
             .iter()
@@ -339,10 +343,7 @@ mod tests {
         assert_eq!(rom.median_percent, 0.3);
         assert_eq!((rom.worst_percent, rom.worst_case.as_str()), (2.0, "p3"));
         // The ROM wins p1 only, the cubic map p2 and p3; the autoencoder never competes.
-        assert_eq!(
-            s.iter().map(|m| m.wins).collect::<Vec<_>>(),
-            [1, 0, 2, 0]
-        );
+        assert_eq!(s.iter().map(|m| m.wins).collect::<Vec<_>>(), [1, 0, 2, 0]);
         // An even count: the median is the mean of the middle two.
         let even = summarise(&folds[..2]);
         assert!((even[2].median_percent - 0.125).abs() < 1e-12);
@@ -351,7 +352,10 @@ mod tests {
 
     #[test]
     fn the_table_has_a_row_per_fold_and_the_summary_rows() {
-        let folds = vec![fold("p1", 0.1, 0.01, 0.2, 5.0), fold("p2", 0.3, 0.02, 0.05, 5.0)];
+        let folds = vec![
+            fold("p1", 0.1, 0.01, 0.2, 5.0),
+            fold("p2", 0.3, 0.02, 0.05, 5.0),
+        ];
         let r = LooReport {
             format: LOO_FORMAT.into(),
             data_source: "d".into(),

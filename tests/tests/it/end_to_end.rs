@@ -417,12 +417,12 @@ fn cli_leave_one_out_retrains_per_fold_resumes_and_names_a_bad_fold() {
         dt_s: 0.02,
     };
     let mut ds = rom_train::data::synthetic::dataset(&spec, 11);
-    for (c, name) in ds
-        .train
-        .iter_mut()
-        .chain(ds.test.iter_mut())
-        .zip(["prod-05", "prod-07", "storm-50y", "prod-13"])
-    {
+    for (c, name) in ds.train.iter_mut().chain(ds.test.iter_mut()).zip([
+        "prod-05",
+        "prod-07",
+        "storm-50y",
+        "prod-13",
+    ]) {
         c.name = name.into();
     }
     ds.write_dir(&p("data")).unwrap();
@@ -443,7 +443,10 @@ fn cli_leave_one_out_retrains_per_fold_resumes_and_names_a_bad_fold() {
     let first = run("prod-07,prod-13");
     let stderr = String::from_utf8_lossy(&first.stderr);
     assert!(first.status.success(), "{stderr}");
-    assert!(stderr.contains("fold prod-07: training on 3 cases"), "{stderr}");
+    assert!(
+        stderr.contains("fold prod-07: training on 3 cases"),
+        "{stderr}"
+    );
 
     let report: rom_train::report::loo::LooReport =
         serde_json::from_str(&std::fs::read_to_string(p("out/loo.json")).unwrap()).unwrap();
@@ -467,9 +470,14 @@ fn cli_leave_one_out_retrains_per_fold_resumes_and_names_a_bad_fold() {
         assert_eq!(f.eval.baselines, by_lib.baselines);
         // The ROM's figure is the fold's saved model free-running the left-out case, scored
         // here again through the evaluation windows.
-        let rom = rom_train::Rom::load(&p("out/folds").join(&f.case).join("model-host.json"))
+        let rom =
+            rom_train::Rom::load(&p("out/folds").join(&f.case).join("model-host.json")).unwrap();
+        let case = read
+            .train
+            .iter()
+            .chain(&read.test)
+            .find(|c| c.name == f.case)
             .unwrap();
-        let case = read.train.iter().chain(&read.test).find(|c| c.name == f.case).unwrap();
         let again = rom_train::evaluate::windows::window_nmse(
             &cfg.eval,
             &case.response,
