@@ -71,8 +71,8 @@ pub struct ModelSummary {
     /// The fold of the largest.
     pub worst_case: String,
     /// Folds on which this model has the lowest steady-state NMSE among the ROM and the
-    /// baselines ([`CaseEval::winner`]; the autoencoder alone does not compete, it needs the
-    /// true response).
+    /// baselines ([`CaseEval::winner`]; the autoencoder alone and the decoder bound do not
+    /// compete, they need the true response).
     pub wins: usize,
 }
 
@@ -89,8 +89,8 @@ pub struct LooReport {
     pub requested: Vec<String>,
     /// The folds finished, in the order of `requested`.
     pub folds: Vec<RomFold>,
-    /// Steady-state NMSE over the finished folds: the ROM, the autoencoder alone, then each
-    /// baseline.
+    /// Steady-state NMSE over the finished folds: the ROM, the autoencoder alone, the decoder
+    /// bound, then each baseline.
     pub summary: Vec<ModelSummary>,
 }
 
@@ -98,10 +98,23 @@ pub struct LooReport {
 pub const ROM: &str = "ROM (free run)";
 /// Label of the autoencoder's row.
 pub const AUTOENCODER: &str = "autoencoder alone";
+/// Label of the decoder bound's row.
+pub const DECODER_BOUND: &str = "decoder bound";
 
-/// The models of a fold with their NMSE: the ROM, the autoencoder alone, each baseline.
+/// Whether `model` competes for the lowest NMSE: the autoencoder alone and the decoder bound
+/// do not, they need the true response.
+fn competes(model: &str) -> bool {
+    model != AUTOENCODER && model != DECODER_BOUND
+}
+
+/// The models of a fold with their NMSE: the ROM, the autoencoder alone, the decoder bound,
+/// each baseline.
 fn models(e: &CaseEval) -> Vec<(&str, &WindowNmse)> {
-    let mut m = vec![(ROM, &e.rom), (AUTOENCODER, &e.autoencoder)];
+    let mut m = vec![
+        (ROM, &e.rom),
+        (AUTOENCODER, &e.autoencoder),
+        (DECODER_BOUND, &e.decoder_bound),
+    ];
     m.extend(e.baselines.iter().map(|b| (b.model.as_str(), &b.nmse)));
     m
 }
@@ -204,28 +217,28 @@ pub fn markdown(r: &LooReport) -> String {
             winner(&f.eval)
         );
     }
-    let row = |s: &mut String, label: &str, pick: fn(&ModelSummary) -> String| {
+    let row = |s: &mut String, label: &str, pick: &dyn Fn(&ModelSummary) -> String| {
         let cells: Vec<String> = names
             .iter()
             .map(|n| {
                 r.summary
                     .iter()
                     .find(|m| m.model == *n)
-                    .map_or_else(|| "–".to_string(), pick)
+                    .map_or_else(|| "–".to_string(), |m| pick(m))
             })
             .collect();
         let _ = writeln!(s, "| **{label}** | | {} | |", cells.join(" | "));
     };
-    row(&mut s, "mean", |m| pct(m.mean_percent));
-    row(&mut s, "median", |m| pct(m.median_percent));
-    row(&mut s, "worst", |m| {
+    row(&mut s, "mean", &|m| pct(m.mean_percent));
+    row(&mut s, "median", &|m| pct(m.median_percent));
+    row(&mut s, "worst", &|m| {
         format!("{} (`{}`)", pct(m.worst_percent), m.worst_case)
     });
-    row(&mut s, "lowest on", |m| {
-        if m.model == AUTOENCODER {
+    row(&mut s, "lowest on", &|m| {
+        if !competes(&m.model) {
             "–".to_string()
         } else {
-            format!("{} folds", m.wins)
+            format!("{} of {}", m.wins, r.folds.len())
         }
     });
     s += "\n";
@@ -240,7 +253,7 @@ pub fn markdown(r: &LooReport) -> String {
             .collect();
         let lowest = models(&f.eval)
             .into_iter()
-            .filter(|(n, _)| *n != AUTOENCODER)
+            .filter(|(n, _)| competes(n))
             .min_by(|a, b| {
                 a.1.after_onset
                     .mean_percent
@@ -337,16 +350,23 @@ mod tests {
         ];
         let s = summarise(&folds);
         let names: Vec<&str> = s.iter().map(|m| m.model.as_str()).collect();
-        assert_eq!(names, [ROM, AUTOENCODER, "static cubic", "ARX"]);
+        assert_eq!(
+            names,
+            [ROM, AUTOENCODER, DECODER_BOUND, "static cubic", "ARX"]
+        );
         let rom = &s[0];
         assert!((rom.mean_percent - 2.4 / 3.0).abs() < 1e-12);
         assert_eq!(rom.median_percent, 0.3);
         assert_eq!((rom.worst_percent, rom.worst_case.as_str()), (2.0, "p3"));
-        // The ROM wins p1 only, the cubic map p2 and p3; the autoencoder never competes.
-        assert_eq!(s.iter().map(|m| m.wins).collect::<Vec<_>>(), [1, 0, 2, 0]);
+        // The ROM wins p1 only, the cubic map p2 and p3; the autoencoder and the decoder bound
+        // (0 on every fold here) never compete.
+        assert_eq!(
+            s.iter().map(|m| m.wins).collect::<Vec<_>>(),
+            [1, 0, 0, 2, 0]
+        );
         // An even count: the median is the mean of the middle two.
         let even = summarise(&folds[..2]);
-        assert!((even[2].median_percent - 0.125).abs() < 1e-12);
+        assert!((even[3].median_percent - 0.125).abs() < 1e-12);
         assert!(summarise(&[]).is_empty());
     }
 
@@ -370,16 +390,16 @@ mod tests {
         assert_eq!(steady.len(), 4, "{md}");
         assert_eq!(
             steady[0],
-            "| `p1` | 3 | 0.100 % | 0.010 % | 0.200 % | 5.000 % | ROM (free run) |"
+            "| `p1` | 3 | 0.100 % | 0.010 % | 0.000 % | 0.200 % | 5.000 % | ROM (free run) |"
         );
         assert!(steady[1].ends_with("| static cubic |"), "{md}");
         // After the onset (twice the steady figures here): the cubic map is lowest on p2.
         assert_eq!(
             steady[3],
-            "| `p2` | 3 | 0.600 % | 0.040 % | 0.100 % | 10.000 % | static cubic |"
+            "| `p2` | 3 | 0.600 % | 0.040 % | 0.000 % | 0.100 % | 10.000 % | static cubic |"
         );
-        assert!(md.contains("| **mean** | | 0.200 % | 0.015 % | 0.125 % | 5.000 % | |"));
-        assert!(md.contains("| **lowest on** | | 1 folds | – | 1 folds | 0 folds | |"));
+        assert!(md.contains("| **mean** | | 0.200 % | 0.015 % | 0.000 % | 0.125 % | 5.000 % | |"));
+        assert!(md.contains("| **lowest on** | | 1 of 2 | – | – | 1 of 2 | 0 of 2 | |"));
         assert!(md.contains("8 s wall, 7 s on-CPU"), "{md}");
     }
 }
