@@ -497,6 +497,35 @@ mod tests {
                 "finished prod-05"
             ]
         );
+        // Two folds at once, in a fresh directory: the same figures, in the requested order.
+        let parallel_dir = tempfile::tempdir().unwrap();
+        let parallel = run(
+            &cfg,
+            &ds,
+            parallel_dir.path(),
+            &Options {
+                jobs: 2,
+                ..options(Some(&["prod-07", "prod-05"]))
+            },
+            &|_| {},
+        )
+        .unwrap();
+        assert_eq!(parallel.folds.len(), 2);
+        // Every figure but the timings.
+        let figures = |f: &RomFold| {
+            let e = &f.eval;
+            (
+                f.case.clone(),
+                f.fingerprint.clone(),
+                e.rom.clone(),
+                e.autoencoder.clone(),
+                e.decoder_bound.clone(),
+                e.baselines.clone(),
+            )
+        };
+        for (a, b) in parallel.folds.iter().zip(&second.folds) {
+            assert_eq!(figures(a), figures(b));
+        }
         // Another seed: refused, naming the fold, before anything trains.
         let mut other = cfg.clone();
         other.seed += 1;
