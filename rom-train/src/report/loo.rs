@@ -224,7 +224,7 @@ pub fn markdown(r: &LooReport) -> String {
                 r.summary
                     .iter()
                     .find(|m| m.model == *n)
-                    .map_or_else(|| "–".to_string(), |m| pick(m))
+                    .map_or_else(|| "–".to_string(), pick)
             })
             .collect();
         let _ = writeln!(s, "| **{label}** | | {} | |", cells.join(" | "));
