@@ -187,8 +187,19 @@ impl<'a> DecoderFit<'a> {
         f
     }
 
-    /// The objective: the residual of [`Self::residual`] plus the anchor term.
-    fn objective(&self, z: &[f64], x: &[f64], anchor: Option<&Anchor<'_>>, work: &mut Work) -> f64 {
+    /// The objective [`Self::minimise`] lowers: the weighted reconstruction error of
+    /// [`Self::error`] plus the anchor term `α ‖z − a‖²`.
+    ///
+    /// # Panics
+    /// If `z` or `x` has the wrong length.
+    pub fn objective(
+        &self,
+        z: &[f64],
+        x: &[f64],
+        anchor: Option<&Anchor<'_>>,
+        work: &mut Work,
+    ) -> f64 {
+        assert_eq!(x.len(), self.dofs, "snapshot size");
         let f = self.residual(z, x, work);
         match anchor {
             Some(a) => f + a.weight * squared_distance(z, a.latent),

@@ -175,15 +175,7 @@ fn refine_snapshot(
     };
     let anchor = (anchor.weight > 0.0).then_some(&anchor);
     let clamped: Vec<f64> = e.iter().map(|v| v.clamp(-1.0, 1.0)).collect();
-    let f_e = fit.error(&clamped, x, work)
-        + anchor.map_or(0.0, |a| {
-            a.weight
-                * clamped
-                    .iter()
-                    .zip(e)
-                    .map(|(c, v)| (c - v) * (c - v))
-                    .sum::<f64>()
-        });
+    let f_e = fit.objective(&clamped, x, anchor, work);
     if let Some(w) = warm {
         let (f_w, z_w) = fit.minimise(x, w, anchor, work);
         if f_w <= f_e {
