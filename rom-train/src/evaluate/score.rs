@@ -8,6 +8,7 @@ use crate::config::EvalConfig;
 use crate::data::case::Case;
 use crate::error::Error;
 use crate::evaluate::decoder_bound::decoder_bound;
+use crate::evaluate::nmse::window_variance;
 use crate::evaluate::predictor::Predictor;
 use crate::evaluate::windows::{check_windows, window_nmse, windows, WindowNmse};
 use crate::model::rom::Rom;
@@ -42,6 +43,11 @@ pub struct CaseEval {
     /// the ROM extrapolates on.
     #[serde(default)]
     pub outside_envelope: Option<f64>,
+    /// Standard deviation of each true DOF over the steady-state window (m; empty in a
+    /// `metrics.json` written before it was recorded): the NMSE's per-DOF normaliser, so a
+    /// reader can tell a large NMSE on a DOF that hardly moves from a large error.
+    #[serde(default)]
+    pub steady_std_m: Vec<f64>,
 }
 
 /// A named model's NMSE on a case.
@@ -147,7 +153,12 @@ pub fn evaluate(
     let x = &case.response;
     let z_enc = rom.encode(x);
     let ae = rom.decode(&z_enc);
+    let [steady, _, _] = windows(cfg, x.cols(), case.dt);
     let eval = CaseEval {
+        steady_std_m: window_variance(x, steady.start, steady.end)
+            .into_iter()
+            .map(f64::sqrt)
+            .collect(),
         case: case.name.clone(),
         rom: window_nmse(cfg, x, &pred, case.dt),
         autoencoder: window_nmse(cfg, x, &ae, case.dt),

@@ -326,6 +326,7 @@ mod tests {
                     },
                 ],
                 outside_envelope: None,
+                steady_std_m: Vec::new(),
             },
             cost: FoldCost {
                 ae_seconds: 1.0,

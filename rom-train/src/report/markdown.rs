@@ -5,6 +5,7 @@ use std::fmt::Write as _;
 
 use crate::config::LatentTargets;
 use crate::evaluate::windows::WindowNmse;
+use crate::report::dof_spread::spread;
 use crate::report::figures::Figure;
 use crate::report::metrics::{EmbeddedResult, Metrics};
 
@@ -145,6 +146,7 @@ pub fn markdown(m: &Metrics, figures: &[Figure]) -> String {
         );
         let _ = writeln!(s);
     }
+    spread_section(&mut s, m);
     if let Some(ts) = &m.training.targets {
         let _ = writeln!(s, "## LSTM targets\n");
         let kind = match ts.targets {
@@ -322,6 +324,78 @@ pub fn markdown(m: &Metrics, figures: &[Figure]) -> String {
         }
     }
     s
+}
+
+/// The steady-state error of the ROM and the baselines on every held-out case summarised over
+/// the DOFs ([`dof_spread`]): mean (the headline), median, pooled, and the ROM's worst DOF with
+/// its standard deviation and RMS error. Nothing when the metrics carry no standard deviations.
+fn spread_section(s: &mut String, m: &Metrics) {
+    let cases: Vec<&crate::evaluate::score::CaseEval> = std::iter::once(&m.held_out)
+        .chain(&m.other_held_out)
+        .collect();
+    let rows: Vec<_> = cases
+        .iter()
+        .filter_map(|c| spread(&c.rom.steady, &c.steady_std_m).map(|r| (c, r)))
+        .collect();
+    if rows.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        s,
+        "## Where the error sits: steady state over the DOFs
+"
+    );
+    let _ = writeln!(
+        s,
+        "The NMSE above is the mean over the DOFs of each DOF's squared error over its own \
+         variance, so a DOF that hardly moves (near the pile's pivot) weighs as much as the \
+         pile head. Here beside it: the median over the DOFs, the *pooled* NMSE (the squared \
+         error of all DOFs over all their variance, i.e. weighted by variance), and the ROM's \
+         worst DOF with its standard deviation relative to the largest DOF's and the ROM's \
+         RMS error there. The targets are set on the mean.\n"
+    );
+    let mut header =
+        "| case | ROM mean | ROM median | ROM pooled | ROM's worst DOF: NMSE, σ / largest σ, RMS error |"
+            .to_string();
+    let mut rule = "|---|---|---|---|---|".to_string();
+    for b in &m.held_out.baselines {
+        header += &format!(" {}: mean / median / pooled |", b.model);
+        rule += "---|";
+    }
+    let _ = writeln!(s, "{header}\n{rule}");
+    for (c, r) in rows {
+        let w = &r.worst;
+        let name = m
+            .dof_names
+            .get(w.index)
+            .map_or_else(|| format!("DOF {}", w.index + 1), Clone::clone);
+        let mut line = format!(
+            "| {} | {} | {} | {} | {name}: {}, {:.4}, {:.2} µm |",
+            c.case,
+            pct(r.mean_percent),
+            pct(r.median_percent),
+            pct(r.pooled_percent),
+            pct(w.nmse_percent),
+            w.std_ratio,
+            1e6 * w.rms_error_m
+        );
+        for b in &c.baselines {
+            let cell = spread(&b.nmse.steady, &c.steady_std_m).map_or_else(
+                || "–".to_string(),
+                |r| {
+                    format!(
+                        "{} / {} / {}",
+                        pct(r.mean_percent),
+                        pct(r.median_percent),
+                        pct(r.pooled_percent)
+                    )
+                },
+            );
+            line += &format!(" {cell} |");
+        }
+        let _ = writeln!(s, "{line}");
+    }
+    let _ = writeln!(s);
 }
 
 /// The accuracy target for a fixed-point or int8 file: its steady-state NMSE at most this many

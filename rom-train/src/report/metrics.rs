@@ -88,4 +88,8 @@ pub struct Metrics {
     pub fom_seconds: Option<f64>,
     /// Wall time of the whole pipeline (s).
     pub pipeline_seconds: f64,
+    /// The model's DOF names, in the order of every per-DOF figure (empty in a
+    /// `metrics.json` written before they were recorded).
+    #[serde(default)]
+    pub dof_names: Vec<String>,
 }

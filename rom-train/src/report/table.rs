@@ -112,6 +112,7 @@ mod tests {
                 },
             ],
             outside_envelope: None,
+            steady_std_m: Vec::new(),
         };
         let rom_wins = CaseEval {
             case: "prod-11".into(),

@@ -4,7 +4,7 @@ use rom_train::data::synthetic::SyntheticSpec;
 use rom_train::evaluate::score::{evaluate, score};
 use rom_train::export::{self, Embedded};
 use rom_train::pipeline::{self, files};
-use rom_train::report::markdown::{headline, precision_excess, PRECISION_TARGET_POINTS};
+use rom_train::report::markdown::{headline, pct, precision_excess, PRECISION_TARGET_POINTS};
 use rom_train::Rom;
 
 use crate::{quiet_options, small_with};
@@ -80,6 +80,28 @@ fn end_to_end_on_a_synthetic_system() {
     );
     // Every figure was drawn (text in the bundled font included) and the report shows it.
     let report = std::fs::read_to_string(dir.path().join(files::REPORT)).unwrap();
+    // The per-DOF standard deviations are the held-out response's over the steady window, and
+    // the report's spread row for the held-out case names the ROM's worst DOF by its name.
+    let test = &ds.test[0];
+    let steady =
+        rom_train::evaluate::windows::windows(&cfg.eval, test.response.cols(), test.dt)[0].clone();
+    let std: Vec<f64> =
+        rom_train::evaluate::nmse::window_variance(&test.response, steady.start, steady.end)
+            .into_iter()
+            .map(f64::sqrt)
+            .collect();
+    assert_eq!(h.steady_std_m, std);
+    assert_eq!(m.dof_names, test.dof_names);
+    let spread = rom_train::report::dof_spread::spread(&h.rom.steady, &h.steady_std_m).unwrap();
+    let row = format!(
+        "| {} | {} | {} | {} | {}:",
+        h.case,
+        pct(spread.mean_percent),
+        pct(spread.median_percent),
+        pct(spread.pooled_percent),
+        m.dof_names[spread.worst.index]
+    );
+    assert!(report.contains(&row), "{row}\n{report}");
     assert!(!report.contains("could not be drawn"), "{report}");
     for f in [
         "ae_steady.png",
