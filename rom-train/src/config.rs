@@ -35,7 +35,13 @@ pub struct AeConfig {
     /// Step size follows a half cosine down to `lr · lr_final_factor` at the last epoch
     /// (default 0.03).
     pub lr_final_factor: f64,
-    /// Stop when the validation loss has not improved for this many epochs (default 8).
+    /// Stop when the validation loss has not improved for this many epochs (default 60, the
+    /// whole schedule: the best epoch is kept either way). The validation loss is noisy while
+    /// the step size is large and falls until the half cosine ends: on the study suite with
+    /// three seeds, the study's patience of 8 would have stopped two runs at epochs 21 and 15
+    /// of 60, and a run on a variant of the dataset that did stop at 19 (best 11) had its
+    /// autoencoder reconstruct `prod-13` at 1.25 % NMSE against 0.018 % after all 60 epochs.
+    /// `configs/study.toml` keeps the study's 8.
     pub patience: usize,
     /// Fraction of the snapshots held out for validation (default 0.1).
     pub validation_fraction: f64,
@@ -53,7 +59,7 @@ impl Default for AeConfig {
             batch_size: 64,
             lr: 3e-3,
             lr_final_factor: 0.03,
-            patience: 8,
+            patience: 60,
             validation_fraction: 0.1,
             stride: 2,
         }
@@ -467,9 +473,14 @@ mod tests {
             .find(|v| v.name == "teacher-forcing")
             .unwrap();
         assert_eq!(cfg.lstm, teacher.lstm);
+        // The study's early stopping of the autoencoder; everything else as by default.
+        let study_ae = AeConfig {
+            patience: 8,
+            ..AeConfig::default()
+        };
         assert_eq!(
             (cfg.autoencoder, cfg.eval, cfg.seed),
-            (AeConfig::default(), EvalConfig::default(), 1)
+            (study_ae, EvalConfig::default(), 1)
         );
     }
 

@@ -48,6 +48,11 @@ pub struct CaseEval {
     /// reader can tell a large NMSE on a DOF that hardly moves from a large error.
     #[serde(default)]
     pub steady_std_m: Vec<f64>,
+    /// The free-run ROM's mean error (prediction − truth) of each DOF over the steady-state
+    /// window (m; empty when not recorded): the constant offset within its NMSE, which is
+    /// `100 · (offset² + variance of the error) / σ²` per DOF.
+    #[serde(default)]
+    pub rom_steady_offset_m: Vec<f64>,
 }
 
 /// A named model's NMSE on a case.
@@ -159,6 +164,7 @@ pub fn evaluate(
             .into_iter()
             .map(f64::sqrt)
             .collect(),
+        rom_steady_offset_m: mean_error(x, &pred, steady),
         case: case.name.clone(),
         rom: window_nmse(cfg, x, &pred, case.dt),
         autoencoder: window_nmse(cfg, x, &ae, case.dt),
@@ -184,6 +190,20 @@ pub fn evaluate(
             autoencoder: ae,
         },
     })
+}
+
+/// The mean of `pred − truth` of every DOF over `steps` (m).
+fn mean_error(truth: &Tensor, pred: &Tensor, steps: std::ops::Range<usize>) -> Vec<f64> {
+    let n = steps.len() as f64;
+    (0..truth.rows())
+        .map(|j| {
+            steps
+                .clone()
+                .map(|k| pred.get(j, k) - truth.get(j, k))
+                .sum::<f64>()
+                / n
+        })
+        .collect()
 }
 
 /// One predictor's free run on a case.
@@ -281,6 +301,25 @@ mod tests {
         let plain = score(&rom, good, &cfg).unwrap();
         assert_eq!(plain.nmse, direct.rom);
         assert_eq!(plain.prediction, rom.predict(&good.loads));
+        // The recorded offsets and standard deviations are those of that prediction over the
+        // steady window.
+        let from = (cfg.steady_from_s / good.dt).round() as usize;
+        let n = (good.response.cols() - from) as f64;
+        for j in 0..good.response.rows() {
+            let err: Vec<f64> = (from..good.response.cols())
+                .map(|k| plain.prediction.get(j, k) - good.response.get(j, k))
+                .collect();
+            let offset = err.iter().sum::<f64>() / n;
+            assert!(
+                (direct.rom_steady_offset_m[j] - offset).abs() <= 1e-12 * offset.abs().max(1e-12)
+            );
+            let truth: Vec<f64> = (from..good.response.cols())
+                .map(|k| good.response.get(j, k))
+                .collect();
+            let mean = truth.iter().sum::<f64>() / n;
+            let sd = (truth.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
+            assert!((direct.steady_std_m[j] - sd).abs() <= 1e-12 * sd.max(1e-300));
+        }
         // Given as a baseline, the same model gets the same row, and ties go to the ROM.
         let with = evaluate(&rom, &[&rom as &dyn Predictor], good, &cfg)
             .unwrap()

@@ -327,6 +327,7 @@ mod tests {
                 ],
                 outside_envelope: None,
                 steady_std_m: Vec::new(),
+                rom_steady_offset_m: Vec::new(),
             },
             cost: FoldCost {
                 ae_seconds: 1.0,

@@ -335,7 +335,9 @@ fn spread_section(s: &mut String, m: &Metrics) {
         .collect();
     let rows: Vec<_> = cases
         .iter()
-        .filter_map(|c| spread(&c.rom.steady, &c.steady_std_m).map(|r| (c, r)))
+        .filter_map(|c| {
+            spread(&c.rom.steady, &c.steady_std_m, &c.rom_steady_offset_m).map(|r| (c, r))
+        })
         .collect();
     if rows.is_empty() {
         return;
@@ -352,12 +354,15 @@ fn spread_section(s: &mut String, m: &Metrics) {
          pile head. Here beside it: the median over the DOFs, the *pooled* NMSE (the squared \
          error of all DOFs over all their variance, i.e. weighted by variance), and the ROM's \
          worst DOF with its standard deviation relative to the largest DOF's and the ROM's \
-         RMS error there. The targets are set on the mean.\n"
+         RMS error there. *Offset*: the part of the ROM's mean that a constant offset per DOF \
+         accounts for (each DOF's NMSE is exactly its offset's square plus the variance of its \
+         error, over its variance), so a large offset share is a displacement the ROM \
+         misplaces for good, not a dynamic it misses. The targets are set on the mean.\n"
     );
     let mut header =
-        "| case | ROM mean | ROM median | ROM pooled | ROM's worst DOF: NMSE, σ / largest σ, RMS error |"
+        "| case | ROM mean | of it, offset | ROM median | ROM pooled | ROM's worst DOF: NMSE, σ / largest σ, RMS error |"
             .to_string();
-    let mut rule = "|---|---|---|---|---|".to_string();
+    let mut rule = "|---|---|---|---|---|---|".to_string();
     for b in &m.held_out.baselines {
         header += &format!(" {}: mean / median / pooled |", b.model);
         rule += "---|";
@@ -370,9 +375,10 @@ fn spread_section(s: &mut String, m: &Metrics) {
             .get(w.index)
             .map_or_else(|| format!("DOF {}", w.index + 1), Clone::clone);
         let mut line = format!(
-            "| {} | {} | {} | {} | {name}: {}, {:.4}, {:.2} µm |",
+            "| {} | {} | {} | {} | {} | {name}: {}, {:.4}, {:.2} µm |",
             c.case,
             pct(r.mean_percent),
+            r.offset_percent.map_or_else(|| "–".to_string(), pct),
             pct(r.median_percent),
             pct(r.pooled_percent),
             pct(w.nmse_percent),
@@ -380,7 +386,7 @@ fn spread_section(s: &mut String, m: &Metrics) {
             1e6 * w.rms_error_m
         );
         for b in &c.baselines {
-            let cell = spread(&b.nmse.steady, &c.steady_std_m).map_or_else(
+            let cell = spread(&b.nmse.steady, &c.steady_std_m, &[]).map_or_else(
                 || "–".to_string(),
                 |r| {
                     format!(

@@ -113,6 +113,7 @@ mod tests {
             ],
             outside_envelope: None,
             steady_std_m: Vec::new(),
+            rom_steady_offset_m: Vec::new(),
         };
         let rom_wins = CaseEval {
             case: "prod-11".into(),

@@ -92,11 +92,22 @@ fn end_to_end_on_a_synthetic_system() {
             .collect();
     assert_eq!(h.steady_std_m, std);
     assert_eq!(m.dof_names, test.dof_names);
-    let spread = rom_train::report::dof_spread::spread(&h.rom.steady, &h.steady_std_m).unwrap();
+    let spread = rom_train::report::dof_spread::spread(
+        &h.rom.steady,
+        &h.steady_std_m,
+        &h.rom_steady_offset_m,
+    )
+    .unwrap();
+    let offset = spread.offset_percent.unwrap();
+    assert!(
+        offset >= 0.0 && offset <= spread.mean_percent * (1.0 + 1e-9),
+        "{spread:?}"
+    );
     let row = format!(
-        "| {} | {} | {} | {} | {}:",
+        "| {} | {} | {} | {} | {} | {}:",
         h.case,
         pct(spread.mean_percent),
+        pct(offset),
         pct(spread.median_percent),
         pct(spread.pooled_percent),
         m.dof_names[spread.worst.index]
