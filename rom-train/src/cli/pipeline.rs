@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use fom_sim::loads::excite::MIN_DURATION_S;
 use rom_train::data::source::{self, Source};
-use rom_train::data::suite::{Suite, SuiteSpec, DEFAULT_GENERATED, DEFAULT_GENERATED_DURATION_S};
+use rom_train::data::suite::{Suite, SuiteSpec, DEFAULT_GENERATED_DURATION_S};
 use rom_train::data::synthetic::SyntheticSpec;
 use rom_train::pipeline::{self, files};
 use rom_train::report::markdown::headline;
@@ -28,9 +28,10 @@ pub struct Args {
     #[arg(long, value_enum, default_value = "study", conflicts_with_all = ["data", "synthetic"])]
     suite: Suite,
     /// Generated training histories (fom-sim's `excite` kind, gen-001 …) added to the 11
-    /// training presets; 0 trains on the study's cases alone.
-    #[arg(long, default_value_t = DEFAULT_GENERATED, conflicts_with_all = ["data", "synthetic"])]
-    generated: usize,
+    /// training presets; 0 trains on the study's cases alone. Default: 12 for the study
+    /// suite, 36 for the hysteretic one.
+    #[arg(long, conflicts_with_all = ["data", "synthetic"])]
+    generated: Option<usize>,
     /// Duration of each generated history (s).
     #[arg(long, default_value_t = DEFAULT_GENERATED_DURATION_S, conflicts_with_all = ["data", "synthetic"])]
     generated_duration: f64,
@@ -85,7 +86,9 @@ pub fn run(args: Args, progress: Progress) -> anyhow::Result<()> {
             }
             let spec = SuiteSpec {
                 suite: args.suite,
-                generated: args.generated,
+                generated: args
+                    .generated
+                    .unwrap_or_else(|| args.suite.default_generated()),
                 generated_duration_s: args.generated_duration,
                 ood: !args.no_ood,
             };

@@ -30,8 +30,14 @@ use fom_sim::{DatasetOptions, Model};
 /// start every Masing loop from a shock.
 pub const HYSTERETIC_RAMP_S: f64 = 20.0;
 
-/// Default number of generated training histories.
+/// Default number of generated training histories of the study suite.
 pub const DEFAULT_GENERATED: usize = 12;
+
+/// Default number of generated training histories of the hysteretic suite: on Masing soil 36
+/// histories instead of 12 (same configuration, two seeds) lowered the ROM's error on
+/// `prod-13` and on four of the five out-of-distribution families (rom-train/README.md,
+/// "Memory: the hysteretic suite").
+pub const HYSTERETIC_GENERATED: usize = 36;
 
 /// Default duration of each generated history (s).
 pub const DEFAULT_GENERATED_DURATION_S: f64 = 250.0;
@@ -52,6 +58,15 @@ impl Suite {
         match self {
             Suite::Study => "study",
             Suite::Hysteretic => "hysteretic",
+        }
+    }
+
+    /// The suite's default number of generated training histories ([`DEFAULT_GENERATED`],
+    /// [`HYSTERETIC_GENERATED`]).
+    pub fn default_generated(self) -> usize {
+        match self {
+            Suite::Study => DEFAULT_GENERATED,
+            Suite::Hysteretic => HYSTERETIC_GENERATED,
         }
     }
 }
