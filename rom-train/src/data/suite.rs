@@ -34,9 +34,9 @@ pub const HYSTERETIC_RAMP_S: f64 = 20.0;
 pub const DEFAULT_GENERATED: usize = 12;
 
 /// Default number of generated training histories of the hysteretic suite: on Masing soil 36
-/// histories instead of 12 (same configuration, two seeds) lowered the ROM's error on
-/// `prod-13` and on four of the five out-of-distribution families (rom-train/README.md,
-/// "Memory: the hysteretic suite").
+/// histories instead of 12 (the suite's configuration, seeds 1 and 2) lowered the ROM's error
+/// on `prod-13`, `ood-sweep` and `ood-bimodal` for both seeds, and on four of the six held-out
+/// cases or more for each (rom-train/README.md, "Memory: the hysteretic suite").
 pub const HYSTERETIC_GENERATED: usize = 36;
 
 /// Default duration of each generated history (s).
