@@ -491,7 +491,9 @@ mod tests {
         assert_eq!(cfg, Config::hysteretic());
         assert_eq!(cfg.lstm.streams_per_case, 1);
         assert_eq!(cfg.lstm.play, Some(PlayInputs::default()));
-        assert_eq!(cfg.lstm.play.unwrap().fractions.len(), 8);
+        assert_eq!(cfg.lstm.play.as_ref().unwrap().fractions.len(), 8);
+        // Decoder targets, as in the study suite.
+        assert_eq!(cfg.lstm.targets, LatentTargets::Decoder);
         // No latent skip on hysteretic soil; on by default otherwise.
         assert_eq!(cfg.lstm.skip, None);
         assert_eq!(Config::default().lstm.skip, Some(SkipInputs::default()));
