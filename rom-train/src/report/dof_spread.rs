@@ -2,7 +2,7 @@
 //!
 //! The study's NMSE is the mean over the DOFs of each DOF's squared error over its own
 //! variance. A DOF that hardly moves (the node near the pile's pivot, whose standard deviation
-//! can be a few hundredths of the head's) then weighs as much as the pile head, and a few
+//! can be a thousandth of the head's) then weighs as much as the pile head, and a few
 //! micrometres of error there can set the mean. Beside the mean, the report gives the median
 //! over the DOFs, the pooled NMSE (every DOF's squared error over every DOF's variance, i.e.
 //! weighted by variance) and the worst DOF with its standard deviation and RMS error in metres,
