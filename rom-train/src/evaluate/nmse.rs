@@ -74,6 +74,15 @@ pub fn window_variance(truth: &Tensor, start: usize, end: usize) -> Vec<f64> {
         .collect()
 }
 
+/// Standard deviation σ_j of every row of `truth` over steps `start..end`: the square root of
+/// [`window_variance`].
+pub fn window_std(truth: &Tensor, start: usize, end: usize) -> Vec<f64> {
+    window_variance(truth, start, end)
+        .into_iter()
+        .map(f64::sqrt)
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

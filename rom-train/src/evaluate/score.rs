@@ -8,7 +8,7 @@ use crate::config::EvalConfig;
 use crate::data::case::Case;
 use crate::error::Error;
 use crate::evaluate::decoder_bound::decoder_bound;
-use crate::evaluate::nmse::window_variance;
+use crate::evaluate::nmse::window_std;
 use crate::evaluate::predictor::Predictor;
 use crate::evaluate::windows::{check_windows, window_nmse, windows, WindowNmse};
 use crate::model::rom::Rom;
@@ -160,10 +160,7 @@ pub fn evaluate(
     let ae = rom.decode(&z_enc);
     let [steady, _, _] = windows(cfg, x.cols(), case.dt);
     let eval = CaseEval {
-        steady_std_m: window_variance(x, steady.start, steady.end)
-            .into_iter()
-            .map(f64::sqrt)
-            .collect(),
+        steady_std_m: window_std(x, steady.start, steady.end),
         rom_steady_offset_m: mean_error(x, &pred, steady),
         case: case.name.clone(),
         rom: window_nmse(cfg, x, &pred, case.dt),

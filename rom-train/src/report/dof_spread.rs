@@ -108,7 +108,7 @@ pub fn spread(nmse: &Nmse, std_m: &[f64], offset_m: &[f64]) -> Option<DofSpread>
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::evaluate::nmse::{nmse, window_variance};
+    use crate::evaluate::nmse::{nmse, window_std};
     use crate::tensor::Tensor;
 
     #[test]
@@ -124,10 +124,7 @@ mod tests {
             truth.get(i, k) + e
         });
         let n = nmse(&truth, &pred, 0, steps);
-        let std: Vec<f64> = window_variance(&truth, 0, steps)
-            .into_iter()
-            .map(f64::sqrt)
-            .collect();
+        let std = window_std(&truth, 0, steps);
         let s = spread(&n, &std, &[]).unwrap();
         assert_eq!(s.offset_percent, None);
         // Direct: every DOF with variance, squared errors summed over their variances.
@@ -179,10 +176,7 @@ mod tests {
         let wiggle = |i: usize, k: usize| [1e-4, 2e-6][i] * (0.7 * k as f64).sin();
         let pred = Tensor::from_fn(2, steps, |i, k| truth.get(i, k) + offset[i] + wiggle(i, k));
         let n = nmse(&truth, &pred, 0, steps);
-        let std: Vec<f64> = window_variance(&truth, 0, steps)
-            .into_iter()
-            .map(f64::sqrt)
-            .collect();
+        let std = window_std(&truth, 0, steps);
         let mean_error: Vec<f64> = (0..2)
             .map(|i| {
                 (0..steps)

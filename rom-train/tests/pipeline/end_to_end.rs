@@ -85,11 +85,7 @@ fn end_to_end_on_a_synthetic_system() {
     let test = &ds.test[0];
     let steady =
         rom_train::evaluate::windows::windows(&cfg.eval, test.response.cols(), test.dt)[0].clone();
-    let std: Vec<f64> =
-        rom_train::evaluate::nmse::window_variance(&test.response, steady.start, steady.end)
-            .into_iter()
-            .map(f64::sqrt)
-            .collect();
+    let std = rom_train::evaluate::nmse::window_std(&test.response, steady.start, steady.end);
     assert_eq!(h.steady_std_m, std);
     assert_eq!(m.dof_names, test.dof_names);
     let spread = rom_train::report::dof_spread::spread(
