@@ -84,13 +84,12 @@ pub fn run(args: Args, progress: Progress) -> anyhow::Result<()> {
                     args.generated_duration
                 );
             }
+            let default = SuiteSpec::of(args.suite);
             let spec = SuiteSpec {
-                suite: args.suite,
-                generated: args
-                    .generated
-                    .unwrap_or_else(|| args.suite.default_generated()),
+                generated: args.generated.unwrap_or(default.generated),
                 generated_duration_s: args.generated_duration,
                 ood: !args.no_ood,
+                ..default
             };
             suite = Some(spec.describe());
             Source::Fom(Box::new(fom_sim::DatasetOptions {

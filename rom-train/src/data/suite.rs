@@ -17,6 +17,7 @@
 //!     opts.cases.cases.iter().filter(|c| c.held_out).map(|c| c.name.as_str()).collect();
 //! assert_eq!(held_out[0], "prod-13");
 //! assert_eq!(held_out.len(), 6);
+//! assert_eq!(SuiteSpec::of(Suite::Hysteretic).generated, 36);
 //! ```
 
 use std::path::PathBuf;
@@ -96,6 +97,16 @@ impl Default for SuiteSpec {
 }
 
 impl SuiteSpec {
+    /// The default dataset of `suite`: its default number of generated histories
+    /// ([`Suite::default_generated`]), the default duration, the out-of-distribution presets.
+    pub fn of(suite: Suite) -> Self {
+        Self {
+            suite,
+            generated: suite.default_generated(),
+            ..Self::default()
+        }
+    }
+
     /// fom-sim's dataset options for this suite into `out` (all cores, unsharded, progress
     /// bar: change the fields for other choices).
     pub fn dataset_options(&self, out: impl Into<PathBuf>) -> DatasetOptions {
