@@ -99,12 +99,33 @@ pub struct PlayInputs {
     /// i = 0…7, the static map's [`crate::baseline::PlayConfig`] default: a Masing soil is a
     /// continuum of dead bands, from the smallest load reversals to the whole swing).
     pub fractions: Vec<f64>,
+    /// Play inputs: 0 (default) one per scaled load channel; `k ≥ 1` the `2k` combinations
+    /// of the loads that span the two bending planes, `k` per plane
+    /// ([`crate::model::play::plane_directions`]), each with its thresholds from its own
+    /// training range. The operators then number `2k · fractions`.
+    pub directions: usize,
+}
+
+impl PlayInputs {
+    /// What the operators run on, for reports: "8 play operators per load channel", or with
+    /// directions "8 play operators on each of 12 load combinations (6 per bending plane)".
+    pub fn describe(&self) -> String {
+        let n = self.fractions.len();
+        match self.directions {
+            0 => format!("{n} play operators per load channel"),
+            k => format!(
+                "{n} play operators on each of {} load combinations ({k} per bending plane)",
+                2 * k
+            ),
+        }
+    }
 }
 
 impl Default for PlayInputs {
     fn default() -> Self {
         Self {
             fractions: crate::baseline::PlayConfig::default().fractions,
+            directions: 0,
         }
     }
 }

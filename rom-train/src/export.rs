@@ -106,6 +106,13 @@ fn play_spec(bank: &PlayBank, channels: usize) -> Result<Option<PlaySpec>, Error
             bank.channels()
         )));
     }
+    if bank.is_mixed() {
+        return Err(Error::Model(format!(
+            "play operators on {} combinations of the loads: the model file holds play \
+             operators on the load channels themselves only",
+            bank.inputs()
+        )));
+    }
     let p = bank.thresholds.first().map_or(0, Vec::len);
     if let Some((c, t)) = bank
         .thresholds

@@ -213,13 +213,16 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
             name: "default".into(),
             description: format!(
                 "this run: noise {} + scheduled sampling to p = {} over {} epochs (rollouts \
-                 restart from truth each window: {}), {} play operators per load channel, {} \
+                 restart from truth each window: {}), {}, {} \
                  stream(s) per case, {}, {} epochs, {} latents as targets",
                 cfg.lstm.feedback_noise,
                 cfg.lstm.rollout_probability,
                 cfg.lstm.rollout_ramp_epochs,
                 cfg.lstm.restart_from_truth,
-                cfg.lstm.play.as_ref().map_or(0, |p| p.fractions.len()),
+                cfg.lstm
+                    .play
+                    .as_ref()
+                    .map_or_else(|| "no play operators".to_string(), |p| p.describe()),
                 cfg.lstm.streams_per_case,
                 match &rom.lstm.skip {
                     Some(s) => format!("latent skip of {} terms", s.terms()),

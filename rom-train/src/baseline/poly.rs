@@ -35,6 +35,10 @@ pub struct PlayConfig {
     /// Largest total degree of the play outputs within one monomial (default 1: the play
     /// outputs enter linearly and times polynomials of the loads up to `degree − 1`).
     pub degree: usize,
+    /// Play inputs: 0 (default) one per scaled load channel; `k ≥ 1` the `2k` combinations
+    /// of the loads that span the two bending planes ([`crate::model::play::plane_directions`]),
+    /// as in the LSTM's `[lstm.play]`.
+    pub directions: usize,
 }
 
 impl Default for PlayConfig {
@@ -44,6 +48,7 @@ impl Default for PlayConfig {
                 .map(|i| 0.01 * 100f64.powf(f64::from(i) / 7.0))
                 .collect(),
             degree: 1,
+            directions: 0,
         }
     }
 }
@@ -195,10 +200,11 @@ impl StaticPoly {
             Some(p) => {
                 let scaled: Vec<Tensor> = loads.iter().map(|l| forcing.normalise(l)).collect();
                 let rest = forcing.normalise(&Tensor::zeros(forcing.len(), 1));
-                Some(PlayBank::from_range(
+                Some(PlayBank::from_config(
                     &scaled.iter().collect::<Vec<_>>(),
                     rest.data(),
                     &p.fractions,
+                    p.directions,
                 )?)
             }
             None => None,
@@ -290,6 +296,11 @@ impl Predictor for StaticPoly {
             d => format!("degree-{d}"),
         };
         match &self.play {
+            Some(b) if b.is_mixed() => format!(
+                "static {degree} + {} play operators on {} load combinations",
+                b.operators(),
+                b.inputs()
+            ),
             Some(b) => format!("static {degree} + {} play operators", b.operators()),
             None => format!("static {degree}"),
         }

@@ -17,9 +17,15 @@
 //! Prandtl–Ishlinskii model; here their outputs are inputs of a model (the static polynomial
 //! map in [`crate::baseline::StaticPoly`], or the LSTM's forcing).
 //!
-//! A [`PlayBank`] holds a few thresholds per channel. Every operator starts at rest: its state
-//! is the channel's rest input (the loads of the structure at rest), which is a valid state
-//! (`|u − y| ≤ r`) for every threshold.
+//! A [`PlayBank`] holds a few thresholds per play input. A play input is either a channel of
+//! the signal itself or, in a *mixed* bank, a fixed linear combination `w · u` of its channels
+//! ([`PlayBank::mix`]). Mixing matters for soil springs: in one bending plane the spring at a
+//! node moves with a combination of the mudline shear and moment that depends on its depth,
+//! and it reverses when that combination reverses, not when the shear or the moment does.
+//! [`plane_directions`] gives the combinations of the four mudline loads that span each
+//! bending plane. Every operator starts at rest: its state is its input at the signal's rest
+//! value (the loads of the structure at rest), which is a valid state (`|u − y| ≤ r`) for
+//! every threshold.
 
 use serde::{Deserialize, Serialize};
 
@@ -40,14 +46,46 @@ pub fn play(y_prev: f64, u: f64, r: f64) -> f64 {
     (u - r).max((u + r).min(y_prev))
 }
 
-/// Play operators on every channel of a `channels × steps` signal: `thresholds[c]` on
-/// channel `c`, all starting at the rest input `rest[c]`.
+/// Play operators on the play inputs of a `channels × steps` signal: `thresholds[i]` on play
+/// input `i`, all starting at that input's value at rest. Without [`mix`](Self::mix) play
+/// input `i` is channel `i`; with it, `mix[i] · u`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlayBank {
-    /// Thresholds per channel, in the channel's units, each ≥ 0 and finite.
+    /// Thresholds per play input, in the input's units, each ≥ 0 and finite.
     pub thresholds: Vec<Vec<f64>>,
-    /// Input of each channel at rest, the operators' initial state.
+    /// Value of each *channel* at rest; the operators start at their input's value there.
     pub rest: Vec<f64>,
+    /// Weights of each play input over the channels (`thresholds.len()` rows of
+    /// `rest.len()`), or `None`: one play input per channel, the channel itself.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mix: Option<Vec<Vec<f64>>>,
+}
+
+/// Mudline-load combinations that span the two bending planes, for loads ordered
+/// `(fx, fy, mx, my)`: `k` directions per plane at angles `θ_j = j · 180° / k`, first the x–z
+/// plane's `cos θ_j · fx + sin θ_j · my` for every `j`, then the y–z plane's
+/// `cos θ_j · fy − sin θ_j · mx` (the pairs a thrust couples: its moment about y goes with
+/// its x shear, its moment about x against its y shear). With uncoupled soil springs each
+/// plane's springs move only with that plane's shear and moment, each spring with its own
+/// combination of the two; `k = 2` is the loads themselves (with `mx` negated).
+///
+/// ```
+/// let m = rom_train::model::play::plane_directions(2);
+/// assert_eq!(m.len(), 4);
+/// assert!((m[1][3] - 1.0).abs() < 1e-15 && m[1][0].abs() < 1e-15); // my
+/// assert!((m[3][2] + 1.0).abs() < 1e-15); // −mx
+/// ```
+pub fn plane_directions(k: usize) -> Vec<Vec<f64>> {
+    let angle = |j: usize| std::f64::consts::PI * j as f64 / k as f64;
+    let x = (0..k).map(|j| {
+        let t = angle(j);
+        vec![t.cos(), 0.0, 0.0, t.sin()]
+    });
+    let y = (0..k).map(|j| {
+        let t = angle(j);
+        vec![0.0, t.cos(), -t.sin(), 0.0]
+    });
+    x.chain(y).collect()
 }
 
 impl PlayBank {
@@ -61,20 +99,64 @@ impl PlayBank {
                 rest.len()
             )));
         }
+        Self::checked(thresholds, rest, None)
+    }
+
+    /// A mixed bank: play input `i` is `mix[i] · u`, with thresholds `thresholds[i]`; `rest`
+    /// holds the channels' values at rest. Fails as [`new`](Self::new) does, and on a mix row
+    /// count other than the thresholds' or a row length other than the channels', or a
+    /// weight that is not finite.
+    pub fn mixed(
+        mix: Vec<Vec<f64>>,
+        thresholds: Vec<Vec<f64>>,
+        rest: Vec<f64>,
+    ) -> Result<Self, Error> {
+        if mix.len() != thresholds.len() {
+            return Err(Error::Config(format!(
+                "play operators: {} mixed inputs, thresholds for {}",
+                mix.len(),
+                thresholds.len()
+            )));
+        }
+        for (i, w) in mix.iter().enumerate() {
+            if w.len() != rest.len() {
+                return Err(Error::Config(format!(
+                    "play operators: mixed input {i} has {} weights, the signal has {} channels",
+                    w.len(),
+                    rest.len()
+                )));
+            }
+            if let Some(v) = w.iter().find(|v| !v.is_finite()) {
+                return Err(Error::Config(format!(
+                    "play operators: weight {v} of mixed input {i} is not finite"
+                )));
+            }
+        }
+        Self::checked(thresholds, rest, Some(mix))
+    }
+
+    fn checked(
+        thresholds: Vec<Vec<f64>>,
+        rest: Vec<f64>,
+        mix: Option<Vec<Vec<f64>>>,
+    ) -> Result<Self, Error> {
         for (c, rs) in thresholds.iter().enumerate() {
             if let Some(r) = rs.iter().find(|r| !(r.is_finite() && **r >= 0.0)) {
                 return Err(Error::Config(format!(
                     "play operators: threshold {r} on channel {c} is not a finite value ≥ 0"
                 )));
             }
-            if !rest[c].is_finite() {
-                return Err(Error::Config(format!(
-                    "play operators: rest input {} on channel {c} is not finite",
-                    rest[c]
-                )));
-            }
         }
-        Ok(Self { thresholds, rest })
+        if let Some((c, u0)) = rest.iter().enumerate().find(|(_, u0)| !u0.is_finite()) {
+            return Err(Error::Config(format!(
+                "play operators: rest input {u0} on channel {c} is not finite"
+            )));
+        }
+        Ok(Self {
+            thresholds,
+            rest,
+            mix,
+        })
     }
 
     /// Thresholds `fractions[i] · (max − min) / 2` of each channel's range over `data` (every
@@ -84,6 +166,18 @@ impl PlayBank {
     /// Fails on empty data, differing channel counts, or a fraction that is negative or not
     /// finite.
     pub fn from_range(data: &[&Tensor], rest: &[f64], fractions: &[f64]) -> Result<Self, Error> {
+        Self::from_range_of(data, rest, fractions, None)
+    }
+
+    /// As [`from_range`](Self::from_range) for the mixed inputs `mix[i] · u` (or, with `None`,
+    /// the channels): thresholds `fractions[j] · (max − min) / 2` of each input's range over
+    /// `data`. Fails also as [`mixed`](Self::mixed) does.
+    pub fn from_range_of(
+        data: &[&Tensor],
+        rest: &[f64],
+        fractions: &[f64],
+        mix: Option<Vec<Vec<f64>>>,
+    ) -> Result<Self, Error> {
         let first = data
             .first()
             .ok_or_else(|| Error::Data("play operators: no data to take the range of".into()))?;
@@ -100,32 +194,87 @@ impl PlayBank {
                 "play operators: fraction {f} is not a finite value ≥ 0"
             )));
         }
-        let mut lo = vec![f64::INFINITY; channels];
-        let mut hi = vec![f64::NEG_INFINITY; channels];
+        if let Some(w) = mix.as_ref().and_then(|m| m.iter().find(|w| w.len() != channels)) {
+            return Err(Error::Config(format!(
+                "play operators: a mixed input has {} weights, the data has {channels} channels",
+                w.len()
+            )));
+        }
+        let inputs = mix.as_ref().map_or(channels, Vec::len);
+        let mut lo = vec![f64::INFINITY; inputs];
+        let mut hi = vec![f64::NEG_INFINITY; inputs];
         for t in data {
             for k in 0..t.cols() {
-                for (c, v) in t.col(k).iter().enumerate() {
-                    lo[c] = lo[c].min(*v);
-                    hi[c] = hi[c].max(*v);
+                let u = t.col(k);
+                for i in 0..inputs {
+                    let v = input(mix.as_deref(), i, u);
+                    lo[i] = lo[i].min(v);
+                    hi[i] = hi[i].max(v);
                 }
             }
         }
-        let thresholds = (0..channels)
-            .map(|c| {
-                let half = if hi[c] >= lo[c] {
-                    0.5 * (hi[c] - lo[c])
+        let thresholds = (0..inputs)
+            .map(|i| {
+                let half = if hi[i] >= lo[i] {
+                    0.5 * (hi[i] - lo[i])
                 } else {
                     0.0
                 };
                 fractions.iter().map(|f| f * half).collect()
             })
             .collect();
-        Self::new(thresholds, rest.to_vec())
+        match mix {
+            None => Self::new(thresholds, rest.to_vec()),
+            Some(m) => Self::mixed(m, thresholds, rest.to_vec()),
+        }
     }
 
-    /// Number of input channels.
+    /// The bank a configuration asks for: with `directions = 0` one play input per channel
+    /// ([`from_range`](Self::from_range)); with `directions = k ≥ 1` the `2k` combinations of
+    /// [`plane_directions`]`(k)`, which needs the four mudline loads `(fx, fy, mx, my)`.
+    pub fn from_config(
+        data: &[&Tensor],
+        rest: &[f64],
+        fractions: &[f64],
+        directions: usize,
+    ) -> Result<Self, Error> {
+        if directions == 0 {
+            return Self::from_range(data, rest, fractions);
+        }
+        if rest.len() != 4 {
+            return Err(Error::Config(format!(
+                "play operators: directions = {directions} combines the four mudline loads \
+                 (fx, fy, mx, my), the data has {} channels",
+                rest.len()
+            )));
+        }
+        Self::from_range_of(data, rest, fractions, Some(plane_directions(directions)))
+    }
+
+    /// Number of channels of the signal.
     pub fn channels(&self) -> usize {
         self.rest.len()
+    }
+
+    /// Number of play inputs (the channels themselves, or the mixed combinations).
+    pub fn inputs(&self) -> usize {
+        self.thresholds.len()
+    }
+
+    /// True if the play inputs are combinations of the channels ([`mix`](Self::mix)).
+    pub fn is_mixed(&self) -> bool {
+        self.mix.is_some()
+    }
+
+    /// Operators per play input if every input has the same number, else `None`.
+    pub fn per_input(&self) -> Option<usize> {
+        let p = self.thresholds.first().map_or(0, Vec::len);
+        self.thresholds.iter().all(|t| t.len() == p).then_some(p)
+    }
+
+    /// Value of play input `i` for the channel values `u`.
+    pub fn input(&self, i: usize, u: &[f64]) -> f64 {
+        input(self.mix.as_deref(), i, u)
     }
 
     /// Total number of operators (= outputs, = state values).
@@ -133,19 +282,22 @@ impl PlayBank {
         self.thresholds.iter().map(Vec::len).sum()
     }
 
-    /// The state at rest: every operator at its channel's rest input (channel-major order,
+    /// The state at rest: every operator at its input's value at rest (input-major order,
     /// the order of the outputs).
     pub fn rest_state(&self) -> Vec<f64> {
         self.thresholds
             .iter()
-            .zip(&self.rest)
-            .flat_map(|(rs, u0)| rs.iter().map(move |_| *u0))
+            .enumerate()
+            .flat_map(|(i, rs)| {
+                let u0 = self.input(i, &self.rest);
+                rs.iter().map(move |_| u0)
+            })
             .collect()
     }
 
     /// Advances every operator by one input sample `u` (length [`channels`](Self::channels));
-    /// `state` (length [`operators`](Self::operators)) becomes the outputs, channel by channel
-    /// in threshold order.
+    /// `state` (length [`operators`](Self::operators)) becomes the outputs, play input by play
+    /// input in threshold order.
     ///
     /// # Panics
     /// If the lengths differ from the bank's.
@@ -154,11 +306,12 @@ impl PlayBank {
             u.len() == self.channels() && state.len() == self.operators(),
             "play bank sizes"
         );
-        let mut i = 0;
-        for (rs, uc) in self.thresholds.iter().zip(u) {
+        let mut o = 0;
+        for (i, rs) in self.thresholds.iter().enumerate() {
+            let ui = self.input(i, u);
             for r in rs {
-                state[i] = play(state[i], *uc, *r);
-                i += 1;
+                state[o] = play(state[o], ui, *r);
+                o += 1;
             }
         }
     }
@@ -176,6 +329,14 @@ impl PlayBank {
             out.col_mut(k).copy_from_slice(&state);
         }
         out
+    }
+}
+
+/// Play input `i` of the channel values `u`: `mix[i] · u`, or channel `i` without a mix.
+fn input(mix: Option<&[Vec<f64>]>, i: usize, u: &[f64]) -> f64 {
+    match mix {
+        None => u[i],
+        Some(m) => m[i].iter().zip(u).map(|(w, v)| w * v).sum(),
     }
 }
 
@@ -320,5 +481,64 @@ mod tests {
             .to_string();
         assert!(err.contains("channel 0"), "{err}");
         assert!(PlayBank::new(vec![vec![1.0]], vec![0.0, 1.0]).is_err());
+    }
+
+    #[test]
+    fn a_mixed_bank_runs_the_operators_of_its_combinations() {
+        // A mixed bank on x equals a plain bank on the pre-mixed signal m · x, operator for
+        // operator, rest state included; thresholds from the range of each combination.
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let x = Tensor::from_fn(4, 400, |c, k| {
+            (0.03 * k as f64 * (c as f64 + 1.0)).sin() + 0.3 * rng.random_range(-1.0..1.0)
+        });
+        let rest = vec![0.1, -0.2, 0.05, 0.3];
+        let mix = plane_directions(3);
+        let fractions = [0.0, 0.1, 0.6];
+        let bank = PlayBank::from_range_of(&[&x], &rest, &fractions, Some(mix.clone())).unwrap();
+        assert!(bank.is_mixed());
+        assert_eq!((bank.channels(), bank.inputs(), bank.per_input()), (4, 6, Some(3)));
+        let dot = |w: &[f64], u: &[f64]| w.iter().zip(u).map(|(a, b)| a * b).sum::<f64>();
+        let mixed_x = Tensor::from_fn(6, x.cols(), |i, k| dot(&mix[i], x.col(k)));
+        let rest_mixed: Vec<f64> = mix.iter().map(|w| dot(w, &rest)).collect();
+        let plain = PlayBank::from_range(&[&mixed_x], &rest_mixed, &fractions).unwrap();
+        assert_eq!(bank.thresholds, plain.thresholds);
+        assert_eq!(bank.rest_state(), plain.rest_state());
+        assert_eq!(bank.transform(&x), plain.transform(&mixed_x));
+        // Bad mixes are refused by name.
+        let err = PlayBank::mixed(vec![vec![1.0; 3]], vec![vec![0.1]], rest.clone())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("mixed input 0 has 3 weights"), "{err}");
+        let err = PlayBank::mixed(vec![vec![f64::NAN; 4]], vec![vec![0.1]], rest.clone())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("not finite"), "{err}");
+        assert!(PlayBank::mixed(vec![vec![0.0; 4]; 2], vec![vec![0.1]], rest).is_err());
+    }
+
+    #[test]
+    fn two_plane_directions_are_the_loads_themselves() {
+        // k = 2: fx, my, fy, −mx; so a mixed bank of them is the plain bank on those channels.
+        let m = plane_directions(2);
+        let want = [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, -1.0, 0.0],
+        ];
+        for (row, w) in m.iter().zip(want) {
+            for (a, b) in row.iter().zip(w) {
+                assert!((a - b).abs() < 1e-15, "{m:?}");
+            }
+        }
+        // Every direction has unit length, and the k directions of a plane are θ = j·180°/k.
+        let m = plane_directions(6);
+        assert_eq!(m.len(), 12);
+        for (j, w) in m.iter().enumerate() {
+            assert!((w.iter().map(|v| v * v).sum::<f64>() - 1.0).abs() < 1e-15);
+            let t = std::f64::consts::PI * (j % 6) as f64 / 6.0;
+            let (a, b) = if j < 6 { (w[0], w[3]) } else { (w[1], -w[2]) };
+            assert!((a - t.cos()).abs() < 1e-15 && (b - t.sin()).abs() < 1e-15);
+        }
     }
 }

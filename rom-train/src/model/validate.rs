@@ -189,18 +189,34 @@ pub fn validate(rom: &Rom) -> Result<(), Defect> {
     scaling("output", &rom.output, dofs)?;
     scaling("lstm.latent_scaling", &rom.lstm.latent_scaling, latent)?;
 
-    // Play operators: P thresholds on every load channel, their outputs after the loads.
-    let per_channel = match &rom.play {
+    // Play operators: P thresholds on every play input (a load channel, or with a mix a
+    // combination of them), their outputs after the loads.
+    let operators = match &rom.play {
         None => 0,
         Some(bank) => {
-            if bank.thresholds.len() != loads || bank.rest.len() != loads {
+            let inputs = match &bank.mix {
+                None => loads,
+                Some(m) => {
+                    for (i, w) in m.iter().enumerate() {
+                        if w.len() != loads {
+                            return Err(Defect::Play(format!(
+                                "mixed input {i} has {} weights, the model has {loads} load channels",
+                                w.len()
+                            )));
+                        }
+                        finite(&format!("play.mix[{i}]"), w)?;
+                    }
+                    m.len()
+                }
+            };
+            if bank.thresholds.len() != inputs || bank.rest.len() != loads {
                 return Err(Defect::Play(format!(
-                    "thresholds for {} and rest inputs for {} channels, the model has {loads} load channels",
+                    "thresholds for {} and rest inputs for {} channels, the model has {loads} load channels and {inputs} play inputs",
                     bank.thresholds.len(),
                     bank.rest.len()
                 )));
             }
-            let p = bank.thresholds[0].len();
+            let p = bank.thresholds.first().map_or(0, Vec::len);
             for (c, t) in bank.thresholds.iter().enumerate() {
                 if t.len() != p {
                     return Err(Defect::Play(format!(
@@ -217,10 +233,10 @@ pub fn validate(rom: &Rom) -> Result<(), Defect> {
                 }
             }
             finite("play.rest", &bank.rest)?;
-            p
+            inputs * p
         }
     };
-    let forcing = loads * (1 + per_channel);
+    let forcing = loads + operators;
     let hidden = cell.w_hh.cols();
     if hidden == 0 {
         return Err(Defect::Shape {

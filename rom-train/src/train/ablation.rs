@@ -38,7 +38,7 @@ pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
         .play
         .clone()
         .or_else(|| Some(crate::config::PlayInputs::default()));
-    let n_play = play.as_ref().map_or(0, |p| p.fractions.len());
+    let play_text = play.as_ref().map_or_else(String::new, |p| p.describe());
     let skip = base
         .skip
         .clone()
@@ -102,7 +102,7 @@ pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
         ),
         (
             "play",
-            format!("before + {n_play} play operators per load channel as inputs"),
+            format!("before + {play_text} as inputs"),
             with_play,
         ),
         (
@@ -112,7 +112,7 @@ pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
         ),
         (
             "play+stream",
-            format!("before + {n_play} play operators per channel + one stream per case"),
+            format!("before + {play_text} + one stream per case"),
             both,
         ),
         (

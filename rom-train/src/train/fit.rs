@@ -186,7 +186,7 @@ impl LatentData {
     /// `None`.
     ///
     /// # Errors
-    /// As [`PlayBank::from_range`].
+    /// As [`PlayBank::from_config`].
     pub fn play_bank(&self, lcfg: &LstmConfig) -> Result<Option<PlayBank>, Error> {
         let Some(p) = &lcfg.play else {
             return Ok(None);
@@ -195,7 +195,7 @@ impl LatentData {
             .load_scaling
             .normalise(&Tensor::zeros(self.load_scaling.len(), 1));
         let loads: Vec<&Tensor> = self.seq.loads.iter().collect();
-        PlayBank::from_range(&loads, rest.data(), &p.fractions).map(Some)
+        PlayBank::from_config(&loads, rest.data(), &p.fractions, p.directions).map(Some)
     }
 }
 
