@@ -103,7 +103,14 @@ pub struct PlayInputs {
     /// of the loads that span the two bending planes, `k` per plane
     /// ([`crate::model::play::plane_directions`]), each with its thresholds from its own
     /// training range. The operators then number `2k · fractions`.
+    #[serde(skip_serializing_if = "crate::config::is_zero")]
     pub directions: usize,
+}
+
+/// For `skip_serializing_if`: a key left at 0 is not written, so configurations without it
+/// serialise (and fingerprint their checkpoints) as before the key existed.
+pub(crate) fn is_zero(v: &usize) -> bool {
+    *v == 0
 }
 
 impl PlayInputs {
@@ -588,5 +595,28 @@ mod tests {
         assert!(cfg.validate().is_err());
         cfg.eval.onset_s = 0.0;
         assert!(cfg.validate().is_ok());
+    }
+
+    #[test]
+    fn play_directions_are_written_only_when_set() {
+        // Left at 0 the key is not written, so a configuration from before the key existed
+        // serialises (and fingerprints its checkpoints) as it did; set, it round-trips.
+        let plain = PlayInputs::default();
+        let text = toml::to_string(&plain).unwrap();
+        assert!(!text.contains("directions"), "{text}");
+        let mixed = PlayInputs {
+            directions: 4,
+            ..PlayInputs::default()
+        };
+        let text = toml::to_string(&mixed).unwrap();
+        assert!(text.contains("directions = 4"), "{text}");
+        assert_eq!(toml::from_str::<PlayInputs>(&text).unwrap(), mixed);
+        assert_eq!(
+            mixed.describe(),
+            "8 play operators on each of 8 load combinations (4 per bending plane)"
+        );
+        assert_eq!(plain.describe(), "8 play operators per load channel");
+        let poly = crate::baseline::PlayConfig::default();
+        assert!(!toml::to_string(&poly).unwrap().contains("directions"));
     }
 }

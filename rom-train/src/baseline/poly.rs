@@ -38,6 +38,7 @@ pub struct PlayConfig {
     /// Play inputs: 0 (default) one per scaled load channel; `k ≥ 1` the `2k` combinations
     /// of the loads that span the two bending planes ([`crate::model::play::plane_directions`]),
     /// as in the LSTM's `[lstm.play]`.
+    #[serde(skip_serializing_if = "crate::config::is_zero")]
     pub directions: usize,
 }
 

@@ -194,7 +194,10 @@ impl PlayBank {
                 "play operators: fraction {f} is not a finite value ≥ 0"
             )));
         }
-        if let Some(w) = mix.as_ref().and_then(|m| m.iter().find(|w| w.len() != channels)) {
+        if let Some(w) = mix
+            .as_ref()
+            .and_then(|m| m.iter().find(|w| w.len() != channels))
+        {
             return Err(Error::Config(format!(
                 "play operators: a mixed input has {} weights, the data has {channels} channels",
                 w.len()
@@ -496,7 +499,10 @@ mod tests {
         let fractions = [0.0, 0.1, 0.6];
         let bank = PlayBank::from_range_of(&[&x], &rest, &fractions, Some(mix.clone())).unwrap();
         assert!(bank.is_mixed());
-        assert_eq!((bank.channels(), bank.inputs(), bank.per_input()), (4, 6, Some(3)));
+        assert_eq!(
+            (bank.channels(), bank.inputs(), bank.per_input()),
+            (4, 6, Some(3))
+        );
         let dot = |w: &[f64], u: &[f64]| w.iter().zip(u).map(|(a, b)| a * b).sum::<f64>();
         let mixed_x = Tensor::from_fn(6, x.cols(), |i, k| dot(&mix[i], x.col(k)));
         let rest_mixed: Vec<f64> = mix.iter().map(|w| dot(w, &rest)).collect();

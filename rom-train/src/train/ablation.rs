@@ -100,11 +100,7 @@ pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
             ),
             before,
         ),
-        (
-            "play",
-            format!("before + {play_text} as inputs"),
-            with_play,
-        ),
+        ("play", format!("before + {play_text} as inputs"), with_play),
         (
             "stream",
             "before + one stream per case (state along the whole history)".to_string(),

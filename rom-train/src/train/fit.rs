@@ -510,6 +510,52 @@ mod tests {
     }
 
     #[test]
+    fn a_model_with_play_directions_runs_its_operators_on_the_load_combinations() {
+        let spec = SyntheticSpec {
+            nodes: 3,
+            cases: 2,
+            duration_s: 20.0,
+            dt_s: 0.02,
+        };
+        let ds = dataset(&spec, 4);
+        let mut cfg = Config::default();
+        cfg.autoencoder.epochs = 1;
+        cfg.lstm.epochs = 1;
+        cfg.lstm.hidden = 4;
+        cfg.lstm.window = 50;
+        cfg.lstm.streams_per_case = 1;
+        cfg.lstm.play = Some(PlayInputs {
+            fractions: vec![0.05, 0.3],
+            directions: 3,
+        });
+        let f = fit(&cfg, &ds.train, &Checkpoints::Off, Progress::Hide).unwrap();
+        let bank = f.rom.play.as_ref().unwrap();
+        // Three directions in each of the two planes, two thresholds each.
+        assert_eq!((bank.inputs(), bank.operators()), (6, 12));
+        assert_eq!(f.rom.lstm.load_channels(), 4 + 12);
+        // Input 1 is cos 60° · fx + sin 60° · my of the scaled loads; its larger threshold is
+        // 0.3 of half that combination's training range, computed here by hand.
+        let (c, s) = (60f64.to_radians().cos(), 60f64.to_radians().sin());
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for t in &f.latent.seq.loads {
+            for k in 0..t.cols() {
+                let u = c * t.get(0, k) + s * t.get(3, k);
+                lo = lo.min(u);
+                hi = hi.max(u);
+            }
+        }
+        assert!((bank.thresholds[1][1] - 0.3 * 0.5 * (hi - lo)).abs() < 1e-12);
+        // The model predicts through the same bank.
+        let scaled = f.rom.load_scaling.normalise(&ds.train[0].loads);
+        let forcing = f.rom.lstm_forcing(&scaled);
+        let y = bank.transform(&scaled);
+        assert_eq!(forcing.rows(), 16);
+        for k in [0, 10, forcing.cols() - 1] {
+            assert_eq!(&forcing.col(k)[4..], y.col(k));
+        }
+    }
+
+    #[test]
     fn a_play_model_is_trained_on_the_forcing_it_predicts_with_and_carries_its_envelope() {
         let spec = SyntheticSpec {
             nodes: 3,
@@ -526,6 +572,7 @@ mod tests {
         cfg.lstm.streams_per_case = 1;
         cfg.lstm.play = Some(PlayInputs {
             fractions: vec![0.05, 0.3],
+            directions: 0,
         });
         let f = fit(&cfg, &ds.train, &Checkpoints::Off, Progress::Hide).unwrap();
         let rom = &f.rom;
