@@ -156,6 +156,11 @@ pub struct SkipInputs {
     /// Largest total degree of the play outputs within one term (default 1; unused without
     /// play inputs).
     pub play_degree: usize,
+    /// Largest total degree of the loads in a term with a play output (default none: as
+    /// `degree` allows; 0: the play outputs enter alone)
+    /// ([`crate::baseline::poly::play_terms`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub play_load_degree: Option<usize>,
     /// Ridge `λ = ridge · rows` on the weights (default 1e-10, the static map's: the terms
     /// have mean squares of order one, so it only damps numerically collinear terms).
     pub ridge: f64,
@@ -169,6 +174,7 @@ impl Default for SkipInputs {
         Self {
             degree: 3,
             play_degree: 1,
+            play_load_degree: None,
             ridge: 1e-10,
             head_init: 1.0,
         }

@@ -35,6 +35,11 @@ pub struct PlayConfig {
     /// Largest total degree of the play outputs within one monomial (default 1: the play
     /// outputs enter linearly and times polynomials of the loads up to `degree − 1`).
     pub degree: usize,
+    /// Largest total degree of the loads in a monomial with a play output (default none: up
+    /// to `degree − 1`, as `degree` allows; 0: the play outputs enter alone, linearly up to
+    /// `degree` of this section) ([`play_terms`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub load_degree: Option<usize>,
     /// Play inputs: 0 (default) one per scaled load channel; `k ≥ 1` the `2k` combinations
     /// of the loads that span the two bending planes ([`crate::model::play::plane_directions`]),
     /// as in the LSTM's `[lstm.play]`.
@@ -49,6 +54,7 @@ impl Default for PlayConfig {
                 .map(|i| 0.01 * 100f64.powf(f64::from(i) / 7.0))
                 .collect(),
             degree: 1,
+            load_degree: None,
             directions: 0,
         }
     }
@@ -144,6 +150,35 @@ pub fn monomials(channels: usize, degree: usize, from: usize, tail_degree: usize
     out
 }
 
+/// [`monomials`] without the products of a variable from `from..` (a play output) with loads
+/// of total degree above `load_degree` (`None`: no limit beyond `degree`). `Some(0)`: the play
+/// outputs enter only on their own, as in a Prandtl–Ishlinskii sum, besides the polynomial of
+/// the loads.
+///
+/// ```
+/// use rom_train::baseline::poly::play_terms;
+/// // 35 load terms and 8 play outputs: linear alone (43), or also times loads up to degree 2.
+/// assert_eq!(play_terms(12, 3, 4, 1, Some(0)).len(), 35 + 8);
+/// assert_eq!(play_terms(12, 3, 4, 1, None).len(), 35 + 8 * 15);
+/// ```
+pub fn play_terms(
+    channels: usize,
+    degree: usize,
+    from: usize,
+    tail_degree: usize,
+    load_degree: Option<usize>,
+) -> Vec<Vec<u8>> {
+    let mut out = monomials(channels, degree, from, tail_degree);
+    if let Some(limit) = load_degree {
+        let sum = |e: &[u8]| e.iter().map(|&x| usize::from(x)).sum::<usize>();
+        out.retain(|e| {
+            let (head, tail) = e.split_at(from.min(e.len()));
+            sum(tail) == 0 || sum(head) <= limit
+        });
+    }
+    out
+}
+
 /// Values of the monomials `exps` at the point `v` (`out.len() == exps.len()`; `pows[c]` has
 /// room for every power of channel `c` that `exps` uses, plus one).
 pub(crate) fn eval_monomials(out: &mut [f64], exps: &[Vec<u8>], v: &[f64], pows: &mut [Vec<f64>]) {
@@ -213,7 +248,8 @@ impl StaticPoly {
         let nl = forcing.len();
         let channels = nl + play.as_ref().map_or(0, PlayBank::operators);
         let tail = config.play.as_ref().map_or(0, |p| p.degree);
-        let exponents = monomials(channels, config.degree, nl, tail);
+        let load_degree = config.play.as_ref().and_then(|p| p.load_degree);
+        let exponents = play_terms(channels, config.degree, nl, tail, load_degree);
         let mut model = Self {
             config: config.clone(),
             dt_s,
@@ -485,6 +521,44 @@ mod tests {
         assert_eq!(hyst.terms(), 35 + 32 * 15);
         assert_eq!(hyst.label(), "static cubic + 32 play operators");
         assert_eq!(hyst.predict(&cases[0].loads).rows(), 2);
+        // Plays on the 2 · 3 plane directions, entering alone: 35 + 6 · 8 terms.
+        let mixed = StaticPoly::fit(
+            &cases,
+            &PolyConfig {
+                play: Some(PlayConfig {
+                    directions: 3,
+                    load_degree: Some(0),
+                    ..PlayConfig::default()
+                }),
+                ..PolyConfig::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(mixed.terms(), 35 + 48);
+        assert_eq!(
+            mixed.label(),
+            "static cubic + 48 play operators on 6 load combinations"
+        );
+    }
+
+    #[test]
+    fn play_terms_limit_the_loads_beside_a_play_output() {
+        // Against a filter written out here: 3 loads and 2 plays, degree 3, plays linear.
+        let all = monomials(5, 3, 3, 1);
+        for limit in 0..=2 {
+            let want: Vec<Vec<u8>> = all
+                .iter()
+                .filter(|e| {
+                    let loads: u8 = e[..3].iter().sum();
+                    let plays: u8 = e[3..].iter().sum();
+                    plays == 0 || usize::from(loads) <= limit
+                })
+                .cloned()
+                .collect();
+            assert_eq!(play_terms(5, 3, 3, 1, Some(limit)), want, "limit {limit}");
+        }
+        assert_eq!(play_terms(5, 3, 3, 1, None), all);
+        assert_eq!(play_terms(5, 3, 3, 1, Some(2)), all);
     }
 
     #[test]

@@ -6,7 +6,7 @@
 //! displacements.
 
 use crate::baseline::lstsq::Lstsq;
-use crate::baseline::poly::monomials;
+use crate::baseline::poly::play_terms;
 use crate::config::SkipInputs;
 use crate::error::Error;
 use crate::model::skip::LatentSkip;
@@ -54,7 +54,16 @@ pub fn fit(
             )));
         }
     }
-    let mut skip = LatentSkip::zeros(monomials(width, cfg.degree, loads, cfg.play_degree), nl);
+    let mut skip = LatentSkip::zeros(
+        play_terms(
+            width,
+            cfg.degree,
+            loads,
+            cfg.play_degree,
+            cfg.play_load_degree,
+        ),
+        nl,
+    );
     let factors = skip.factors();
     let mut ls = Lstsq::new(skip.terms(), nl);
     let mut m = vec![0.0; skip.terms()];
@@ -77,6 +86,7 @@ pub fn fit(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::baseline::poly::monomials;
     use crate::model::gradient_check::rand_vec;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
