@@ -21,9 +21,10 @@ use crate::evaluate::predictor::Predictor;
 use crate::evaluate::windows::{check_windows, window_nmse};
 use crate::export::{self, Embedded};
 use crate::io::write_atomic;
+use crate::model::play::PlayBank;
 use crate::report::figures::write_figures;
 use crate::report::markdown::markdown;
-use crate::report::metrics::{CaseNmse, EmbeddedResult, Metrics, VariantResult};
+use crate::report::metrics::{CaseNmse, EmbeddedResult, Metrics, NotExported, VariantResult};
 use crate::timing::Stopwatch;
 use crate::train::ablation::ablation_variants;
 use crate::train::fit::{assemble, fit, fit_lstm, latent_data, Checkpoints, LatentData};
@@ -112,11 +113,28 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
         .collect::<Result<Vec<_>, Error>>()?;
 
     let mut embedded = Vec::new();
+    let mut not_exported = Vec::new();
     let study = export::spec(rom).dims == rom_infer::Dims::STUDY;
     for precision in export::PRECISIONS {
         let file = files::model(precision)
             .ok_or_else(|| Error::Model(format!("no file name for precision {precision:?}")))?;
-        let bytes = export::encode(rom, precision)?;
+        let bytes = match export::encode(rom, precision) {
+            Ok(b) => b,
+            // The fixed-point formats hold play operators on the load channels only.
+            Err(e)
+                if matches!(
+                    precision,
+                    rom_infer::Precision::Fixed16 | rom_infer::Precision::Fixed8
+                ) && rom.play.as_ref().is_some_and(PlayBank::is_mixed) =>
+            {
+                not_exported.push(NotExported {
+                    precision: export::precision_name(precision).into(),
+                    reason: e.to_string(),
+                });
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
         write_atomic(&out.join(file), &bytes)?;
         if !study {
             // rom-infer's engine is compiled for the study's sizes only.
@@ -256,6 +274,7 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
         other_held_out,
         baselines_seconds,
         embedded,
+        not_exported,
         training: fitted.summary,
         ablation,
         config: cfg.clone(),

@@ -446,6 +446,7 @@ fn worst_excess(reference: &EmbeddedResult, e: &EmbeddedResult) -> f64 {
 /// file size, and the accuracy target against f32.
 fn precision_section(s: &mut String, m: &Metrics) {
     if m.embedded.is_empty() {
+        not_exported(s, m);
         return;
     }
     let _ = writeln!(s, "## rom-infer by precision (steady-state NMSE)\n");
@@ -495,7 +496,20 @@ fn precision_section(s: &mut String, m: &Metrics) {
             );
         }
     }
+    not_exported(s, m);
     let _ = writeln!(s);
+}
+
+/// The precisions without a file, and why.
+fn not_exported(s: &mut String, m: &Metrics) {
+    for n in &m.not_exported {
+        let _ = writeln!(
+            s,
+            "
+No {} file: {}.",
+            n.precision, n.reason
+        );
+    }
 }
 
 /// The one-paragraph headline printed at the end of the pipeline.

@@ -39,6 +39,15 @@ pub struct CaseNmse {
     pub nmse: WindowNmse,
 }
 
+/// A precision whose model file was not written.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NotExported {
+    /// `int8`, `fixed16`, … ([`crate::export::precision_name`]).
+    pub precision: String,
+    /// Why, as the encoder says it.
+    pub reason: String,
+}
+
 /// The embedded engine on the held-out cases.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EmbeddedResult {
@@ -78,6 +87,10 @@ pub struct Metrics {
     pub baselines_seconds: f64,
     /// The exported model files run by rom-infer.
     pub embedded: Vec<EmbeddedResult>,
+    /// Precisions the model file format cannot hold for this model, with the encoder's
+    /// reason (fixed point with play operators on load combinations); no file is written.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub not_exported: Vec<NotExported>,
     /// Training histories and times.
     pub training: TrainSummary,
     /// Ablation of the free-run measures.
