@@ -1,4 +1,4 @@
-//! Model file format v4 (v1 to v3 still read): the serde types that *are* the file, the CRC, and the checks of single
+//! Model file format v5 (v1 to v4 still read): the serde types that *are* the file, the CRC, and the checks of single
 //! wire arrays (length, alignment, finiteness, positivity) that the parser (`load`) applies.
 //!
 //! Byte-level description for other writers: `rom-infer/FORMAT.md`. In short, a file is
@@ -19,8 +19,14 @@ pub const MAGIC: [u8; 4] = *b"SSIR";
 /// gains after the last layer (empty for f32 and int8); version 3 the optional play operators on
 /// the scaled forcing and the optional training envelope of the forcing (FORMAT.md, fields 26a–26c);
 /// version 4 the optional latent skip (field 26d) and, in the fixed-point precisions, exponents of
-/// `lstm.w_hh`'s own.
-pub const FORMAT_VERSION: u16 = 4;
+/// `lstm.w_hh`'s own; version 5 the optional mixing matrix of the play operators (field 26e), so
+/// that each operator reads a linear combination of the scaled forcing. A file without a mix is
+/// written as version 4 ([`MIX_VERSION`] only when there is one), so it stays byte for byte what
+/// earlier builds wrote.
+pub const FORMAT_VERSION: u16 = 5;
+/// The first format version with the play operators' mixing matrix (field 26e); the writer uses
+/// it only for a model that has one.
+pub const MIX_VERSION: u16 = 5;
 /// The oldest format version this build reads (version 1: f32 and int8 files without the
 /// version-2 gains; they load and run exactly as before).
 pub const OLDEST_VERSION: u16 = 1;
@@ -282,6 +288,15 @@ pub(crate) struct Extension4<'a> {
     /// exponents, row scales empty).
     #[serde(borrow)]
     pub skip_w: WireMatrix<'a>,
+}
+
+/// The version-5 field after the version-4 skip: the play operators' mixing matrix.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+pub(crate) struct Extension5<'a> {
+    /// `F · P` rows of `F` f32 weights (operator `o = c · P + j`, then its weight on each
+    /// scaled forcing channel), or empty: operator `(c, j)` reads `s_c`.
+    #[serde(borrow)]
+    pub play_mix: WireBlob<'a>,
 }
 
 /// A length-checked, aligned array of little-endian `T` borrowed from a file: `len` values,

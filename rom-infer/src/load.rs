@@ -7,7 +7,7 @@ use crate::fixed::kernel::QMatrix;
 use crate::fixed::FixedWeights;
 use crate::format::{
     check_positive, crc32, f32s, i16s, i32s, i8s, u16s, Activation, Dims, Extension, Extension3,
-    Extension4, ModelFile, Precision, WireBlob, WireEnvelope, WireMatrix, CRC_LEN, FORMAT_VERSION,
+    Extension4, Extension5, ModelFile, Precision, WireBlob, WireEnvelope, WireMatrix, CRC_LEN, FORMAT_VERSION,
     MAGIC, MAX_SKIP_TERMS, OLDEST_VERSION, SKIP_FACTORS, SKIP_NO_FACTOR,
 };
 use crate::tensor::Matrix;
@@ -33,6 +33,10 @@ pub(crate) struct Parsed<'a> {
     pub play_thresholds: &'a [f32],
     /// f32 and int8 files with a play stage: `forcing` rest inputs (scaled units); else empty.
     pub play_rest: &'a [f32],
+    /// The play operators' mixing matrix, `forcing · play` rows of `forcing` weights (operator
+    /// `o = c · play + j`), finite; empty: operator `(c, j)` reads `s_c` (always empty for
+    /// fixed point, which runs no mix).
+    pub play_mix: &'a [f32],
     pub envelope: Option<EnvelopeView<'a>>,
     /// The latent skip, if the file has one.
     pub skip: Option<SkipView<'a>>,
@@ -160,13 +164,19 @@ pub(crate) fn parse(bytes: &[u8], expected: Option<Dims>) -> Result<Parsed<'_>, 
     } else {
         (Extension4::default(), rest)
     };
+    let (ext5, rest) = if version >= 5 {
+        postcard::take_from_bytes::<Extension5<'_>>(rest)
+            .map_err(|e| Error::Decode(postcard_kind(e)))?
+    } else {
+        (Extension5::default(), rest)
+    };
     if !rest.is_empty() {
         return Err(Error::TrailingBytes(rest.len()));
     }
     if file.precision.is_fixed() && version < 2 {
         return Err(Error::PrecisionNeedsVersion { version, needs: 2 });
     }
-    validate(&file, &ext, &ext3, &ext4, expected)
+    validate(&file, &ext, &ext3, &ext4, &ext5, expected)
 }
 
 fn validate<'a>(
@@ -174,6 +184,7 @@ fn validate<'a>(
     ext: &Extension<'a>,
     ext3: &Extension3<'a>,
     ext4: &Extension4<'a>,
+    ext5: &Extension5<'a>,
     expected: Option<Dims>,
 ) -> Result<Parsed<'a>, Error> {
     let dims = file.dims;
@@ -251,6 +262,7 @@ fn validate<'a>(
         let rest_len = if play > 0 { forcing } else { 0 };
         (t, vec("play_rest", ext3.play_rest, rest_len)?)
     };
+    let play_mix = play_mix(ext5, p, forcing, operators)?;
     let envelope = match &ext3.envelope {
         None => None,
         Some(e) => Some(envelope(e, forcing)?),
@@ -271,6 +283,7 @@ fn validate<'a>(
         play,
         play_thresholds,
         play_rest,
+        play_mix,
         envelope,
         skip,
         weights: if p.is_fixed() {
@@ -391,6 +404,37 @@ fn skip<'a>(
         )?)
     };
     Ok(Some(SkipView { terms, factors, w }))
+}
+
+/// The play mix's checks: empty, or (f32 and int8 files with a play stage) `operators` rows of
+/// `forcing` finite weights. Fixed-point files run no mix (their play stage works in each
+/// channel's own Q15 unit), so a mix there is refused as [`Error::BadLength`] with expected
+/// length 0, as is a mix without play operators.
+fn play_mix<'a>(
+    e: &Extension5<'a>,
+    p: Precision,
+    forcing: usize,
+    operators: usize,
+) -> Result<&'a [f32], Error> {
+    let data = e.play_mix.data;
+    if data.is_empty() {
+        return Ok(&[]);
+    }
+    if operators == 0 || p.is_fixed() {
+        return Err(Error::BadLength {
+            field: "play_mix",
+            expected: 0,
+            found: data.len(),
+        });
+    }
+    // operators ≤ 2¹⁶ · 2¹⁰: the product with forcing can exceed a 32-bit usize.
+    let len = operators
+        .checked_mul(forcing)
+        .ok_or(Error::InvalidDimension {
+            field: "play_mix",
+            value: operators,
+        })?;
+    f32s("play_mix", data, len)
 }
 
 /// The envelope's checks: lengths, finite values, `limit ≥ 0`, `min ≤ max` per channel.
@@ -610,6 +654,7 @@ mod tests {
             &Extension::default(),
             &Extension3::default(),
             &Extension4::default(),
+            &Extension5::default(),
         )
         .unwrap()
     }
@@ -623,7 +668,7 @@ mod tests {
         let (ext3, rest) = postcard::take_from_bytes::<Extension3<'a>>(rest).unwrap();
         let ext4: Extension4<'a> = postcard::from_bytes(rest).unwrap();
         edit(&mut file);
-        crate::spec::writer::write_file(&file, &ext, &ext3, &ext4).unwrap()
+        crate::spec::writer::write_file(&file, &ext, &ext3, &ext4, &Extension5::default()).unwrap()
     }
 
     #[test]
@@ -698,12 +743,12 @@ mod tests {
             Error::BadMagic
         );
         let mut v4 = small_file(Precision::F32);
-        v4[4] = 5;
+        v4[4] = 6;
         assert_eq!(
             Small::from_bytes(&v4).unwrap_err(),
             Error::UnsupportedVersion {
-                found: 5,
-                supported: 4
+                found: 6,
+                supported: 5
             }
         );
         v4[4] = 0;
@@ -711,7 +756,7 @@ mod tests {
             Small::from_bytes(&v4).unwrap_err(),
             Error::UnsupportedVersion {
                 found: 0,
-                supported: 4
+                supported: 5
             }
         );
     }
@@ -1196,7 +1241,7 @@ mod tests {
         let (ext3, rest) = postcard::take_from_bytes::<Extension3<'a>>(rest).unwrap();
         let mut ext4: Extension4<'a> = postcard::from_bytes(rest).unwrap();
         edit(&mut ext4);
-        crate::spec::writer::write_file(&file, &ext, &ext3, &ext4).unwrap()
+        crate::spec::writer::write_file(&file, &ext, &ext3, &ext4, &Extension5::default()).unwrap()
     }
 
     #[test]
@@ -1361,6 +1406,7 @@ mod tests {
             &ext,
             &ext3,
             &Extension4::default(),
+            &Extension5::default(),
         )
         .unwrap();
         // The skip field of a file without one: count 0, an empty blob, an empty matrix (7
@@ -1376,6 +1422,101 @@ mod tests {
             let forcing = [k as f32 * 1.0e6, -3.0e7];
             assert_eq!(a.step(&mut sa, &forcing), b.step(&mut sb, &forcing));
         }
+    }
+
+    /// `bytes` (a version-4 or -5 file) written back as version `version` with the play mix
+    /// `mix` (raw bytes) and a fresh CRC.
+    fn with_mix(bytes: &[u8], version: u16, mix: &[u8]) -> Vec<u8> {
+        let body = &bytes[..bytes.len() - CRC_LEN];
+        let (file, rest) = postcard::take_from_bytes::<ModelFile<'_>>(body).unwrap();
+        let (ext, rest) = postcard::take_from_bytes::<Extension<'_>>(rest).unwrap();
+        let (ext3, rest) = postcard::take_from_bytes::<Extension3<'_>>(rest).unwrap();
+        let (ext4, _) = postcard::take_from_bytes::<Extension4<'_>>(rest).unwrap();
+        let ext5 = Extension5 {
+            play_mix: WireBlob { pad: &[], data: mix },
+        };
+        crate::spec::writer::write_file(&ModelFile { version, ..file }, &ext, &ext3, &ext4, &ext5)
+            .unwrap()
+    }
+
+    #[test]
+    fn each_play_mix_check_fires_behind_a_valid_crc() {
+        let spec = ModelSpec::random_with_play(9, SMALL, 2, true);
+        let f = encode(&spec, Precision::F32).unwrap();
+        assert_eq!(f[4], 4);
+        // Version 5 with an empty mix is the version-4 model: same steps, bit for bit.
+        let v5 = with_mix(&f, 5, &[]);
+        // An empty blob: its pad length, 0–3 pad bytes, data length 0.
+        assert!((2..=5).contains(&(v5.len() - f.len())));
+        let (a, b) = (
+            SmallPlay::from_bytes(&f).unwrap(),
+            SmallPlay::from_bytes(&v5).unwrap(),
+        );
+        assert!(!b.has_play_mix());
+        let (mut sa, mut sb) = (a.new_state(), b.new_state());
+        for k in 0..20 {
+            let forcing = [k as f32 * 1.0e6, -3.0e7];
+            assert_eq!(a.step(&mut sa, &forcing), b.step(&mut sb, &forcing));
+        }
+        // 4 operators × 2 channels of weights.
+        let ok: Vec<u8> = (0..8).flat_map(|i| (0.25 * i as f32).to_le_bytes()).collect();
+        let mixed = with_mix(&f, 5, &ok);
+        assert!(SmallPlay::from_bytes(&mixed).unwrap().has_play_mix());
+        let mut nan = ok.clone();
+        nan[20..24].copy_from_slice(&f32::NAN.to_le_bytes());
+        let cases: Vec<(Vec<u8>, Error)> = vec![
+            (
+                with_mix(&f, 5, &ok[..28]),
+                Error::BadLength {
+                    field: "play_mix",
+                    expected: 32,
+                    found: 28,
+                },
+            ),
+            (
+                with_mix(&f, 5, &nan),
+                Error::NonFinite {
+                    field: "play_mix",
+                    index: 5,
+                },
+            ),
+        ];
+        for (i, (bytes, want)) in cases.into_iter().enumerate() {
+            assert_eq!(SmallPlay::from_bytes(&bytes).unwrap_err(), want, "case {i}");
+        }
+        // No mix without play operators, and none in fixed point (whose integer play stage
+        // has no unit for a combination of channels).
+        let no_play = encode(&ModelSpec::random(9, SMALL), Precision::F32).unwrap();
+        assert_eq!(
+            Small::from_bytes(&with_mix(&no_play, 5, &ok)).unwrap_err(),
+            Error::BadLength {
+                field: "play_mix",
+                expected: 0,
+                found: 32
+            }
+        );
+        for p in [Precision::Fixed16, Precision::Fixed8] {
+            let fixed = encode(&spec, p).unwrap();
+            assert!(SmallPlay::from_bytes(&with_mix(&fixed, 5, &[])).is_ok());
+            assert_eq!(
+                SmallPlay::from_bytes(&with_mix(&fixed, 5, &ok)).unwrap_err(),
+                Error::BadLength {
+                    field: "play_mix",
+                    expected: 0,
+                    found: 32
+                },
+                "{p:?}"
+            );
+        }
+        // A version-4 file cannot carry the field: the blob is trailing bytes there.
+        let v4_with_blob = with_mix(&f, 5, &ok);
+        let mut relabelled = v4_with_blob.clone();
+        relabelled[4] = 4;
+        let relabelled = reseal(relabelled);
+        assert!(matches!(
+            SmallPlay::from_bytes(&relabelled).unwrap_err(),
+            Error::TrailingBytes(_)
+        ));
     }
 
     proptest! {
@@ -1401,12 +1542,16 @@ mod tests {
 
         #[test]
         fn mutated_play_and_envelope_files_never_panic_and_keep_play_outputs_finite(
-            which in 0usize..4,
+            which in 0usize..6,
             edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..4),
         ) {
-            // Edits anywhere, the play and envelope fields at the end included.
-            let spec = ModelSpec::random_with_play(9, SMALL, 2, true);
-            let mut bytes = encode(&spec, ALL[which]).unwrap();
+            // Edits anywhere, the play, envelope and (cases 4 and 5: f32 and int8 files with a
+            // play mix) mix fields at the end included.
+            let mut spec = ModelSpec::random_with_play(9, SMALL, 2, true);
+            if which >= 4 {
+                spec = spec.with_random_play_mix(9);
+            }
+            let mut bytes = encode(&spec, ALL[which % 4]).unwrap();
             let body_len = bytes.len() - CRC_LEN;
             for (at, value) in edits {
                 bytes[5 + at % (body_len - 5)] = value;

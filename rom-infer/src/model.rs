@@ -27,7 +27,10 @@ use crate::tensor::Matrix;
 /// - `PLAY`: play operators per forcing channel (default 0: the study's LSTM, whose forcing
 ///   input is the scaled forcing alone). With `PLAY = P` the LSTM's forcing input is
 ///   `FORCING · (1 + P)` wide: the scaled forcing, then the `P` operator outputs of channel 0,
-///   of channel 1, …; the state holds them as `[[f32; PLAY]; FORCING]`.
+///   of channel 1, …; the state holds them as `[[f32; PLAY]; FORCING]`. A file with a play
+///   mix (format version 5) keeps these sizes: its `FORCING · PLAY` operators, in the same
+///   order (`o = c · PLAY + j`), each read their own linear combination of the scaled forcing
+///   instead of channel `c`.
 ///
 /// [`Model::from_bytes`] rejects a file whose dimensions (play count included) differ from
 /// these.
@@ -193,7 +196,8 @@ impl<
     }
 
     /// Play operator outputs `y[channel][operator]` after the last step; after a reset each
-    /// channel's rest input. Scaled forcing units for f32 and int8 files; for fixed-point files
+    /// channel's rest input (with a play mix: operator `o = c · PLAY + j` is row `o` of the
+    /// mix, its state after a reset the mix of the rest inputs). Scaled forcing units for f32 and int8 files; for fixed-point files
     /// the engine's unit, the scaled forcing over its range `s / R` (exact multiples of 2⁻¹⁵).
     pub fn play(&self) -> &[[f32; PLAY]; FORCING] {
         &self.play
@@ -278,6 +282,13 @@ impl<
         self.p.play
     }
 
+    /// Whether the file's play operators read combinations of the scaled forcing (format
+    /// version 5's play mix: `FORCING` multiply-adds more per operator and step) rather than
+    /// one channel each.
+    pub fn has_play_mix(&self) -> bool {
+        !self.p.play_mix.is_empty()
+    }
+
     /// Terms of the file's latent skip (0 without one): each costs one product per factor and
     /// `LATENT` multiply-adds per step, and no RAM.
     pub fn skip_terms(&self) -> usize {
@@ -354,8 +365,16 @@ impl<
                 }
             }
             Weights::Float(_) => {
-                for (y, &r) in state.play.iter_mut().zip(self.p.play_rest) {
-                    y.fill(r);
+                if self.p.play_mix.is_empty() {
+                    for (y, &r) in state.play.iter_mut().zip(self.p.play_rest) {
+                        y.fill(r);
+                    }
+                } else {
+                    // Each operator starts at its own input's value at rest.
+                    let rows = self.p.play_mix.chunks_exact(FORCING);
+                    for (y, w) in state.play.as_flattened_mut().iter_mut().zip(rows) {
+                        *y = mix(w, self.p.play_rest);
+                    }
                 }
             }
         }
@@ -440,17 +459,24 @@ impl<
     ) {
         let p = &self.p;
 
-        // 1. Scaled forcing s, its envelope status, the play operators y ← clamp(y, s − r, s + r);
-        //    the fed-back latent is state.z_fed.
+        // 1. Scaled forcing s, its envelope status, the play operators y ← clamp(y, u − r, u + r)
+        //    on u = s_c (or, with a mix, u = w_o · s); the fed-back latent is state.z_fed.
         let s = scaled(p, forcing);
         if let Some(env) = &p.envelope {
             state.envelope = classify(env, &s).code();
         }
         if PLAY > 0 {
-            let thresholds = p.play_thresholds.chunks_exact(PLAY);
-            for ((ys, &sc), rs) in state.play.iter_mut().zip(&s).zip(thresholds) {
-                for (y, &r) in ys.iter_mut().zip(rs) {
-                    *y = play(*y, sc, r);
+            if p.play_mix.is_empty() {
+                let thresholds = p.play_thresholds.chunks_exact(PLAY);
+                for ((ys, &sc), rs) in state.play.iter_mut().zip(&s).zip(thresholds) {
+                    for (y, &r) in ys.iter_mut().zip(rs) {
+                        *y = play(*y, sc, r);
+                    }
+                }
+            } else {
+                let ops = p.play_thresholds.iter().zip(p.play_mix.chunks_exact(FORCING));
+                for (y, (&r, w)) in state.play.as_flattened_mut().iter_mut().zip(ops) {
+                    *y = play(*y, mix(w, &s), r);
                 }
             }
         }
@@ -583,6 +609,17 @@ fn play(y: f32, s: f32, r: f32) -> f32 {
     } else {
         y
     }
+}
+
+/// A play operator's input `u = Σ_c w[c] · s[c]`, summed from 0 in channel order (FORMAT.md,
+/// field 26e).
+#[inline(always)]
+fn mix(w: &[f32], s: &[f32]) -> f32 {
+    let mut u = 0.0f32;
+    for (&a, &b) in w.iter().zip(s) {
+        u += a * b;
+    }
+    u
 }
 
 /// Scaled forcing `s = (u − forcing_offset) / forcing_scale`.
@@ -950,6 +987,54 @@ mod tests {
             }
         );
         assert!(Model::<4, 4, 20, 62, 62>::from_bytes(&file).is_ok());
+    }
+
+    #[test]
+    fn an_identity_play_mix_computes_the_bits_of_no_mix_and_a_mix_moves_the_output() {
+        // Row o = c · P + j of the mix the unit vector of channel c: u_o = 0 + 0·s₀ + … + 1·s_c
+        // + … is s_c exactly, so the version-5 file steps bit for bit as the version-4 one,
+        // for f32 and int8 (whose play stage is f32). A random mix changes the outputs.
+        type Play<'a> = StudyPlayModel<'a, 4>;
+        let plain = ModelSpec::random_with_play(8, Dims::STUDY, 4, true).with_random_skip(8, true);
+        let mut identity = plain.clone();
+        let p = identity.play.as_mut().unwrap();
+        p.mix = Some(
+            (0..16)
+                .flat_map(|o| (0..4).map(move |c| if o / 4 == c { 1.0 } else { 0.0 }))
+                .collect(),
+        );
+        let mixed = plain.clone().with_random_play_mix(8);
+        let forcing = random_forcing(4, &plain, 300);
+        for precision in [Precision::F32, Precision::Int8] {
+            let files = [&plain, &identity, &mixed].map(|s| encode(s, precision).unwrap());
+            let [a, b, c] = files.each_ref().map(|f| Play::from_bytes(f).unwrap());
+            assert!(!a.has_play_mix() && b.has_play_mix() && c.has_play_mix());
+            let (mut sa, mut sb, mut sc) = (a.new_state(), b.new_state(), c.new_state());
+            assert_eq!(sa, sb, "the same rest state");
+            let mut moved = 0.0f32;
+            for fk in forcing.chunks_exact(4) {
+                let fk: &[f32; 4] = fk.try_into().unwrap();
+                let (xa, xb, xc) = (*a.step(&mut sa, fk), *b.step(&mut sb, fk), *c.step(&mut sc, fk));
+                assert!(xa.iter().zip(&xb).all(|(p, q)| p.to_bits() == q.to_bits()));
+                assert_eq!(sa, sb);
+                for (p, q) in xa.iter().zip(&xc) {
+                    moved = moved.max((p - q).abs());
+                }
+            }
+            assert!(moved > 1e-4, "{precision:?}: a random mix moves x by {moved:e} m only");
+        }
+        // After a reset each mixed operator sits at its input's value at rest, Σ_c w_oc · rest_c.
+        let file = encode(&mixed, Precision::F32).unwrap();
+        let model = Play::from_bytes(&file).unwrap();
+        let state = model.new_state();
+        let p = mixed.play.as_ref().unwrap();
+        let w = p.mix.as_ref().unwrap();
+        for (o, y) in state.play().as_flattened().iter().enumerate() {
+            let want: f64 = (0..4)
+                .map(|c| f64::from(w[o * 4 + c]) * f64::from(p.rest[c]))
+                .sum();
+            assert!((f64::from(*y) - want).abs() <= 1e-6 * (1.0 + want.abs()), "operator {o}");
+        }
     }
 
     #[test]

@@ -3,6 +3,10 @@
 //! `rom-infer/FORMAT.md`), and rom-infer's engine on such a file as a [`Predictor`]
 //! ([`Embedded`]), which the pipeline scores beside the host model and `predict` runs.
 //!
+//! A mixed play bank (play inputs that are combinations of the loads) becomes the file's play
+//! mix (format version 5), which the f32 and int8 files hold; rom-infer's fixed-point
+//! quantiser refuses it by name.
+//!
 //! rom-infer calls the loads the model's *forcing* (`Dims::forcing`, `forcing_offset`, …);
 //! here they are the loads throughout, and [`spec`] maps one name onto the other.
 
@@ -41,7 +45,8 @@ pub fn spec(rom: &Rom) -> ModelSpec {
 }
 
 /// [`spec`], with a play bank the file format cannot hold (ragged thresholds, a channel count
-/// other than the loads') as [`Error::Model`].
+/// other than the loads', a mixed bank whose operator count is not a multiple of the load
+/// channels) as [`Error::Model`].
 pub fn try_spec(rom: &Rom) -> Result<ModelSpec, Error> {
     let l = &rom.lstm;
     let channels = rom.load_scaling.offset.len();
@@ -98,7 +103,8 @@ pub fn try_spec(rom: &Rom) -> Result<ModelSpec, Error> {
 }
 
 /// The play bank as the file holds it: the same number of thresholds on every channel,
-/// channel-major, f32 scaled units; an empty bank (no thresholds) is no play stage.
+/// channel-major, f32 scaled units; an empty bank (no thresholds) is no play stage. A mixed
+/// bank goes through [`mixed_play_spec`].
 fn play_spec(bank: &PlayBank, channels: usize) -> Result<Option<PlaySpec>, Error> {
     if bank.channels() != channels {
         return Err(Error::Model(format!(
@@ -106,12 +112,8 @@ fn play_spec(bank: &PlayBank, channels: usize) -> Result<Option<PlaySpec>, Error
             bank.channels()
         )));
     }
-    if bank.is_mixed() {
-        return Err(Error::Model(format!(
-            "play operators on {} combinations of the loads: the model file holds play \
-             operators on the load channels themselves only",
-            bank.inputs()
-        )));
+    if let Some(mix) = &bank.mix {
+        return mixed_play_spec(bank, mix, channels);
     }
     let p = bank.thresholds.first().map_or(0, Vec::len);
     if let Some((c, t)) = bank
@@ -135,6 +137,48 @@ fn play_spec(bank: &PlayBank, channels: usize) -> Result<Option<PlaySpec>, Error
             .map(|&r| r as f32)
             .collect(),
         rest: f32s(&bank.rest),
+        mix: None,
+    }))
+}
+
+/// A mixed bank as the file's play mix: the file has `F · P` operators (`F` load channels),
+/// each with its own row of `F` weights, so the bank's `inputs · T` outputs (input-major, `T`
+/// thresholds per input) become the file's operators in the same order: output `o = i · T + t`
+/// is operator `o`, weights `mix[i]`, threshold `thresholds[i][t]`. The file's `P` is then
+/// `inputs · T / F`, which needs the same `T` on every input and a multiple of `F` operators.
+fn mixed_play_spec(
+    bank: &PlayBank,
+    mix: &[Vec<f64>],
+    channels: usize,
+) -> Result<Option<PlaySpec>, Error> {
+    let Some(t) = bank.per_input() else {
+        let counts: Vec<usize> = bank.thresholds.iter().map(Vec::len).collect();
+        return Err(Error::Model(format!(
+            "mixed play operators: thresholds per combination {counts:?}; the model file needs \
+             the same number on every combination"
+        )));
+    };
+    let operators = bank.operators();
+    if operators % channels != 0 {
+        return Err(Error::Model(format!(
+            "mixed play operators: {} combinations × {t} thresholds = {operators} operators, \
+             not a multiple of the {channels} load channels the model file groups them by",
+            bank.inputs()
+        )));
+    }
+    if operators == 0 {
+        return Ok(None);
+    }
+    Ok(Some(PlaySpec {
+        per_channel: operators / channels,
+        thresholds: bank.thresholds.iter().flatten().map(|&r| r as f32).collect(),
+        rest: f32s(&bank.rest),
+        mix: Some(
+            mix.iter()
+                .zip(&bank.thresholds)
+                .flat_map(|(w, rs)| rs.iter().flat_map(move |_| f32s(w)))
+                .collect(),
+        ),
     }))
 }
 
@@ -151,7 +195,10 @@ pub fn write(rom: &Rom, precision: Precision, path: &Path) -> Result<usize, Erro
 }
 
 /// Play operators per channel that [`Embedded`] runs: rom-infer compiles one engine per count.
-pub const EMBEDDED_PLAY_COUNTS: std::ops::RangeInclusive<usize> = 0..=8;
+/// 0 to 8 for banks on the load channels; 12, 16, 24 and 32 for mixed banks of `2k` bending-
+/// plane directions ([`crate::model::play::plane_directions`]) with 8 thresholds each on the
+/// 4 loads (k = 3, 4, 6, 8: 48, 64, 96 and 128 operators).
+pub const EMBEDDED_PLAY_COUNTS: [usize; 13] = [0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 24, 32];
 
 /// One compiled engine per supported play count (the count is a const generic of rom-infer's
 /// model type).
@@ -166,6 +213,10 @@ enum Engine<'a> {
     P6(StudyPlayModel<'a, 6>),
     P7(StudyPlayModel<'a, 7>),
     P8(StudyPlayModel<'a, 8>),
+    P12(StudyPlayModel<'a, 12>),
+    P16(StudyPlayModel<'a, 16>),
+    P24(StudyPlayModel<'a, 24>),
+    P32(StudyPlayModel<'a, 32>),
 }
 
 /// `$body` with `$m` bound to the engine's model, whatever its play count.
@@ -181,15 +232,19 @@ macro_rules! with_model {
             Engine::P6($m) => $body,
             Engine::P7($m) => $body,
             Engine::P8($m) => $body,
+            Engine::P12($m) => $body,
+            Engine::P16($m) => $body,
+            Engine::P24($m) => $body,
+            Engine::P32($m) => $body,
         }
     };
 }
 
 /// rom-infer's engine on a model file, validated once by [`Embedded::parse`].
 ///
-/// The engine is compiled for the study's sizes (4, 4, 45, 62, 62) and for 0 to 8 play
-/// operators per channel ([`EMBEDDED_PLAY_COUNTS`]); a file of other sizes is rejected with
-/// its dimensions.
+/// The engine is compiled for the study's sizes (4, 4, 45, 62, 62) and for 0 to 8, 12, 16, 24
+/// and 32 play operators per channel ([`EMBEDDED_PLAY_COUNTS`]); a file of other sizes is
+/// rejected with its dimensions.
 #[derive(Clone, Copy, Debug)]
 pub struct Embedded<'a> {
     engine: Engine<'a>,
@@ -245,12 +300,14 @@ impl<'a> Embedded<'a> {
             6 => Engine::P6(load(bytes)?),
             7 => Engine::P7(load(bytes)?),
             8 => Engine::P8(load(bytes)?),
+            12 => Engine::P12(load(bytes)?),
+            16 => Engine::P16(load(bytes)?),
+            24 => Engine::P24(load(bytes)?),
+            32 => Engine::P32(load(bytes)?),
             p => {
                 return Err(Error::Model(format!(
                     "rom-infer: the model file has {p} play operators per channel; this build \
-                     runs {} to {}",
-                    EMBEDDED_PLAY_COUNTS.start(),
-                    EMBEDDED_PLAY_COUNTS.end()
+                     runs {EMBEDDED_PLAY_COUNTS:?}"
                 )))
             }
         };
@@ -437,6 +494,131 @@ mod tests {
             let frac = run.outside_fraction().unwrap();
             assert!((frac - outside as f64 / 1500.0).abs() < 0.01);
         }
+    }
+
+    /// The largest |engine − host| / range over DOFs and steps (each DOF's range over the
+    /// host's run).
+    fn worst_relative(host: &Tensor, engine: &Tensor) -> f64 {
+        let mut worst = 0.0f64;
+        for d in 0..host.rows() {
+            let row: Vec<f64> = (0..host.cols()).map(|k| host.col(k)[d]).collect();
+            let lo = row.iter().cloned().fold(f64::INFINITY, f64::min);
+            let hi = row.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            for (k, h) in row.iter().enumerate() {
+                worst = worst.max((engine.col(k)[d] - h).abs() / (hi - lo));
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn mixed_play_banks_run_in_rom_infer_as_on_the_host() {
+        // Study-sized host models whose play inputs are the 2k bending-plane directions of the
+        // scaled loads (k = 2, 4, 6), 8 thresholds each from the range of each direction over a
+        // training history: 32, 64 and 96 operators, so P = 8, 16, 24 in the file (version 5).
+        // rom-infer's f32 engine against the host's f64 `Rom::predict` (a second
+        // implementation) to 1e-4 of each DOF's range, as for the banks on the channels; the
+        // int8 file within `int8_costs_a_few_percent_of_the_output_range_at_most`'s 6 % of the
+        // range against the f32 file of the same model (int8 leaves the play stage in f32).
+        use crate::model::play::plane_directions;
+        let fractions: Vec<f64> = (0..8).map(|j| 0.15 * j as f64).collect();
+        for (k, p) in [(2usize, 8usize), (4, 16), (6, 24)] {
+            let mut rng = ChaCha8Rng::seed_from_u64(40 + k as u64);
+            let mut rom = random_rom(7, 4, 4, 45, 62);
+            rom.autoencoder = Autoencoder::new(62, 62, 4, &mut rng);
+            let latent_scaling = rom.lstm.latent_scaling.clone();
+            rom.lstm = LatentLstm::new(4 * (1 + p), latent_scaling, 45, &mut rng);
+            let rest: Vec<f64> = (0..4).map(|c| 0.03 * c as f64 - 0.05).collect();
+            let train = rom.load_scaling.normalise(&loads(&rom, 2000, 0.8, 0.3));
+            let bank =
+                PlayBank::from_range_of(&[&train], &rest, &fractions, Some(plane_directions(k)))
+                    .unwrap();
+            assert_eq!(bank.operators(), 4 * p);
+            rom.play = Some(bank.clone());
+            let spec = try_spec(&rom).unwrap();
+            let play = spec.play.as_ref().unwrap();
+            assert_eq!(play.per_channel, p);
+            // Bank output o = i · T + t is file operator o: its weights are mix[i], its
+            // threshold thresholds[i][t].
+            let mix = play.mix.as_ref().unwrap();
+            for o in 0..4 * p {
+                let (i, t) = (o / 8, o % 8);
+                assert_eq!(play.thresholds[o], bank.thresholds[i][t] as f32);
+                for c in 0..4 {
+                    assert_eq!(mix[o * 4 + c], bank.mix.as_ref().unwrap()[i][c] as f32);
+                }
+            }
+            let test = loads(&rom, 1500, 1.0, 0.7);
+            let host = rom.predict(&test);
+            let file = encode(&rom, Precision::F32).unwrap();
+            assert_eq!(file[4], 5, "a mixed bank needs format version 5");
+            let f32_run = Embedded::parse(&file).unwrap().run(&test).unwrap();
+            let e = worst_relative(&host, &f32_run);
+            assert!(e < 1e-4, "k = {k}, P = {p}: f32 {e:e} of the range");
+            let int8 = encode(&rom, Precision::Int8).unwrap();
+            let engine = Embedded::parse(&int8).unwrap();
+            assert_eq!(engine.play_count(), p);
+            let e = worst_relative(&f32_run, &engine.run(&test).unwrap());
+            assert!(e < 0.06, "k = {k}, P = {p}: int8 {e:e} of the range");
+            for precision in [Precision::Fixed16, Precision::Fixed8] {
+                let err = encode(&rom, precision).unwrap_err().to_string();
+                assert!(err.contains("play_mix"), "{err}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_bank_on_the_channels_is_written_as_before_and_mixed_banks_that_do_not_fit_are_refused()
+    {
+        // A bank on the channels gives the file the version-4 encoder wrote: version 4, no mix,
+        // and the same bytes as the mixed bank whose combinations are the channels themselves
+        // except for the version and the version-5 mix field.
+        let mut rom = random_rom(5, 4, 3, 5, 8);
+        let latent_scaling = rom.lstm.latent_scaling.clone();
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        rom.lstm = LatentLstm::new(4 * 3, latent_scaling, 5, &mut rng);
+        let thresholds = vec![vec![0.0, 0.4]; 4];
+        let rest = vec![0.1, -0.2, 0.0, 0.3];
+        rom.play = Some(PlayBank::new(thresholds.clone(), rest.clone()).unwrap());
+        let plain = encode(&rom, Precision::F32).unwrap();
+        assert_eq!(plain[4], 4);
+        let spec = try_spec(&rom).unwrap();
+        assert_eq!(spec.play.as_ref().unwrap().mix, None);
+        assert_eq!(plain, rom_infer::encode(&spec, Precision::F32).unwrap());
+        let identity: Vec<Vec<f64>> = (0..4)
+            .map(|i| (0..4).map(|c| if c == i { 1.0 } else { 0.0 }).collect())
+            .collect();
+        rom.play = Some(PlayBank::mixed(identity, thresholds, rest.clone()).unwrap());
+        let mixed = try_spec(&rom).unwrap();
+        let unmixed = ModelSpec {
+            play: mixed.play.clone().map(|p| PlaySpec { mix: None, ..p }),
+            ..mixed.clone()
+        };
+        assert_eq!(unmixed, spec, "the identity mix is the bank on the channels");
+        let file = encode(&rom, Precision::F32).unwrap();
+        assert_eq!(file[4], 5);
+        // Up to the version byte the two files agree until the CRC of the version-4 file,
+        // which the version-5 one replaces by its mix field and its own CRC.
+        let n = plain.len() - 4;
+        assert_eq!(file[..4], plain[..4]);
+        assert_eq!(file[5..n], plain[5..n]);
+        // 3 combinations × 2 thresholds = 6 operators on 4 channels: no whole P.
+        let three = plane_rows(3);
+        rom.play = Some(PlayBank::mixed(three, vec![vec![0.1, 0.2]; 3], rest.clone()).unwrap());
+        let e = try_spec(&rom).unwrap_err().to_string();
+        assert!(e.contains("6 operators") && e.contains("multiple"), "{e}");
+        // Ragged thresholds over the combinations.
+        let thresholds = vec![vec![0.1, 0.2], vec![0.3], vec![0.1, 0.2], vec![0.1]];
+        rom.play = Some(PlayBank::mixed(plane_rows(4), thresholds, rest).unwrap());
+        let e = try_spec(&rom).unwrap_err().to_string();
+        assert!(e.contains("same number on every combination"), "{e}");
+    }
+
+    /// `n` combinations of the four loads, each a single load (load `i % 4` for row `i`).
+    fn plane_rows(n: usize) -> Vec<Vec<f64>> {
+        (0..n)
+            .map(|i| (0..4).map(|c| if c == i % 4 { 1.0 } else { 0.0 }).collect())
+            .collect()
     }
 
     #[test]

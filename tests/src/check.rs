@@ -104,6 +104,14 @@ impl Scenario {
         spec
     }
 
+    /// [`spec_play`](Self::spec_play) with a random play mix
+    /// (`ModelSpec::with_random_play_mix`, seeded from the model seed): every operator on its
+    /// own unit-length combination of the scaled forcing (format version 5).
+    pub fn spec_mixed(&self, dims: Dims, play: usize, envelope: bool) -> ModelSpec {
+        self.spec_play(dims, play, envelope)
+            .with_random_play_mix(self.model_seed ^ 0x0a1c)
+    }
+
     /// The forcing of this scenario (`[step][channel]`, N and N·m) for `spec`.
     pub fn forcing(&self, spec: &ModelSpec) -> Vec<f32> {
         let mut u = random_forcing(self.forcing_seed, spec, self.steps);

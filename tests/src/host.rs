@@ -100,13 +100,23 @@ pub fn rom_from_spec(spec: &ModelSpec, encoder_seed: u64) -> Rom {
             }),
         },
         z_init: f64s(&spec.z_init),
-        play: spec.play.as_ref().map(|p| {
-            let thresholds = p
-                .thresholds
-                .chunks(p.per_channel)
-                .map(f64s)
-                .collect::<Vec<_>>();
-            PlayBank::new(thresholds, f64s(&p.rest)).expect("the spec's play stage is valid")
+        play: spec.play.as_ref().map(|p| match &p.mix {
+            None => {
+                let thresholds = p
+                    .thresholds
+                    .chunks(p.per_channel)
+                    .map(f64s)
+                    .collect::<Vec<_>>();
+                PlayBank::new(thresholds, f64s(&p.rest)).expect("the spec's play stage is valid")
+            }
+            // Each file operator its own play input with its one threshold: the bank's outputs
+            // (input-major) are then the file's operators in the file's order.
+            Some(mix) => {
+                let rows = mix.chunks(p.rest.len()).map(f64s).collect();
+                let thresholds = p.thresholds.iter().map(|&r| vec![f64::from(r)]).collect();
+                PlayBank::mixed(rows, thresholds, f64s(&p.rest))
+                    .expect("the spec's play stage is valid")
+            }
         }),
         envelope: spec.envelope.as_ref().map(|e| Envelope {
             mean: f64s(&e.mean),

@@ -1,5 +1,5 @@
-//! A plain f64 implementation of docs/rom-math.md's step, play operators and latent skip
-//! included, written from the document with index loops and sharing nothing with rom-infer
+//! A plain f64 implementation of docs/rom-math.md's step, play operators (with or without the
+//! play mix of FORMAT.md's field 26e) and latent skip included, written from the document with index loops and sharing nothing with rom-infer
 //! but the [`ModelSpec`] it reads: the reference of the latent-skip equivalence tests.
 //!
 //! rom-train's `Rom::predict` is the reference of the other equivalence tests; this one
@@ -24,8 +24,19 @@ pub fn run_reference(spec: &ModelSpec, forcing: &[f32]) -> Run {
     let mut z_prev: Vec<f64> = (0..nl)
         .map(|j| (g(&spec.z_init, j) - g(&spec.latent_offset, j)) / g(&spec.latent_scale, j))
         .collect();
+    // Operator o = ch · np + j reads s_ch, or with a mix u_o = Σ_q mix[o][q] · s_q; it starts at
+    // its input's value at rest.
+    let input = |o: usize, s: &[f64]| -> f64 {
+        match spec.play.as_ref().and_then(|p| p.mix.as_ref()) {
+            None => s[o / np],
+            Some(m) => (0..nf).map(|q| g(m, o * nf + q) * s[q]).sum(),
+        }
+    };
     let mut y: Vec<f64> = match &spec.play {
-        Some(p) => (0..nf * np).map(|i| g(&p.rest, i / np)).collect(),
+        Some(p) => {
+            let rest: Vec<f64> = (0..nf).map(|q| g(&p.rest, q)).collect();
+            (0..nf * np).map(|o| input(o, &rest)).collect()
+        }
         None => Vec::new(),
     };
     let steps = forcing.len() / nf;
@@ -46,12 +57,9 @@ pub fn run_reference(spec: &ModelSpec, forcing: &[f32]) -> Run {
             })
             .collect();
         if let Some(p) = &spec.play {
-            for ch in 0..nf {
-                for j in 0..np {
-                    let r = g(&p.thresholds, ch * np + j);
-                    let yv = &mut y[ch * np + j];
-                    *yv = (s[ch] - r).max((s[ch] + r).min(*yv));
-                }
+            for o in 0..nf * np {
+                let (r, u) = (g(&p.thresholds, o), input(o, &s));
+                y[o] = (u - r).max((u + r).min(y[o]));
             }
         }
         let mut v = s.clone();

@@ -216,6 +216,14 @@ pub(super) fn quantise(
         Precision::Fixed8 => 127,
         _ => 32767,
     };
+    // The integer play stage works in each channel's own Q15 unit `s_c / R_c`; an operator on a
+    // combination of channels has no such unit (FORMAT.md, "Play mix (version 5)").
+    if spec.has_play_mix() {
+        return Err(Error::Encode(match precision {
+            Precision::Fixed8 => "play_mix: fixed8 files cannot hold mixed play operators",
+            _ => "play_mix: fixed16 files cannot hold mixed play operators",
+        }));
+    }
     let [f, l, h, d, o] = spec.dims.usizes().map(|(_, v)| v);
     if forcing_range.len() != f {
         return Err(Error::BadLength {

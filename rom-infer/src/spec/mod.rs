@@ -107,14 +107,23 @@ impl SkipSpec {
 /// Play (backlash) operators on the scaled forcing `s`, docs/rom-math.md "Play operators":
 /// per channel `c` the same number of thresholds `r[c][j] ≥ 0`, state `y[c][j]` starting at
 /// `rest[c]`, each step `y ← max(s_c − r, min(s_c + r, y))`.
+///
+/// With a [`mix`](Self::mix) (format version 5) the `forcing · per_channel` operators keep
+/// their order and their thresholds, but operator `o = c · per_channel + j` reads
+/// `u_o = Σ_k mix[o][k] · s_k` instead of `s_c`, and starts at `Σ_k mix[o][k] · rest[k]`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlaySpec {
-    /// Operators per channel (`P` ≥ 1).
+    /// Operators per channel (`P` ≥ 1); the stage has `forcing · P` operators.
     pub per_channel: usize,
-    /// `[forcing][per_channel]` thresholds, scaled units, finite, ≥ 0.
+    /// `[forcing][per_channel]` thresholds, finite, ≥ 0, in the units of each operator's
+    /// input (scaled units, or those of the mixed input).
     pub thresholds: Vec<f32>,
     /// `[forcing]` rest inputs (the scaled forcing of the structure at rest), finite.
     pub rest: Vec<f32>,
+    /// `[forcing · per_channel][forcing]` weights, finite: each operator's combination of the
+    /// scaled forcing; `None`: operator `(c, j)` reads channel `c`. f32 and int8 files only
+    /// (the fixed-point quantiser refuses a mix).
+    pub mix: Option<Vec<f32>>,
 }
 
 /// Where the training forcing lies, in scaled units: inside ⇔
@@ -151,6 +160,11 @@ impl ModelSpec {
     /// Play operators per forcing channel (0 without a play stage).
     pub fn play_count(&self) -> usize {
         self.play.as_ref().map_or(0, |p| p.per_channel)
+    }
+
+    /// Whether the play operators read combinations of the scaled forcing ([`PlaySpec::mix`]).
+    pub fn has_play_mix(&self) -> bool {
+        self.play.as_ref().is_some_and(|p| p.mix.is_some())
     }
 
     /// Terms of the latent skip (0 without one).
@@ -202,6 +216,9 @@ impl ModelSpec {
         if let Some(p) = &self.play {
             v.push(("play_thresholds", &p.thresholds, f * p.per_channel));
             v.push(("play_rest", &p.rest, f));
+            if let Some(m) = &p.mix {
+                v.push(("play_mix", m, f * p.per_channel * f));
+            }
         }
         if let Some(s) = &self.skip {
             v.push(("w_skip", &s.w, self.dims.latent as usize * s.terms()));

@@ -154,6 +154,35 @@ impl ModelSpec {
         self
     }
 
+    /// This spec with a random play mix (format version 5): every play operator reads its own
+    /// combination of the scaled forcing, a row of weights U(±1) scaled to unit Euclidean
+    /// length (as rom-train's bending-plane directions are), so the mixed inputs span about
+    /// the range of the scaled forcing and the thresholds of
+    /// [`random_with_play`](Self::random_with_play) keep their meaning. Thresholds, rest
+    /// inputs and weights are unchanged; without a play stage the spec is returned as it is.
+    /// Seeded like [`ModelSpec::random`].
+    ///
+    /// ```
+    /// use rom_infer::{Dims, ModelSpec};
+    /// let s = ModelSpec::random_with_play(3, Dims::STUDY, 8, false).with_random_play_mix(3);
+    /// let mix = s.play.as_ref().and_then(|p| p.mix.as_ref()).unwrap();
+    /// assert_eq!(mix.len(), 4 * 8 * 4); // 32 operators, 4 weights each
+    /// ```
+    pub fn with_random_play_mix(mut self, seed: u64) -> ModelSpec {
+        let f = self.dims.forcing as usize;
+        let mut rng = SplitMix64(seed ^ 0x0a1c_0000_0000_0005);
+        if let Some(p) = &mut self.play {
+            let mut mix = Vec::with_capacity(f * p.per_channel * f);
+            for _ in 0..f * p.per_channel {
+                let row: Vec<f64> = (0..f).map(|_| rng.symmetric()).collect();
+                let norm = row.iter().map(|v| v * v).sum::<f64>().sqrt().max(1e-12);
+                mix.extend(row.iter().map(|v| (v / norm) as f32));
+            }
+            p.mix = Some(mix);
+        }
+        self
+    }
+
     /// [`ModelSpec::random`] with `play` play operators per forcing channel (none for 0) and,
     /// if `envelope`, a training envelope; the study-style part of the model (every array of
     /// `random(seed, dims)` but `w_ih`) is unchanged.
@@ -202,6 +231,7 @@ impl ModelSpec {
                 per_channel: play,
                 thresholds,
                 rest,
+                mix: None,
             });
         }
         if envelope {

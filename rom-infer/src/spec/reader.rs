@@ -61,7 +61,7 @@ pub fn decode_fixed_skip(bytes: &[u8]) -> Result<Option<FixedSkip>, Error> {
     })
 }
 
-/// Reads any valid file (format v1 to v4), whatever its dimensions, into an owned spec; int8
+/// Reads any valid file (format v1 to v5), whatever its dimensions, into an owned spec; int8
 /// weights come back dequantised as `scale[r] · q[r][k]` (so
 /// `decode(encode(s, Int8)) == s.quantised()`), fixed-point weights as `q · 2^e` with the
 /// folded scalings taken out again (the weights the integer engine computes with, in the spec's
@@ -166,6 +166,7 @@ fn decode_aligned(bytes: &[u8]) -> Result<(ModelSpec, Precision), Error> {
             per_channel: p.play,
             thresholds,
             rest,
+            mix: (!p.play_mix.is_empty()).then(|| v(p.play_mix)),
         }),
         envelope: p.envelope.map(|e| EnvelopeSpec {
             mean: v(e.mean),

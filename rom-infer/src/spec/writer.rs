@@ -1,6 +1,7 @@
 //! The model-file writer: [`encode`] and [`encode_with_forcing_range`] turn a [`ModelSpec`] into
-//! format-v4 bytes (quantising weights for int8 and the fixed-point precisions), through a
-//! byte-level writer that pads every array to a 4-byte boundary.
+//! format-v5 bytes (quantising weights for int8 and the fixed-point precisions), through a
+//! byte-level writer that pads every array to a 4-byte boundary. A model without a play mix is
+//! written as format v4, byte for byte what the writers before v5 produced.
 
 use std::vec::Vec;
 
@@ -8,9 +9,14 @@ use super::fixed::{self, QLayer, DEFAULT_FORCING_RANGE};
 use super::{skip, ModelSpec};
 use crate::error::{postcard_kind, Error};
 use crate::format::{
-    crc32, Activation, Extension, Extension3, Extension4, ModelFile, Precision, WireBlob,
-    WireDense, WireEnvelope, WireLstm, WireMatrix, FORMAT_VERSION, MAGIC,
+    crc32, Activation, Extension, Extension3, Extension4, Extension5, ModelFile, Precision,
+    WireBlob, WireDense, WireEnvelope, WireLstm, WireMatrix, MAGIC, MIX_VERSION,
 };
+
+/// The version written for a model without a play mix: the last version before the mix, so
+/// such a file (and its CRC) is exactly what earlier writers produced and loaders of version 4
+/// still read it.
+const VERSION_WITHOUT_MIX: u16 = MIX_VERSION - 1;
 use crate::load::parse;
 
 /// Per-row symmetric int8 quantisation: `scale[r] = max_k |w[r][k]| / 127` (1 for an all-zero
@@ -86,7 +92,8 @@ impl ModelSpec {
     }
 }
 
-/// Writes `spec` as a format-v4 model file with the given precision.
+/// Writes `spec` as a model file with the given precision: format v5 if its play operators
+/// have a mix ([`crate::PlaySpec::mix`]), else format v4.
 ///
 /// Int8 quantises each weight matrix per output row (see FORMAT.md); biases, scalings and
 /// `z_init` stay f32. [`Precision::Fixed16`] and [`Precision::Fixed8`] fold the scalings into
@@ -173,6 +180,13 @@ pub fn encode_with_forcing_range(
         Some(p) => (le_bytes(&p.thresholds), le_bytes(&p.rest)),
         None => (Vec::new(), Vec::new()),
     };
+    // The play mix, f32 (f32 and int8 files; the fixed-point quantiser refuses one).
+    let play_mix = spec
+        .play
+        .as_ref()
+        .and_then(|p| p.mix.as_deref())
+        .map(le_bytes)
+        .unwrap_or_default();
     // Latent skip: factor indices, then weights as the other matrices (fixed point: below).
     let skip_factors = spec
         .skip
@@ -236,7 +250,11 @@ pub fn encode_with_forcing_range(
     }
     let file = ModelFile {
         magic: MAGIC,
-        version: FORMAT_VERSION,
+        version: if spec.has_play_mix() {
+            MIX_VERSION
+        } else {
+            VERSION_WITHOUT_MIX
+        },
         precision,
         dims: spec.dims,
         dec_activations: [Activation::Tanh, Activation::Identity],
@@ -291,7 +309,10 @@ pub fn encode_with_forcing_range(
         skip_factors: blob(&skip_factors),
         skip_w: wm(&skip_w),
     };
-    let bytes = write_file(&file, &ext, &ext3, &ext4)?;
+    let ext5 = Extension5 {
+        play_mix: blob(&play_mix),
+    };
+    let bytes = write_file(&file, &ext, &ext3, &ext4, &ext5)?;
     parse(&bytes, None)?;
     Ok(bytes)
 }
@@ -305,12 +326,14 @@ fn blob(data: &[u8]) -> WireBlob<'_> {
 /// concatenation of its fields), except that each blob's `pad` is recomputed from the current
 /// offset so that its `data` starts at a multiple of 4; then the version-2 extension (for
 /// `file.version ≥ 2`), the version-3 extension (for `file.version ≥ 3`), the version-4
-/// latent skip (for `file.version ≥ 4`) and the CRC-32.
+/// latent skip (for `file.version ≥ 4`), the version-5 play mix (for `file.version ≥ 5`) and
+/// the CRC-32.
 pub(crate) fn write_file(
     file: &ModelFile<'_>,
     ext: &Extension<'_>,
     ext3: &Extension3<'_>,
     ext4: &Extension4<'_>,
+    ext5: &Extension5<'_>,
 ) -> Result<Vec<u8>, Error> {
     let mut w = Vec::new();
     let put = |w: &mut Vec<u8>, v: &dyn erased::Put| v.put(w);
@@ -368,6 +391,9 @@ pub(crate) fn write_file(
         put_varint(&mut w, ext4.skip_terms as usize);
         put_blob(&mut w, ext4.skip_factors.data);
         matrix(&mut w, &ext4.skip_w);
+    }
+    if file.version >= 5 {
+        put_blob(&mut w, ext5.play_mix.data);
     }
     let crc = crc32(&w);
     w.extend_from_slice(&crc.to_le_bytes());
@@ -537,6 +563,61 @@ mod tests {
             }
         );
         assert!(crate::Model::<3, 5, 7, 9, 11, 3>::from_bytes(&f).is_ok());
+    }
+
+    #[test]
+    fn a_play_mix_round_trips_as_version_5_and_bad_mixes_are_refused_by_field() {
+        let dims = Dims {
+            forcing: 3,
+            latent: 5,
+            hidden: 7,
+            dec_hidden: 9,
+            output: 11,
+        };
+        let plain = ModelSpec::random_with_play(17, dims, 2, true);
+        let spec = plain.clone().with_random_play_mix(5);
+        assert!(spec.has_play_mix() && !plain.has_play_mix());
+        let f = encode(&spec, Precision::F32).unwrap();
+        assert_eq!(f[4], 5, "a file with a mix is version 5");
+        assert_eq!(encode(&plain, Precision::F32).unwrap()[4], 4, "without: 4");
+        assert_eq!(decode(&f).unwrap(), (spec.clone(), Precision::F32));
+        let q = encode(&spec, Precision::Int8).unwrap();
+        assert_eq!(q[4], 5);
+        assert_eq!(decode(&q).unwrap(), (spec.quantised(), Precision::Int8));
+        // The file is the version-4 file of the same model plus the mix blob: 1 pad-length
+        // byte, 0–3 pad bytes, a 1-byte varint length and 6 operators · 3 weights · 4 bytes.
+        let without = encode(&plain, Precision::F32).unwrap();
+        let extra = f.len() - without.len();
+        assert!((2 + 72..=5 + 72).contains(&extra), "{extra} more bytes");
+        // Fixed point refuses a mix by name.
+        for p in [Precision::Fixed16, Precision::Fixed8] {
+            match encode(&spec, p).unwrap_err() {
+                Error::Encode(m) => assert!(m.starts_with("play_mix") && m.contains("fixed")),
+                other => panic!("{other:?}"),
+            }
+        }
+        let bad = |edit: &dyn Fn(&mut Vec<f32>)| {
+            let mut s = spec.clone();
+            edit(s.play.as_mut().unwrap().mix.as_mut().unwrap());
+            encode(&s, Precision::F32).unwrap_err()
+        };
+        assert_eq!(
+            bad(&|m| m[13] = f32::NAN),
+            Error::NonFinite {
+                field: "play_mix",
+                index: 13
+            }
+        );
+        assert_eq!(
+            bad(&|m| {
+                m.pop();
+            }),
+            Error::BadLength {
+                field: "play_mix",
+                expected: 18,
+                found: 17
+            }
+        );
     }
 
     #[test]

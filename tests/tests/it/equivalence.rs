@@ -54,15 +54,54 @@ fn engine_matches_host_play<
     precision: Precision,
     envelope: bool,
 ) -> Result<(), TestCaseError> {
-    let dims = Dims {
+    let spec = sc.spec_play(dims::<F, L, H, D, O>(), P, envelope);
+    engine_matches_host_spec::<F, L, H, D, O, P>(sc, &spec, precision)
+}
+
+/// [`engine_matches_host_play`] with a random play mix: each of the `F · P` operators on its
+/// own combination of the scaled forcing (format version 5).
+fn engine_matches_host_mixed<
+    const F: usize,
+    const L: usize,
+    const H: usize,
+    const D: usize,
+    const O: usize,
+    const P: usize,
+>(
+    sc: &Scenario,
+    precision: Precision,
+    envelope: bool,
+) -> Result<(), TestCaseError> {
+    let spec = sc.spec_mixed(dims::<F, L, H, D, O>(), P, envelope);
+    prop_assert!(spec.has_play_mix());
+    engine_matches_host_spec::<F, L, H, D, O, P>(sc, &spec, precision)
+}
+
+fn dims<const F: usize, const L: usize, const H: usize, const D: usize, const O: usize>() -> Dims {
+    Dims {
         forcing: F as u32,
         latent: L as u32,
         hidden: H as u32,
         dec_hidden: D as u32,
         output: O as u32,
-    };
-    let spec = sc.spec_play(dims, P, envelope);
-    let file = encode(&spec, precision).map_err(|e| TestCaseError::fail(e.to_string()))?;
+    }
+}
+
+/// The comparison of [`engine_matches_host_play`] for the model `spec` of scenario `sc`.
+fn engine_matches_host_spec<
+    const F: usize,
+    const L: usize,
+    const H: usize,
+    const D: usize,
+    const O: usize,
+    const P: usize,
+>(
+    sc: &Scenario,
+    spec: &rom_infer::ModelSpec,
+    precision: Precision,
+) -> Result<(), TestCaseError> {
+    let envelope = spec.envelope.is_some();
+    let file = encode(spec, precision).map_err(|e| TestCaseError::fail(e.to_string()))?;
     // The host model gets the weights the file computes with: the spec itself for f32, the
     // dequantised weights for int8 (decode's documented result, `spec.quantised()`).
     let (weights, p) = decode(&file).map_err(|e| TestCaseError::fail(e.to_string()))?;
@@ -75,7 +114,7 @@ fn engine_matches_host_play<
         weights == expected,
         "decode(encode(spec)) is not the spec's weights"
     );
-    let forcing = sc.forcing(&spec);
+    let forcing = sc.forcing(spec);
     let engine = run_engine_play::<F, L, H, D, O, P>(&file, &forcing)
         .map_err(|e| TestCaseError::fail(e.to_string()))?;
     let rom = rom_from_spec(&weights, sc.model_seed);
@@ -190,7 +229,47 @@ proptest! {
 }
 
 proptest! {
+    #![proptest_config(check::config(24))]
+
+    /// Play mix (format version 5): 32 operators, each on its own combination of the four
+    /// scaled loads, with an envelope.
+    #[test]
+    fn f32_engine_with_32_mixed_play_operators_and_envelope_matches_host_study(
+        sc in check::scenario(300),
+    ) {
+        engine_matches_host_mixed::<4, 4, 45, 62, 62, 8>(&sc, Precision::F32, true)?;
+    }
+
+    #[test]
+    fn int8_engine_with_32_mixed_play_operators_matches_dequantised_host_study(
+        sc in check::scenario(300),
+    ) {
+        engine_matches_host_mixed::<4, 4, 45, 62, 62, 8>(&sc, Precision::Int8, false)?;
+    }
+}
+
+proptest! {
+    #![proptest_config(check::config(8))]
+
+    /// 96 mixed operators (P = 24, the size of 12 bending-plane directions × 8 thresholds).
+    #[test]
+    fn f32_engine_with_96_mixed_play_operators_matches_host_study(sc in check::scenario(200)) {
+        engine_matches_host_mixed::<4, 4, 45, 62, 62, 24>(&sc, Precision::F32, false)?;
+    }
+}
+
+proptest! {
     #![proptest_config(check::config(128))]
+
+    #[test]
+    fn engines_with_mixed_play_match_host_odd_and_all_ones(
+        sc in check::scenario(300),
+        int8 in any::<bool>(),
+    ) {
+        let p = if int8 { Precision::Int8 } else { Precision::F32 };
+        engine_matches_host_mixed::<3, 5, 7, 9, 11, 3>(&sc, p, true)?;
+        engine_matches_host_mixed::<1, 1, 1, 1, 1, 2>(&sc, p, false)?;
+    }
 
     #[test]
     fn f32_engine_with_play_and_envelope_matches_host_odd(sc in check::scenario(300)) {

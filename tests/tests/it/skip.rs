@@ -45,8 +45,9 @@ fn agree(a: &Run, b: &Run, spec: &ModelSpec, what: &str) -> Result<(), TestCaseE
     Ok(())
 }
 
-/// Scenario `sc` with `P` play operators and a random skip (`products`: play × forcing terms
-/// too) as a file of `precision`: the engine against the reference on the file's weights.
+/// Scenario `sc` with `P` play operators (`mixed`: with a random play mix) and a random skip
+/// (`products`: play × forcing terms too) as a file of `precision`: the engine against the
+/// reference on the file's weights.
 fn engine_with_skip_matches_reference<
     const F: usize,
     const L: usize,
@@ -58,10 +59,14 @@ fn engine_with_skip_matches_reference<
     sc: &Scenario,
     precision: Precision,
     products: bool,
+    mixed: bool,
 ) -> Result<(), TestCaseError> {
-    let spec = sc
-        .spec_play(dims::<F, L, H, D, O>(), P, false)
-        .with_random_skip(sc.model_seed ^ 0x5c1f, products);
+    let spec = if mixed {
+        sc.spec_mixed(dims::<F, L, H, D, O>(), P, false)
+    } else {
+        sc.spec_play(dims::<F, L, H, D, O>(), P, false)
+    }
+    .with_random_skip(sc.model_seed ^ 0x5c1f, products);
     let file = encode(&spec, precision).map_err(|e| TestCaseError::fail(e.to_string()))?;
     let (weights, _) = decode(&file).map_err(|e| TestCaseError::fail(e.to_string()))?;
     let expected = match precision {
@@ -103,8 +108,13 @@ proptest! {
         play in 0usize..=8,
         skip in any::<bool>(),
         products in any::<bool>(),
+        mixed in any::<bool>(),
     ) {
-        let mut spec = sc.spec_play(Dims::STUDY, play, false);
+        let mut spec = if mixed {
+            sc.spec_mixed(Dims::STUDY, play, false)
+        } else {
+            sc.spec_play(Dims::STUDY, play, false)
+        };
         if skip {
             spec = spec.with_random_skip(sc.model_seed ^ 0x5c1f, products && play > 0);
         }
@@ -119,7 +129,7 @@ proptest! {
     /// Study sizes, 35 terms (cubic in the four scaled loads), no play.
     #[test]
     fn f32_engine_with_a_cubic_skip_matches_the_reference_study(sc in check::scenario(300)) {
-        engine_with_skip_matches_reference::<4, 4, 45, 62, 62, 0>(&sc, Precision::F32, false)?;
+        engine_with_skip_matches_reference::<4, 4, 45, 62, 62, 0>(&sc, Precision::F32, false, false)?;
     }
 
     /// Study sizes with 8 play operators: 67 terms, or 195 with play × load products.
@@ -127,8 +137,9 @@ proptest! {
     fn f32_engine_with_play_and_a_skip_matches_the_reference_study(
         sc in check::scenario(300),
         products in any::<bool>(),
+        mixed in any::<bool>(),
     ) {
-        engine_with_skip_matches_reference::<4, 4, 45, 62, 62, 8>(&sc, Precision::F32, products)?;
+        engine_with_skip_matches_reference::<4, 4, 45, 62, 62, 8>(&sc, Precision::F32, products, mixed)?;
     }
 
     /// int8 against the reference on the dequantised weights (skip weights included).
@@ -136,8 +147,9 @@ proptest! {
     fn int8_engine_with_play_and_a_skip_matches_the_dequantised_reference_study(
         sc in check::scenario(300),
         products in any::<bool>(),
+        mixed in any::<bool>(),
     ) {
-        engine_with_skip_matches_reference::<4, 4, 45, 62, 62, 8>(&sc, Precision::Int8, products)?;
+        engine_with_skip_matches_reference::<4, 4, 45, 62, 62, 8>(&sc, Precision::Int8, products, mixed)?;
     }
 }
 
@@ -150,9 +162,10 @@ proptest! {
         sc in check::scenario(200),
         products in any::<bool>(),
         int8 in any::<bool>(),
+        mixed in any::<bool>(),
     ) {
         let p = if int8 { Precision::Int8 } else { Precision::F32 };
-        engine_with_skip_matches_reference::<3, 5, 7, 9, 11, 2>(&sc, p, products)?;
-        engine_with_skip_matches_reference::<1, 1, 1, 1, 1, 1>(&sc, p, products)?;
+        engine_with_skip_matches_reference::<3, 5, 7, 9, 11, 2>(&sc, p, products, mixed)?;
+        engine_with_skip_matches_reference::<1, 1, 1, 1, 1, 1>(&sc, p, products, mixed)?;
     }
 }
