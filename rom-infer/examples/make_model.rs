@@ -6,7 +6,9 @@
 //! ```
 //! writes `OUT_DIR/study_{f32,int8,fixed16,fixed8}.postcard`, `forcing.bin` (LE f32
 //! `[step][fx, fy, mx, my]`) and `expected_{f32,int8,fixed16,fixed8}.txt` (one `S<k>` line per
-//! step: 62 output and 4 latent f32 bit patterns in hex).
+//! step: 62 output and 4 latent f32 bit patterns in hex); the same for the play model
+//! (`study_play8_*`, every precision) and for the play model with a play mix (`study_mix8_*`,
+//! f32 and int8).
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -66,6 +68,16 @@ fn run() -> Result<(), String> {
         let text = expected::<8>(&file, &forcing)?;
         write(&format!("expected_play8_{tag}.txt"), text.as_bytes())?;
         println!("play8_{tag}: {} bytes, {steps} steps", file.len());
+    }
+    // The same play model with a play mix (format version 5): each of its 32 operators on its
+    // own combination of the four scaled loads; f32 and int8 (fixed point holds no mix).
+    let mixed = play.with_random_play_mix(seed);
+    for (precision, tag) in &precisions[..2] {
+        let file = encode(&mixed, *precision).map_err(|e| e.to_string())?;
+        write(&format!("study_mix8_{tag}.postcard"), &file)?;
+        let text = expected::<8>(&file, &forcing)?;
+        write(&format!("expected_mix8_{tag}.txt"), text.as_bytes())?;
+        println!("mix8_{tag}: {} bytes, {steps} steps", file.len());
     }
     Ok(())
 }

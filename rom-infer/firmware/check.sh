@@ -116,6 +116,11 @@ done
 for precision in f32 fixed16 fixed8; do
     run thumbv7em-none-eabihf mps2-an386 "$precision" play8
 done
+# The same play model with a play mix (format version 5: 32 operators on their own
+# combinations of the loads); f32 and int8, the precisions that hold a mix.
+for precision in f32 int8; do
+    run thumbv7em-none-eabihf mps2-an386 "$precision" mix8
+done
 
 step "Cortex-M4F fixed16: the step's code uses SMLAD (two 16-bit multiply-accumulates)"
 # The step is `rom_step` → `Model::step`, whose fixed-point matrix products are the kernel
