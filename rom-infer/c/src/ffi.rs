@@ -665,11 +665,23 @@ mod tests {
         // `Model::step` and the envelope status of the Rust state, step by step; a state reset
         // for another play count is refused; P = 3 is not one the API runs. The same with a
         // latent skip (format v4: 51 terms for P = 4, 195 with play × load products for P = 8),
-        // which loads and runs through the same calls.
-        for (play, skip) in [(4usize, false), (8, false), (4, true), (8, true)] {
+        // and with a play mix (format v5, f32 and int8), which load and run through the same
+        // calls.
+        let cases = [
+            (4usize, false, false),
+            (8, false, false),
+            (4, true, false),
+            (8, true, false),
+            (8, false, true),
+            (4, true, true),
+        ];
+        for (play, skip, mix) in cases {
             let mut spec = ModelSpec::random_with_play(21, Dims::STUDY, play, true);
             if skip {
                 spec = spec.with_random_skip(23, play == 8);
+            }
+            if mix {
+                spec = spec.with_random_play_mix(24);
             }
             let forcing = random_forcing(22, &spec, 300);
             for precision in [
@@ -678,8 +690,14 @@ mod tests {
                 Precision::Fixed16,
                 Precision::Fixed8,
             ] {
+                if mix && precision.is_fixed() {
+                    // The fixed-point quantiser refuses a play mix.
+                    assert!(encode(&spec, precision).is_err());
+                    continue;
+                }
                 let bytes = encode(&spec, precision).unwrap();
                 assert_eq!(rom_infer::decode(&bytes).unwrap().0.skip.is_some(), skip);
+                assert_eq!(bytes[4], if mix { 5 } else { 4 }, "format version");
                 let file = File::new(&bytes);
                 let mut model = ZERO_MODEL;
                 let mut state = ZERO_STATE;
