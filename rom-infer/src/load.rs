@@ -7,8 +7,8 @@ use crate::fixed::kernel::QMatrix;
 use crate::fixed::FixedWeights;
 use crate::format::{
     check_positive, crc32, f32s, i16s, i32s, i8s, u16s, Activation, Dims, Extension, Extension3,
-    Extension4, Extension5, ModelFile, Precision, WireBlob, WireEnvelope, WireMatrix, CRC_LEN, FORMAT_VERSION,
-    MAGIC, MAX_SKIP_TERMS, OLDEST_VERSION, SKIP_FACTORS, SKIP_NO_FACTOR,
+    Extension4, Extension5, ModelFile, Precision, WireBlob, WireEnvelope, WireMatrix, CRC_LEN,
+    FORMAT_VERSION, MAGIC, MAX_SKIP_TERMS, OLDEST_VERSION, SKIP_FACTORS, SKIP_NO_FACTOR,
 };
 use crate::tensor::Matrix;
 
@@ -1433,7 +1433,10 @@ mod tests {
         let (ext3, rest) = postcard::take_from_bytes::<Extension3<'_>>(rest).unwrap();
         let (ext4, _) = postcard::take_from_bytes::<Extension4<'_>>(rest).unwrap();
         let ext5 = Extension5 {
-            play_mix: WireBlob { pad: &[], data: mix },
+            play_mix: WireBlob {
+                pad: &[],
+                data: mix,
+            },
         };
         crate::spec::writer::write_file(&ModelFile { version, ..file }, &ext, &ext3, &ext4, &ext5)
             .unwrap()
@@ -1459,7 +1462,9 @@ mod tests {
             assert_eq!(a.step(&mut sa, &forcing), b.step(&mut sb, &forcing));
         }
         // 4 operators × 2 channels of weights.
-        let ok: Vec<u8> = (0..8).flat_map(|i| (0.25 * i as f32).to_le_bytes()).collect();
+        let ok: Vec<u8> = (0..8)
+            .flat_map(|i| (0.25 * i as f32).to_le_bytes())
+            .collect();
         let mixed = with_mix(&f, 5, &ok);
         assert!(SmallPlay::from_bytes(&mixed).unwrap().has_play_mix());
         let mut nan = ok.clone();

@@ -474,7 +474,10 @@ impl<
                     }
                 }
             } else {
-                let ops = p.play_thresholds.iter().zip(p.play_mix.chunks_exact(FORCING));
+                let ops = p
+                    .play_thresholds
+                    .iter()
+                    .zip(p.play_mix.chunks_exact(FORCING));
                 for (y, (&r, w)) in state.play.as_flattened_mut().iter_mut().zip(ops) {
                     *y = play(*y, mix(w, &s), r);
                 }
@@ -1014,14 +1017,21 @@ mod tests {
             let mut moved = 0.0f32;
             for fk in forcing.chunks_exact(4) {
                 let fk: &[f32; 4] = fk.try_into().unwrap();
-                let (xa, xb, xc) = (*a.step(&mut sa, fk), *b.step(&mut sb, fk), *c.step(&mut sc, fk));
+                let (xa, xb, xc) = (
+                    *a.step(&mut sa, fk),
+                    *b.step(&mut sb, fk),
+                    *c.step(&mut sc, fk),
+                );
                 assert!(xa.iter().zip(&xb).all(|(p, q)| p.to_bits() == q.to_bits()));
                 assert_eq!(sa, sb);
                 for (p, q) in xa.iter().zip(&xc) {
                     moved = moved.max((p - q).abs());
                 }
             }
-            assert!(moved > 1e-4, "{precision:?}: a random mix moves x by {moved:e} m only");
+            assert!(
+                moved > 1e-4,
+                "{precision:?}: a random mix moves x by {moved:e} m only"
+            );
         }
         // After a reset each mixed operator sits at its input's value at rest, Σ_c w_oc · rest_c.
         let file = encode(&mixed, Precision::F32).unwrap();
@@ -1033,7 +1043,10 @@ mod tests {
             let want: f64 = (0..4)
                 .map(|c| f64::from(w[o * 4 + c]) * f64::from(p.rest[c]))
                 .sum();
-            assert!((f64::from(*y) - want).abs() <= 1e-6 * (1.0 + want.abs()), "operator {o}");
+            assert!(
+                (f64::from(*y) - want).abs() <= 1e-6 * (1.0 + want.abs()),
+                "operator {o}"
+            );
         }
     }
 

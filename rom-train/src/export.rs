@@ -171,7 +171,12 @@ fn mixed_play_spec(
     }
     Ok(Some(PlaySpec {
         per_channel: operators / channels,
-        thresholds: bank.thresholds.iter().flatten().map(|&r| r as f32).collect(),
+        thresholds: bank
+            .thresholds
+            .iter()
+            .flatten()
+            .map(|&r| r as f32)
+            .collect(),
         rest: f32s(&bank.rest),
         mix: Some(
             mix.iter()
@@ -568,8 +573,7 @@ mod tests {
     }
 
     #[test]
-    fn a_bank_on_the_channels_is_written_as_before_and_mixed_banks_that_do_not_fit_are_refused()
-    {
+    fn a_bank_on_the_channels_is_written_as_before_and_mixed_banks_that_do_not_fit_are_refused() {
         // A bank on the channels gives the file the version-4 encoder wrote: version 4, no mix,
         // and the same bytes as the mixed bank whose combinations are the channels themselves
         // except for the version and the version-5 mix field.
@@ -594,7 +598,10 @@ mod tests {
             play: mixed.play.clone().map(|p| PlaySpec { mix: None, ..p }),
             ..mixed.clone()
         };
-        assert_eq!(unmixed, spec, "the identity mix is the bank on the channels");
+        assert_eq!(
+            unmixed, spec,
+            "the identity mix is the bank on the channels"
+        );
         let file = encode(&rom, Precision::F32).unwrap();
         assert_eq!(file[4], 5);
         // Up to the version byte the two files agree until the CRC of the version-4 file,

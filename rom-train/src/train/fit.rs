@@ -525,7 +525,8 @@ mod tests {
         cfg.lstm.window = 50;
         cfg.lstm.streams_per_case = 1;
         cfg.lstm.play = Some(PlayInputs {
-            fractions: vec![0.05, 0.3], directions: 0,
+            fractions: vec![0.05, 0.3],
+            directions: 0,
         });
         let f = fit(&cfg, &ds.train, &Checkpoints::Off, Progress::Hide).unwrap();
         let rom = &f.rom;
