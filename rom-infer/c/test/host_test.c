@@ -347,8 +347,8 @@ static void bad_files(const char *model_path)
     free(b.bytes);
 
     b = copy_of(&good, good.len);
-    b.bytes[4] = 5; /* one past the newest version this build reads */
-    expect_file_status(&b, ROM_STATUS_FILE_UNSUPPORTED_VERSION, "version 5");
+    b.bytes[4] = 6; /* one past the newest version this build reads */
+    expect_file_status(&b, ROM_STATUS_FILE_UNSUPPORTED_VERSION, "version 6");
     free(b.bytes);
 
     b = copy_of(&good, good.len);
