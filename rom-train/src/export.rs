@@ -414,6 +414,17 @@ pub const PRECISIONS: [Precision; 4] = [
     Precision::Fixed8,
 ];
 
+/// The precisions of [`PRECISIONS`] whose files can hold `rom`: all four, or f32 and int8 for
+/// a mixed play bank (rom-infer's fixed-point files hold no play mix, and [`encode`] refuses
+/// them with an error naming `play_mix`).
+pub fn precisions_for(rom: &Rom) -> Vec<Precision> {
+    let mixed = rom.play.as_ref().is_some_and(PlayBank::is_mixed);
+    PRECISIONS
+        .into_iter()
+        .filter(|p| !(mixed && p.is_fixed()))
+        .collect()
+}
+
 /// The precision's name as the report and `metrics.json` write it (`f32`, `int8`, `fixed16`,
 /// `fixed8`; `unknown` for a precision newer than this build names).
 pub fn precision_name(p: Precision) -> &'static str {
@@ -569,6 +580,9 @@ mod tests {
                 let err = encode(&rom, precision).unwrap_err().to_string();
                 assert!(err.contains("play_mix"), "{err}");
             }
+            assert_eq!(precisions_for(&rom), [Precision::F32, Precision::Int8]);
+            rom.play = None;
+            assert_eq!(precisions_for(&rom), PRECISIONS);
         }
     }
 
