@@ -47,7 +47,8 @@ if command -v python3 >/dev/null 2>&1; then
     if python3 "$FW/tools/format_check.py" "$FW/../FORMAT.md" \
         "$MODELS/study_f32.postcard" "$MODELS/study_int8.postcard" \
         "$MODELS/study_fixed16.postcard" "$MODELS/study_fixed8.postcard" \
-        "$MODELS/study_play8_f32.postcard" "$MODELS/study_play8_fixed16.postcard"; then
+        "$MODELS/study_play8_f32.postcard" "$MODELS/study_play8_fixed16.postcard" \
+        "$MODELS/study_mix8_f32.postcard"; then
         passed=$((passed + 1))
     else
         failed=$((failed + 1))

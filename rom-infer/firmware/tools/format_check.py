@@ -58,8 +58,8 @@ def read(path):
         return list(struct.unpack("<%df" % (len(d) // 4), d))
 
     version, precision = varint(), varint()
-    if version != 4 or precision not in (0, 2, 3):
-        sys.exit("%s: expected version 4, precision f32 or fixed point" % path)
+    if version not in (4, 5) or precision not in (0, 2, 3):
+        sys.exit("%s: expected version 4 or 5, precision f32 or fixed point" % path)
     dims = [varint() for _ in range(5)]
     if [varint(), varint()] != [1, 0]:
         sys.exit("%s: activations are not tanh, identity" % path)
@@ -132,6 +132,12 @@ def read(path):
         m["skip"] = {"factors": factors, "w": w_skip}
     elif slots:
         sys.exit("%s: skip factors without a term count" % path)
+    # Field 26e (version 5), the play mix: F*P rows of F f32, or empty; f32 and int8 files only.
+    mix = floats(blob()) if version >= 5 else []
+    if mix:
+        if not p or precision != 0 or len(mix) != f * p * f:
+            sys.exit("%s: a play mix without play operators, in fixed point, or of the wrong length" % path)
+        m["play"]["mix"] = [mix[o * f:(o + 1) * f] for o in range(f * p)]
     cols = f * (1 + p) + l
     flat = [v for row in w_ih for v in row]
     m["w_ih"] = [flat[i:i + cols] for i in range(0, len(flat), cols)]
@@ -179,10 +185,11 @@ def main():
             same = w["write_model"](model, w["F32"]) == want
             ok &= same
             print("%s: FORMAT.md writer %s (%d bytes, %d play operators per channel, envelope %s, "
-                  "%d skip terms)" % (
+                  "%d skip terms, play mix %s)" % (
                 path.split("/")[-1], "reproduces rom-infer byte for byte" if same else "DIFFERS",
                 len(want), len(model.get("play", {"thresholds": [[]]})["thresholds"][0]),
-                "yes" if "envelope" in model else "no", len(model.get("skip", {"factors": []})["factors"])))
+                "yes" if "envelope" in model else "no", len(model.get("skip", {"factors": []})["factors"]),
+                "yes" if "mix" in model.get("play", {}) else "no"))
             continue
         _, fixed = read(path)
         worst = max(max(abs(q) for q in row) for row in fixed["w_hh"])
