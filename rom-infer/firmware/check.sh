@@ -47,7 +47,8 @@ if command -v python3 >/dev/null 2>&1; then
     if python3 "$FW/tools/format_check.py" "$FW/../FORMAT.md" \
         "$MODELS/study_f32.postcard" "$MODELS/study_int8.postcard" \
         "$MODELS/study_fixed16.postcard" "$MODELS/study_fixed8.postcard" \
-        "$MODELS/study_play8_f32.postcard" "$MODELS/study_play8_fixed16.postcard"; then
+        "$MODELS/study_play8_f32.postcard" "$MODELS/study_play8_fixed16.postcard" \
+        "$MODELS/study_mix8_f32.postcard"; then
         passed=$((passed + 1))
     else
         failed=$((failed + 1))
@@ -115,6 +116,11 @@ for precision in f32 int8 fixed16 fixed8; do
 done
 for precision in f32 fixed16 fixed8; do
     run thumbv7em-none-eabihf mps2-an386 "$precision" play8
+done
+# The same play model with a play mix (format version 5: 32 operators on their own
+# combinations of the loads); f32 and int8, the precisions that hold a mix.
+for precision in f32 int8; do
+    run thumbv7em-none-eabihf mps2-an386 "$precision" mix8
 done
 
 step "Cortex-M4F fixed16: the step's code uses SMLAD (two 16-bit multiply-accumulates)"
