@@ -21,7 +21,6 @@ use crate::evaluate::predictor::Predictor;
 use crate::evaluate::windows::{check_windows, window_nmse};
 use crate::export::{self, Embedded};
 use crate::io::write_atomic;
-use crate::model::play::PlayBank;
 use crate::report::figures::write_figures;
 use crate::report::markdown::markdown;
 use crate::report::metrics::{CaseNmse, EmbeddedResult, Metrics, NotExported, VariantResult};
@@ -114,6 +113,7 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
 
     let mut embedded = Vec::new();
     let mut not_exported = Vec::new();
+    let writable = export::precisions_for(rom);
     let study = export::spec(rom).dims == rom_infer::Dims::STUDY;
     for precision in export::PRECISIONS {
         let file = files::model(precision)
@@ -121,12 +121,7 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
         let bytes = match export::encode(rom, precision) {
             Ok(b) => b,
             // The fixed-point formats hold play operators on the load channels only.
-            Err(e)
-                if matches!(
-                    precision,
-                    rom_infer::Precision::Fixed16 | rom_infer::Precision::Fixed8
-                ) && rom.play.as_ref().is_some_and(PlayBank::is_mixed) =>
-            {
+            Err(e) if !writable.contains(&precision) => {
                 not_exported.push(NotExported {
                     precision: export::precision_name(precision).into(),
                     reason: e.to_string(),

@@ -31,9 +31,18 @@ pub fn run(args: Args, progress: Progress) -> anyhow::Result<()> {
     let checkpoints = Checkpoints::In(args.out.join(files::CHECKPOINTS));
     let fitted = fit(&cfg, &ds.train, &checkpoints, progress).context("training")?;
     fitted.rom.save(&args.out.join(files::HOST))?;
+    let writable = export::precisions_for(&fitted.rom);
     for precision in export::PRECISIONS {
         let file = files::model(precision)
             .with_context(|| format!("no file name for precision {precision:?}"))?;
+        if !writable.contains(&precision) {
+            // The fixed-point formats hold play operators on the load channels only.
+            eprintln!(
+                "no {file}: {} files cannot hold play operators on load combinations",
+                export::precision_name(precision)
+            );
+            continue;
+        }
         export::write(&fitted.rom, precision, &args.out.join(file))?;
     }
     for b in fit_all(&ds.train, &cfg.baselines).context("fitting the baselines")? {

@@ -5,6 +5,7 @@
 mod baselines;
 mod datasets;
 mod end_to_end;
+mod play;
 mod training;
 
 use rom_train::baseline::BaselineConfig;
