@@ -601,9 +601,17 @@ fn add_skip<const FORCING: usize, const LATENT: usize>(
 /// One play operator step: `y ← max(s − r, min(s + r, y))`, i.e. `y` clamped to `[s − r, s + r]`
 /// (`r ≥ 0`, checked at load). Written with comparisons rather than `f32::max`/`min` so that the
 /// same instructions run on every target; a NaN `s` leaves `y` unchanged, as the host's
-/// `f64::max`/`min` do.
+/// `f64::max`/`min` do. An infinite `s` (a finite forcing over a scale near zero in a damaged
+/// file, or a mix of huge values) counts as ±`f32::MAX`, so a finite state stays finite.
 #[inline(always)]
 fn play(y: f32, s: f32, r: f32) -> f32 {
+    let s = if s > f32::MAX {
+        f32::MAX
+    } else if s < -f32::MAX {
+        -f32::MAX
+    } else {
+        s
+    };
     let (lo, hi) = (s - r, s + r);
     if y > hi {
         hi
@@ -689,6 +697,31 @@ fn copy(out: &mut [f32], v: &[f32]) {
 mod tests {
     use super::*;
     use crate::{encode, random_forcing, ModelSpec};
+
+    #[test]
+    fn a_play_input_beyond_the_f32_range_saturates_and_the_state_stays_finite() {
+        // The forcing 1e6 over a scale of 4e-39 (a damaged file's subnormal scale) is +inf.
+        let s = 1.0e6f32 / 4.0e-39;
+        assert!(s.is_infinite());
+        for r in [0.0, 1.0, 1.0e38, f32::MAX] {
+            for y in [0.0, -3.0e38, 3.0e38] {
+                let up = play(y, s, r);
+                let down = play(y, -s, r);
+                assert!(
+                    up.is_finite() && down.is_finite(),
+                    "r {r} y {y}: {up} {down}"
+                );
+                // Exactly the operator at ±f32::MAX.
+                assert_eq!(up, play(y, f32::MAX, r));
+                assert_eq!(down, play(y, -f32::MAX, r));
+            }
+        }
+        // Inside the range nothing changes; NaN leaves the state as it was.
+        assert_eq!(play(0.0, 2.0, 0.5), 1.5);
+        assert_eq!(play(0.0, -2.0, 0.5), -1.5);
+        assert_eq!(play(0.25, 0.5, 0.5), 0.25);
+        assert_eq!(play(0.7, f32::NAN, 0.5), 0.7);
+    }
 
     /// Second, straightforward implementation of docs/rom-math.md in f64 with plain indexing,
     /// sharing nothing with the runtime but the `ModelSpec` it reads.
