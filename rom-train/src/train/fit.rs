@@ -509,25 +509,38 @@ mod tests {
         fit_lstm(&lcfg, 1, &data, None, "fp", Progress::Hide, "lstm").unwrap();
     }
 
-    #[test]
-    fn a_model_with_play_directions_runs_its_operators_on_the_load_combinations() {
+    /// A small synthetic dataset of `cases` cases of `duration_s` and a configuration that
+    /// trains on it in `epochs` epochs, with play operators of thresholds 0.05 and 0.3 on
+    /// `directions` (0: the load channels).
+    fn play_run(
+        cases: usize,
+        duration_s: f64,
+        epochs: usize,
+        hidden: usize,
+        directions: usize,
+    ) -> (crate::data::dataset::Dataset, Config) {
         let spec = SyntheticSpec {
             nodes: 3,
-            cases: 2,
-            duration_s: 20.0,
+            cases,
+            duration_s,
             dt_s: 0.02,
         };
-        let ds = dataset(&spec, 4);
         let mut cfg = Config::default();
-        cfg.autoencoder.epochs = 1;
-        cfg.lstm.epochs = 1;
-        cfg.lstm.hidden = 4;
+        cfg.autoencoder.epochs = epochs;
+        cfg.lstm.epochs = epochs;
+        cfg.lstm.hidden = hidden;
         cfg.lstm.window = 50;
         cfg.lstm.streams_per_case = 1;
         cfg.lstm.play = Some(PlayInputs {
             fractions: vec![0.05, 0.3],
-            directions: 3,
+            directions,
         });
+        (dataset(&spec, 4), cfg)
+    }
+
+    #[test]
+    fn a_model_with_play_directions_runs_its_operators_on_the_load_combinations() {
+        let (ds, cfg) = play_run(2, 20.0, 1, 4, 3);
         let f = fit(&cfg, &ds.train, &Checkpoints::Off, Progress::Hide).unwrap();
         let bank = f.rom.play.as_ref().unwrap();
         // Three directions in each of the two planes, two thresholds each.
@@ -557,23 +570,7 @@ mod tests {
 
     #[test]
     fn a_play_model_is_trained_on_the_forcing_it_predicts_with_and_carries_its_envelope() {
-        let spec = SyntheticSpec {
-            nodes: 3,
-            cases: 3,
-            duration_s: 30.0,
-            dt_s: 0.02,
-        };
-        let ds = dataset(&spec, 4);
-        let mut cfg = Config::default();
-        cfg.autoencoder.epochs = 2;
-        cfg.lstm.epochs = 2;
-        cfg.lstm.hidden = 6;
-        cfg.lstm.window = 50;
-        cfg.lstm.streams_per_case = 1;
-        cfg.lstm.play = Some(PlayInputs {
-            fractions: vec![0.05, 0.3],
-            directions: 0,
-        });
+        let (ds, cfg) = play_run(3, 30.0, 2, 6, 0);
         let f = fit(&cfg, &ds.train, &Checkpoints::Off, Progress::Hide).unwrap();
         let rom = &f.rom;
         let bank = rom.play.as_ref().unwrap();
