@@ -605,13 +605,7 @@ fn add_skip<const FORCING: usize, const LATENT: usize>(
 /// file, or a mix of huge values) counts as ±`f32::MAX`, so a finite state stays finite.
 #[inline(always)]
 fn play(y: f32, s: f32, r: f32) -> f32 {
-    let s = if s > f32::MAX {
-        f32::MAX
-    } else if s < -f32::MAX {
-        -f32::MAX
-    } else {
-        s
-    };
+    let s = s.clamp(-f32::MAX, f32::MAX);
     let (lo, hi) = (s - r, s + r);
     if y > hi {
         hi
