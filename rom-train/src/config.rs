@@ -457,7 +457,8 @@ pub const HYSTERETIC_TOML: &str = include_str!("../configs/hysteretic.toml");
 
 impl Config {
     /// The hysteretic suite's default configuration ([`HYSTERETIC_TOML`]): play-operator
-    /// inputs, one training stream per case, the static map with play inputs.
+    /// inputs on combinations of the loads, one training stream per case, the latent skip,
+    /// the static map with the same play inputs.
     pub fn hysteretic() -> Self {
         // The shipped file is checked by a unit test; a failure here is a build defect.
         toml::from_str(HYSTERETIC_TOML).unwrap_or_default()
@@ -524,14 +525,22 @@ mod tests {
         cfg.validate().unwrap();
         assert_eq!(cfg, Config::hysteretic());
         assert_eq!(cfg.lstm.streams_per_case, 1);
-        assert_eq!(cfg.lstm.play, Some(PlayInputs::default()));
+        // The default thresholds on 8 directions per bending plane.
+        let play = PlayInputs {
+            directions: 8,
+            ..PlayInputs::default()
+        };
+        assert_eq!(cfg.lstm.play, Some(play));
         assert_eq!(cfg.lstm.play.as_ref().unwrap().fractions.len(), 8);
         // Decoder targets, as in the study suite.
         assert_eq!(cfg.lstm.targets, LatentTargets::Decoder);
-        // No latent skip on hysteretic soil; on by default otherwise.
-        assert_eq!(cfg.lstm.skip, None);
+        // The latent skip with the play outputs alone, starting from the map alone.
+        let skip = cfg.lstm.skip.as_ref().unwrap();
+        assert_eq!((skip.play_load_degree, skip.head_init), (Some(0), 0.0));
         assert_eq!(Config::default().lstm.skip, Some(SkipInputs::default()));
-        assert!(cfg.baselines.poly.play.is_some());
+        // The static map with the same operators, entering alone.
+        let poly = cfg.baselines.poly.play.as_ref().unwrap();
+        assert_eq!((poly.directions, poly.load_degree), (8, Some(0)));
         // The study setup keeps the study's forcing: the scaled loads alone.
         let study: Config = toml::from_str(include_str!("../configs/study.toml")).unwrap();
         assert_eq!(study.lstm.play, None);

@@ -223,13 +223,11 @@ mod tests {
             assert_ne!(v.lstm, hyst);
             assert_eq!((v.lstm.epochs, v.lstm.patience), (d.epochs, d.patience));
         }
-        // The hysteretic configuration has no skip: the skip row is extra, and the one
-        // before it is the hysteretic configuration at the default epochs.
-        assert_eq!(hyst.skip, None);
+        // The hysteretic configuration has the skip: its last row is that configuration at
+        // the default epochs and patience.
+        assert!(hyst.skip.is_some());
         assert_eq!(hyst_names.last().unwrap(), &"play+stream+skip");
-        let mut variants = hyst_variants;
-        variants.pop();
-        let last = variants.pop().unwrap().lstm;
+        let last = hyst_variants.last().unwrap().lstm.clone();
         assert_eq!(
             LstmConfig {
                 epochs: hyst.epochs,
