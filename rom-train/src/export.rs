@@ -130,15 +130,19 @@ fn play_spec(bank: &PlayBank, channels: usize) -> Result<Option<PlaySpec>, Error
     }
     Ok((p > 0).then(|| PlaySpec {
         per_channel: p,
-        thresholds: bank
-            .thresholds
-            .iter()
-            .flatten()
-            .map(|&r| r as f32)
-            .collect(),
+        thresholds: thresholds_f32(bank),
         rest: f32s(&bank.rest),
         mix: None,
     }))
+}
+
+/// The bank's thresholds in output order (input-major), as the file's f32.
+fn thresholds_f32(bank: &PlayBank) -> Vec<f32> {
+    bank.thresholds
+        .iter()
+        .flatten()
+        .map(|&r| r as f32)
+        .collect()
 }
 
 /// A mixed bank as the file's play mix: the file has `F · P` operators (`F` load channels),
@@ -171,12 +175,7 @@ fn mixed_play_spec(
     }
     Ok(Some(PlaySpec {
         per_channel: operators / channels,
-        thresholds: bank
-            .thresholds
-            .iter()
-            .flatten()
-            .map(|&r| r as f32)
-            .collect(),
+        thresholds: thresholds_f32(bank),
         rest: f32s(&bank.rest),
         mix: Some(
             mix.iter()
