@@ -617,14 +617,10 @@ fn play(y: f32, s: f32, r: f32) -> f32 {
 }
 
 /// A play operator's input `u = Σ_c w[c] · s[c]`, summed from 0 in channel order (FORMAT.md,
-/// field 26e).
+/// field 26e): the kernels' sequential dot product.
 #[inline(always)]
 fn mix(w: &[f32], s: &[f32]) -> f32 {
-    let mut u = 0.0f32;
-    for (&a, &b) in w.iter().zip(s) {
-        u += a * b;
-    }
-    u
+    crate::tensor::sequential_dot(w, s, |v| *v)
 }
 
 /// Scaled forcing `s = (u − forcing_offset) / forcing_scale`.

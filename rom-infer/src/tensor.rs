@@ -236,7 +236,7 @@ fn block_mul_acc<T, const B: usize>(
         let k = b * cols + k_tail;
         let wt = wb.get(k..k + xt.len()).unwrap_or(&[]);
         let [l0, l1, l2, l3] = a;
-        let d = ((l0 + l1) + (l2 + l3)) + tail(wt, xt, get);
+        let d = ((l0 + l1) + (l2 + l3)) + sequential_dot(wt, xt, get);
         *o += s * d;
     }
 }
@@ -259,9 +259,10 @@ fn lanes<T>(acc: &mut [f32; LANES], w: &[T], x: &[f32], get: impl Fn(&T) -> f32)
     }
 }
 
-/// `Σ w[k] · x[k]` sequentially: the leftover columns after the four-lane part.
+/// `Σ w[k] · x[k]` sequentially, from 0 in column order: the leftover columns after the
+/// four-lane part, and the play mix's input.
 #[inline(always)]
-fn tail<T>(w: &[T], x: &[f32], get: impl Fn(&T) -> f32) -> f32 {
+pub(crate) fn sequential_dot<T>(w: &[T], x: &[f32], get: impl Fn(&T) -> f32) -> f32 {
     let mut t = 0.0f32;
     for (wv, xv) in w.iter().zip(x) {
         t += get(wv) * *xv;
@@ -278,7 +279,7 @@ fn dot<T>(w: &[T], x: &[f32], get: impl Fn(&T) -> f32 + Copy) -> f32 {
     for (wb, xb) in (&mut wc).zip(&mut xc) {
         lanes(&mut acc, wb, xb, get);
     }
-    let t = tail(wc.remainder(), xc.remainder(), get);
+    let t = sequential_dot(wc.remainder(), xc.remainder(), get);
     let [a0, a1, a2, a3] = acc;
     ((a0 + a1) + (a2 + a3)) + t
 }

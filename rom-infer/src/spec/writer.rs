@@ -443,6 +443,15 @@ mod tests {
     use crate::format::Dims;
     use crate::spec::{decode, SkipSpec};
 
+    /// A non-study shape whose odd sizes exercise every tail path of the writer's padding.
+    const ODD: Dims = Dims {
+        forcing: 3,
+        latent: 5,
+        hidden: 7,
+        dec_hidden: 9,
+        output: 11,
+    };
+
     #[test]
     fn quantisation_error_is_at_most_half_a_step_per_entry() {
         // Symmetric rounding to the nearest multiple of scale = max|w|/127: every entry within
@@ -468,13 +477,7 @@ mod tests {
     fn encode_decode_round_trips() {
         // f32 is lossless; int8 comes back as the dequantised weights; both for a non-study shape
         // (odd sizes exercise every tail path of the writer's padding).
-        let dims = Dims {
-            forcing: 3,
-            latent: 5,
-            hidden: 7,
-            dec_hidden: 9,
-            output: 11,
-        };
+        let dims = ODD;
         let spec = ModelSpec::random(17, dims);
         let f = encode(&spec, Precision::F32).unwrap();
         assert_eq!(decode(&f).unwrap(), (spec.clone(), Precision::F32));
@@ -486,13 +489,7 @@ mod tests {
 
     #[test]
     fn play_and_envelope_round_trip_and_bad_values_are_refused_by_field() {
-        let dims = Dims {
-            forcing: 3,
-            latent: 5,
-            hidden: 7,
-            dec_hidden: 9,
-            output: 11,
-        };
+        let dims = ODD;
         let spec = ModelSpec::random_with_play(17, dims, 3, true);
         let f = encode(&spec, Precision::F32).unwrap();
         assert_eq!(
@@ -567,13 +564,7 @@ mod tests {
 
     #[test]
     fn a_play_mix_round_trips_as_version_5_and_bad_mixes_are_refused_by_field() {
-        let dims = Dims {
-            forcing: 3,
-            latent: 5,
-            hidden: 7,
-            dec_hidden: 9,
-            output: 11,
-        };
+        let dims = ODD;
         let plain = ModelSpec::random_with_play(17, dims, 2, true);
         let spec = plain.clone().with_random_play_mix(5);
         assert!(spec.has_play_mix() && !plain.has_play_mix());
@@ -622,13 +613,7 @@ mod tests {
 
     #[test]
     fn the_latent_skip_round_trips_in_every_precision_and_bad_terms_are_refused_by_field() {
-        let dims = Dims {
-            forcing: 3,
-            latent: 5,
-            hidden: 7,
-            dec_hidden: 9,
-            output: 11,
-        };
+        let dims = ODD;
         let spec = ModelSpec::random_with_play(17, dims, 2, false).with_random_skip(4, true);
         // 20 products of ≤ 3 forcing channels, 6 play outputs, 18 play × forcing products.
         assert_eq!(spec.skip_terms(), 20 + 6 + 18);
