@@ -278,14 +278,20 @@ pub struct LstmConfig {
     /// latent units (default 0.02; 0 disables).
     pub feedback_noise: f64,
     /// Final probability that a step is fed the model's own prediction instead of the true
-    /// latent (scheduled sampling; 1 = multi-step rollout loss). Default 0.9: on the fom-sim
-    /// presets (held-out `prod-13`) 0.9 gave 0.036 % steady-state NMSE where 0.5 gave 0.068 %
-    /// and pure teacher forcing 0.494 % (same seed and epochs; the pipeline's ablation).
+    /// latent (scheduled sampling; 1 = multi-step rollout loss). Default 1: with
+    /// `restart_from_truth = false` the training streams are then, once the ramp is over, free
+    /// runs along the whole history, as the validation and the deployed model run. On the
+    /// study suite (seeds 1–3, each seed's autoencoder) that lowered `prod-13` from
+    /// 0.0031 / 0.0030 / 0.0031 % (0.9 within windows restarted from the truth) to
+    /// 0.0029 / 0.0027 / 0.0030 % and `ood-sweep` from 2.30 / 1.17 / 2.02 % to
+    /// 1.71 / 0.68 / 1.29 %. Before the latent skip, on the presets alone, 0.9 within
+    /// windows gave 0.036 % where 0.5 gave 0.068 % and pure teacher forcing 0.494 %.
     pub rollout_probability: f64,
     /// Epochs over which that probability ramps linearly from 0 (default 10).
     pub rollout_ramp_epochs: usize,
     /// Each window's first fed latent is the true one, so a rollout spans at most one window
-    /// (default true). False carries the free run across windows.
+    /// (default false: the fed-back latent is carried from window to window, like the LSTM
+    /// state, along each stream).
     pub restart_from_truth: bool,
     /// Fraction at the end of each training case used for validation only (default 0.1).
     /// Validation is a free run from rest over the whole case, scored on that tail.
@@ -328,9 +334,9 @@ impl Default for LstmConfig {
             lr_final_factor: 0.03,
             clip_norm: 1.0,
             feedback_noise: 0.02,
-            rollout_probability: 0.9,
+            rollout_probability: 1.0,
             rollout_ramp_epochs: 10,
-            restart_from_truth: true,
+            restart_from_truth: false,
             validation_fraction: 0.1,
             validate_every: 1,
             patience: 6,

@@ -10,6 +10,11 @@ use crate::config::{LatentTargets, LstmConfig};
 /// earlier default, two of which start mid-history from a zero state.
 pub const BEFORE_STREAMS: usize = 3;
 
+/// Final own-prediction probability of the `before` variant and the rows built on it: the
+/// scheduled sampling this crate used before whole-history rollouts, each window restarted
+/// from the true latent (`restart_from_truth`), so a rollout spans one window at most.
+pub const WINDOWED_ROLLOUT: f64 = 0.9;
+
 /// A variant of the LSTM stage trained on the same autoencoder, to show what each free-run
 /// measure buys.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -29,7 +34,10 @@ pub struct Variant {
 /// last of `stream` / `play+stream` that matches `base`'s play inputs with the latent skip
 /// (`stream+skip` / `play+stream+skip`; `base`'s skip settings, or the defaults), and, when
 /// `base` trains on the decoder's latents, `base` on the encoder's (`encoder-targets`; the
-/// study's setup always uses the encoder's, the other variants `base`'s targets). Every
+/// study's setup always uses the encoder's, the other variants `base`'s targets). `before` and
+/// the rows built on it roll out within windows restarted from the truth
+/// ([`WINDOWED_ROLLOUT`]), so where `base` rolls out along whole histories, `base` is the row
+/// that shows what that buys. Every
 /// variant trains for the default epochs and patience, so where `base` trains longer, `base`
 /// itself is the row that shows what the extra epochs buy.
 pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
@@ -47,13 +55,18 @@ pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
         play: None,
         skip: None,
         streams_per_case: BEFORE_STREAMS,
+        rollout_probability: WINDOWED_ROLLOUT,
+        restart_from_truth: true,
         epochs: defaults.epochs,
         patience: defaults.patience,
         ..base.clone()
     };
+    // Nothing rolls out under teacher forcing, so `restart_from_truth` changes nothing there;
+    // it keeps the default's value, which makes this row `configs/study.toml`.
     let teacher = LstmConfig {
         feedback_noise: 0.0,
         rollout_probability: 0.0,
+        restart_from_truth: defaults.restart_from_truth,
         targets: LatentTargets::Encoder,
         target_anchor: 0.0,
         ..before.clone()
@@ -95,8 +108,9 @@ pub fn ablation_variants(base: &LstmConfig) -> Vec<Variant> {
         (
             "before",
             format!(
-                "noise {} + scheduled sampling to p = {}, loads alone, {} streams per case",
-                base.feedback_noise, base.rollout_probability, BEFORE_STREAMS
+                "noise {} + scheduled sampling to p = {WINDOWED_ROLLOUT} within windows \
+                 restarted from the truth, loads alone, {} streams per case",
+                base.feedback_noise, BEFORE_STREAMS
             ),
             before,
         ),
@@ -153,8 +167,9 @@ mod tests {
         let names = |b: &LstmConfig| -> Vec<String> {
             ablation_variants(b).into_iter().map(|v| v.name).collect()
         };
-        // The default is `stream+skip` on the decoder's latents, so that row is the
-        // default's own, and the default on the encoder's latents is a row of its own.
+        // The default is `stream+skip` on the decoder's latents rolled out along whole
+        // histories: `stream+skip` (windows restarted from the truth) is a row of its own, and
+        // so is the default on the encoder's latents.
         assert_eq!(
             names(&d),
             [
@@ -163,8 +178,22 @@ mod tests {
                 "play",
                 "stream",
                 "play+stream",
+                "stream+skip",
                 "encoder-targets"
             ]
+        );
+        let windowed = ablation_variants(&d)
+            .into_iter()
+            .find(|v| v.name == "stream+skip")
+            .unwrap()
+            .lstm;
+        assert_eq!(
+            LstmConfig {
+                rollout_probability: WINDOWED_ROLLOUT,
+                restart_from_truth: true,
+                ..d.clone()
+            },
+            windowed
         );
         for v in ablation_variants(&d) {
             let want = if ["teacher-forcing", "encoder-targets"].contains(&v.name.as_str()) {
@@ -179,12 +208,14 @@ mod tests {
             targets: LatentTargets::Encoder,
             ..d.clone()
         };
+        // Without the skip, `stream` differs from it only in rolling out within windows.
         assert_eq!(
             names(&no_skip),
             [
                 "teacher-forcing",
                 "before",
                 "play",
+                "stream",
                 "play+stream",
                 "stream+skip"
             ]
@@ -224,14 +255,20 @@ mod tests {
             assert_eq!((v.lstm.epochs, v.lstm.patience), (d.epochs, d.patience));
         }
         // The hysteretic configuration has the skip: its last row is that configuration at
-        // the default epochs and patience.
+        // the default epochs and patience, rolled out within windows restarted from the truth.
         assert!(hyst.skip.is_some());
         assert_eq!(hyst_names.last().unwrap(), &"play+stream+skip");
         let last = hyst_variants.last().unwrap().lstm.clone();
         assert_eq!(
+            (last.rollout_probability, last.restart_from_truth),
+            (WINDOWED_ROLLOUT, true)
+        );
+        assert_eq!(
             LstmConfig {
                 epochs: hyst.epochs,
                 patience: hyst.patience,
+                rollout_probability: hyst.rollout_probability,
+                restart_from_truth: hyst.restart_from_truth,
                 ..last
             },
             hyst
