@@ -2,7 +2,7 @@
  * 4 mudline loads in, 62 pile displacements out, once per sample period, no allocation.
  *
  *     static rom_model_t model;                  // ROM_MODEL_BYTES, weights stay in the file
- *     static rom_state_t state;                  // ROM_STATE_BYTES
+ *     static rom_state_t state;                  // ROM_STATE_BYTES (see ROM_INFER_STATE_P8)
  *     if (rom_model_init(model_file, model_len, &model) != ROM_STATUS_OK) fault();
  *     rom_state_reset(&model, &state);
  *     for (;;) {
@@ -28,6 +28,21 @@
 #else
 #error "rom_infer.h: only 32-bit and 64-bit targets are supported"
 #endif
+
+/* The state storage: ROM_STATE_FULL_BYTES, enough for every model the library runs (up to 32
+ * play operators per channel). Firmware that only runs models with at most 8 operators per
+ * channel may define ROM_INFER_STATE_P8 (before this include, or with -D) for the smaller
+ * ROM_STATE_P8_BYTES; rom_state_reset passes sizeof(rom_state_t) to the library, which refuses
+ * a model whose state does not fit (ROM_STATUS_STATE_TOO_SMALL) instead of overrunning it. */
+#if defined(ROM_INFER_STATE_P8)
+#define ROM_STATE_BYTES ROM_STATE_P8_BYTES
+#else
+#define ROM_STATE_BYTES ROM_STATE_FULL_BYTES
+#endif
+
+/* Puts `state` at rest for `model` (rom_state_reset_sized), telling the library the size of
+ * rom_state_t as this translation unit sees it. */
+#define rom_state_reset(model, state) rom_state_reset_sized((model), (state), sizeof(rom_state_t))
 
 /**
  * Forcing channels per step: fx, fy (N), mx, my (N·m) at the mudline, in this order.
@@ -57,9 +72,10 @@
 
 /**
  * Largest number of play operators per forcing channel a model file may have here; the API
- * runs files with 0, 4 or this many (rom-infer compiles one engine per count).
+ * runs files with 0, 4, 8 or this many (rom-infer compiles one engine per count, about 33 KB
+ * of Cortex-M4 code each, so the API carries only these four).
  */
-#define ROM_MAX_PLAY 8
+#define ROM_MAX_PLAY 32
 
 /**
  * Required alignment of the model file's first byte, in bytes (its f32 arrays are used in
@@ -68,10 +84,20 @@
 #define ROM_FILE_ALIGN 4
 
 /**
- * Bytes of a `rom_state_t` (`RomState`): the rom-infer state of the largest play count the API
- * runs (8 operators per channel: 772 bytes), its play count and a 4-byte reset marker.
+ * Bytes of a `rom_state_t` that holds the state of every model the API runs: the rom-infer
+ * state of the largest play count (32 operators per channel: 1 156 bytes) after a 4-byte
+ * reset marker and the 4-byte play count, rounded up to 1 168. The size of `rom_state_t`
+ * unless `ROM_INFER_STATE_P8` is defined.
  */
-#define ROM_STATE_BYTES 784
+#define ROM_STATE_FULL_BYTES 1168
+
+/**
+ * Bytes of a `rom_state_t` compiled with `ROM_INFER_STATE_P8` defined, for firmware that runs
+ * models with at most 8 play operators per channel: the 772-byte state of 8 operators after
+ * the same 8 bytes, rounded up to 784 (the size of every `rom_state_t` before the API ran
+ * 32 operators). `rom_state_reset` refuses a model whose state does not fit.
+ */
+#define ROM_STATE_P8_BYTES 784
 
 /**
  * Alignment of a `rom_state_t` (`RomState`), in bytes.
@@ -173,6 +199,12 @@ typedef enum {
      */
     ROM_STATUS_STATE_MODEL_MISMATCH = 11,
     /**
+     * The state storage given to `rom_state_reset` is smaller than the model's state (a
+     * model with more than 8 play operators per channel in a `rom_state_t` compiled with
+     * `ROM_INFER_STATE_P8`); the storage is not written.
+     */
+    ROM_STATUS_STATE_TOO_SMALL = 12,
+    /**
      * The model file is shorter than the smallest possible file.
      */
     ROM_STATUS_FILE_TRUNCATED = 20,
@@ -254,7 +286,7 @@ typedef enum {
     ROM_STATUS_FILE_ACCUMULATOR_OVERFLOW = 38,
     /**
      * The model file's number of play operators per channel is not one this library runs
-     * (`ROM_PLAY_COUNTS`: 0, 4 or 8).
+     * (0, 4, 8 or 32).
      */
     ROM_STATUS_FILE_UNSUPPORTED_PLAY_COUNT = 39,
 } rom_status;
@@ -380,18 +412,26 @@ extern "C" {
 rom_status rom_model_init(const uint8_t *file, size_t len, rom_model_t *model);
 
 /**
- * Puts `state` at rest for `model`: LSTM hidden and cell state zero, latent at the model's
- * `z_init`, output zeros. Call it before the first `rom_step` and whenever the history should
- * be forgotten (after a sensor outage, say).
+ * Puts the state storage `state` of `state_bytes` bytes at rest for `model`: LSTM hidden and
+ * cell state zero, latent at the model's `z_init`, output zeros. Call it before the first
+ * `rom_step` and whenever the history should be forgotten (after a sensor outage, say).
  *
- * Returns `ROM_STATUS_OK`, `NULL_ARGUMENT`, `MISALIGNED_ARGUMENT`, `NOT_INITIALISED` (model)
- * or `OVERLAP` (state inside the model storage).
+ * C calls it as `rom_state_reset(&model, &state)`, a macro of `rom_infer.h` that passes
+ * `sizeof(rom_state_t)`: the size the calling code was compiled with (`ROM_STATE_BYTES`,
+ * `ROM_STATE_FULL_BYTES` or, with `ROM_INFER_STATE_P8` defined, `ROM_STATE_P8_BYTES`), so a
+ * storage too small for the model's state is refused instead of overrun. All
+ * `state_bytes` bytes are zeroed first (at most `ROM_STATE_FULL_BYTES`, all a state can use).
+ *
+ * Returns `ROM_STATUS_OK`, `NULL_ARGUMENT`, `MISALIGNED_ARGUMENT`, `NOT_INITIALISED` (model),
+ * `OVERLAP` (state inside the model storage) or `STATE_TOO_SMALL` (`state_bytes` below the
+ * model's state: a model with more than 8 play operators per channel in a
+ * `ROM_STATE_P8_BYTES` storage). On failure the storage is not written.
  *
  * # Safety
- * `model` points to `ROM_MODEL_BYTES` readable bytes, `state` to `ROM_STATE_BYTES` writable
+ * `model` points to `ROM_MODEL_BYTES` readable bytes, `state` to `state_bytes` writable
  * bytes.
  */
-rom_status rom_state_reset(const rom_model_t *model, rom_state_t *state);
+rom_status rom_state_reset_sized(const rom_model_t *model, rom_state_t *state, size_t state_bytes);
 
 /**
  * Advances `state` by one sample: `forcing` (`ROM_FORCING` floats: fx, fy in N, mx, my in
@@ -405,9 +445,9 @@ rom_status rom_state_reset(const rom_model_t *model, rom_state_t *state);
  * not poison the history). On any failure `out` is not written.
  *
  * # Safety
- * `model` points to `ROM_MODEL_BYTES` readable bytes, `state` to `ROM_STATE_BYTES` writable
- * bytes, `forcing` to `ROM_FORCING` readable floats and `out` to `ROM_OUTPUTS` writable
- * floats.
+ * `model` points to `ROM_MODEL_BYTES` readable bytes, `state` to a state storage (the
+ * `rom_state_t` that `rom_state_reset` was given), `forcing` to `ROM_FORCING` readable floats
+ * and `out` to `ROM_OUTPUTS` writable floats.
  */
 rom_status rom_step(const rom_model_t *model, rom_state_t *state, const float *forcing, float *out);
 
@@ -420,8 +460,8 @@ rom_status rom_step(const rom_model_t *model, rom_state_t *state, const float *f
  * `OVERLAP` (`latent` inside the state).
  *
  * # Safety
- * `state` points to `ROM_STATE_BYTES` readable bytes, `latent` to `ROM_LATENT` writable
- * floats.
+ * `state` points to a state storage (the `rom_state_t` that `rom_state_reset` was given),
+ * `latent` to `ROM_LATENT` writable floats.
  */
 rom_status rom_state_latent(const rom_state_t *state, float *latent);
 
@@ -461,7 +501,7 @@ rom_status rom_dof_name(const rom_model_t *model,
                         size_t buf_len);
 
 /**
- * Number of play operators per forcing channel of the model (0, 4 or 8; 0 is the study's
+ * Number of play operators per forcing channel of the model (0, 4, 8 or 32; 0 is the study's
  * LSTM on the scaled loads alone), or -1 when `model` is NULL, misaligned or not initialised.
  *
  * # Safety
@@ -478,7 +518,8 @@ int32_t rom_model_play_count(const rom_model_t *model);
  * `OVERLAP` (`envelope` inside the state).
  *
  * # Safety
- * `state` points to `ROM_STATE_BYTES` readable bytes, `envelope` to one writable
+ * `state` points to a state storage (the `rom_state_t` that `rom_state_reset` was given),
+ * `envelope` to one writable
  * `rom_envelope_t`.
  */
 rom_status rom_state_envelope(const rom_state_t *state, rom_envelope *envelope);

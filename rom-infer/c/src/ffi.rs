@@ -22,7 +22,7 @@ use crate::{RomModel, RomState, ROM_FILE_ALIGN, ROM_FORCING, ROM_LATENT, ROM_OUT
 
 /// Marker of an initialised [`ModelSlot`] ("ROMm").
 const MODEL_MARK: u32 = 0x526f_4d6d;
-/// Marker of a reset [`StateSlot`] ("ROMs").
+/// Marker of a reset state storage ([`RomState`], "ROMs").
 const STATE_MARK: u32 = 0x526f_4d73;
 
 /// A loaded model of one of the play counts the API runs.
@@ -31,6 +31,7 @@ pub(crate) enum AnyModel {
     P0(StudyPlayModel<'static, 0>),
     P4(StudyPlayModel<'static, 4>),
     P8(StudyPlayModel<'static, 8>),
+    P32(StudyPlayModel<'static, 32>),
 }
 
 /// `$body` with `$m` bound to the model, whatever its play count.
@@ -40,6 +41,7 @@ macro_rules! with_model {
             AnyModel::P0($m) => $body,
             AnyModel::P4($m) => $body,
             AnyModel::P8($m) => $body,
+            AnyModel::P32($m) => $body,
         }
     };
 }
@@ -58,6 +60,11 @@ impl AnyModel {
                 found: 8,
                 ..
             }) => StudyPlayModel::<8>::from_bytes(bytes).map(AnyModel::P8),
+            Err(rom_infer::Error::DimensionMismatch {
+                field: "play",
+                found: 32,
+                ..
+            }) => StudyPlayModel::<32>::from_bytes(bytes).map(AnyModel::P32),
             other => other.map(AnyModel::P0),
         }
     }
@@ -67,6 +74,7 @@ impl AnyModel {
             AnyModel::P0(_) => 0,
             AnyModel::P4(_) => 4,
             AnyModel::P8(_) => 8,
+            AnyModel::P32(_) => 32,
         }
     }
 }
@@ -78,46 +86,93 @@ pub(crate) struct ModelSlot {
     model: AnyModel,
 }
 
-/// What a [`RomState`] holds after `rom_state_reset`: the play count `play` says which member
-/// of `states` is the state. Reset zeroes the whole storage first and every state type is
-/// free of padding, so all `ROM_STATE_BYTES` bytes are initialised (C may `memcpy` and
-/// `memcmp` them).
-#[repr(C)]
-pub(crate) struct StateSlot {
-    mark: u32,
-    play: u32,
-    states: States,
-}
+/// Byte offset of the reset marker (a `u32`) in a state storage ([`RomState`]).
+const MARK_AT: usize = 0;
+/// Byte offset of the play count (a `u32`): which member of [`States`] follows.
+const PLAY_AT: usize = 4;
+/// Byte offset of the state, the member of [`States`] that the play count names.
+pub(crate) const STATE_AT: usize = 8;
 
-/// The state of each play count the API runs, in the same storage.
+/// The state of each play count the API runs. Only the member of the storage's play count is
+/// ever written or read, and the caller's storage holds at least that member (checked by
+/// `rom_state_reset_sized`), which may be less than this union (a `rom_state_t` of
+/// `ROM_STATE_P8_BYTES`): so a storage is reached through the byte offsets above and never as
+/// a whole. Every state type is free of padding and reset zeroes the whole storage first, so
+/// all of the caller's bytes are initialised (C may `memcpy` and `memcmp` them).
 #[repr(C)]
 pub(crate) union States {
     p0: ManuallyDrop<StudyPlayState<0>>,
     p4: ManuallyDrop<StudyPlayState<4>>,
     p8: ManuallyDrop<StudyPlayState<8>>,
+    p32: ManuallyDrop<StudyPlayState<32>>,
 }
 
-/// The `P`-operator state in `slot`.
+/// Bytes of a storage that a state of `play` operators per channel occupies (marker, play
+/// count and state), `None` for a count the API does not run.
+pub(crate) const fn occupied(play: u32) -> Option<usize> {
+    match play {
+        0 => Some(STATE_AT + size_of::<StudyPlayState<0>>()),
+        4 => Some(STATE_AT + size_of::<StudyPlayState<4>>()),
+        8 => Some(STATE_AT + size_of::<StudyPlayState<8>>()),
+        32 => Some(STATE_AT + size_of::<StudyPlayState<32>>()),
+        _ => None,
+    }
+}
+
+/// The reset marker and the play count of the storage at `state`.
 ///
 /// # Safety
-/// `slot` is aligned, points to a reset `StateSlot` whose `play` is `P`, and no other
-/// reference to it exists for `'s`.
-unsafe fn state_mut<'s, const P: usize>(slot: *mut StateSlot) -> &'s mut StudyPlayState<P> {
-    // SAFETY: the caller's guarantees; every member of the repr(C) union starts at its start.
-    unsafe { &mut *ptr::addr_of_mut!((*slot).states).cast::<StudyPlayState<P>>() }
+/// `state` is non-NULL, aligned, and points to at least `STATE_AT` readable bytes (every
+/// state storage has them).
+unsafe fn header(state: *const RomState) -> (u32, u32) {
+    let base = state.cast::<u8>();
+    // SAFETY: both words lie in the first STATE_AT bytes (caller), 4-byte aligned like the
+    // storage; any bit pattern is a valid u32.
+    unsafe {
+        (
+            base.add(MARK_AT).cast::<u32>().read(),
+            base.add(PLAY_AT).cast::<u32>().read(),
+        )
+    }
 }
 
-/// The latent and the envelope status of the reset state in `slot`, `None` for an unknown
+/// The bytes of the storage at `state` that the calls on a state read or write: marker, play
+/// count and state of a reset storage; only the first `STATE_AT` of any other (all that is
+/// read before the call returns `STATE_NOT_RESET`).
+///
+/// # Safety
+/// As [`header`].
+unsafe fn footprint(state: *const RomState) -> usize {
+    // SAFETY: the caller's guarantees.
+    match unsafe { header(state) } {
+        (STATE_MARK, play) => occupied(play).unwrap_or(STATE_AT),
+        _ => STATE_AT,
+    }
+}
+
+/// The `P`-operator state in the storage at `state`.
+///
+/// # Safety
+/// `state` is aligned, points to a reset storage whose play count is `P` (so it holds
+/// `occupied(P)` bytes), and no other reference to it exists for `'s`.
+unsafe fn state_mut<'s, const P: usize>(state: *mut RomState) -> &'s mut StudyPlayState<P> {
+    // SAFETY: the caller's guarantees; STATE_AT is a multiple of the state's alignment (checked
+    // at compile time in lib.rs).
+    unsafe { &mut *state.cast::<u8>().add(STATE_AT).cast::<StudyPlayState<P>>() }
+}
+
+/// The latent and the envelope status of the reset state at `state`, `None` for an unknown
 /// play count (storage not written by `rom_state_reset`).
 ///
 /// # Safety
-/// `slot` is aligned and points to a `StateSlot` whose marker says it is reset.
-unsafe fn state_view(slot: *const StateSlot) -> Option<([f32; ROM_LATENT], EnvelopeStatus)> {
-    // SAFETY: a plain u32 of an initialised slot (caller).
-    let play = unsafe { ptr::addr_of!((*slot).play).read() };
-    // SAFETY: aligned, valid `slot` (caller); only the address is taken.
-    let base = unsafe { ptr::addr_of!((*slot).states) };
-    // SAFETY: `play` names the member `rom_state_reset` wrote.
+/// `state` is aligned and points to a storage whose marker says it is reset.
+unsafe fn state_view(state: *const RomState) -> Option<([f32; ROM_LATENT], EnvelopeStatus)> {
+    // SAFETY: a reset storage has its header (caller).
+    let (_, play) = unsafe { header(state) };
+    // SAFETY: inside the storage (STATE_AT < occupied(play) for every count); only the
+    // address is computed.
+    let base = unsafe { state.cast::<u8>().add(STATE_AT) };
+    // SAFETY: `play` names the member `rom_state_reset` wrote, which the storage holds.
     unsafe {
         match play {
             0 => {
@@ -130,6 +185,10 @@ unsafe fn state_view(slot: *const StateSlot) -> Option<([f32; ROM_LATENT], Envel
             }
             8 => {
                 let s = &*base.cast::<StudyPlayState<8>>();
+                Some((*s.latent(), s.envelope()))
+            }
+            32 => {
+                let s = &*base.cast::<StudyPlayState<32>>();
                 Some((*s.latent(), s.envelope()))
             }
             _ => None,
@@ -240,31 +299,40 @@ pub unsafe extern "C" fn rom_model_init(
     }
 }
 
-/// Puts `state` at rest for `model`: LSTM hidden and cell state zero, latent at the model's
-/// `z_init`, output zeros. Call it before the first `rom_step` and whenever the history should
-/// be forgotten (after a sensor outage, say).
+/// Puts the state storage `state` of `state_bytes` bytes at rest for `model`: LSTM hidden and
+/// cell state zero, latent at the model's `z_init`, output zeros. Call it before the first
+/// `rom_step` and whenever the history should be forgotten (after a sensor outage, say).
 ///
-/// Returns `ROM_STATUS_OK`, `NULL_ARGUMENT`, `MISALIGNED_ARGUMENT`, `NOT_INITIALISED` (model)
-/// or `OVERLAP` (state inside the model storage).
+/// C calls it as `rom_state_reset(&model, &state)`, a macro of `rom_infer.h` that passes
+/// `sizeof(rom_state_t)`: the size the calling code was compiled with (`ROM_STATE_BYTES`,
+/// `ROM_STATE_FULL_BYTES` or, with `ROM_INFER_STATE_P8` defined, `ROM_STATE_P8_BYTES`), so a
+/// storage too small for the model's state is refused instead of overrun. All
+/// `state_bytes` bytes are zeroed first (at most `ROM_STATE_FULL_BYTES`, all a state can use).
+///
+/// Returns `ROM_STATUS_OK`, `NULL_ARGUMENT`, `MISALIGNED_ARGUMENT`, `NOT_INITIALISED` (model),
+/// `OVERLAP` (state inside the model storage) or `STATE_TOO_SMALL` (`state_bytes` below the
+/// model's state: a model with more than 8 play operators per channel in a
+/// `ROM_STATE_P8_BYTES` storage). On failure the storage is not written.
 ///
 /// # Safety
-/// `model` points to `ROM_MODEL_BYTES` readable bytes, `state` to `ROM_STATE_BYTES` writable
+/// `model` points to `ROM_MODEL_BYTES` readable bytes, `state` to `state_bytes` writable
 /// bytes.
 #[no_mangle]
-pub unsafe extern "C" fn rom_state_reset(
+pub unsafe extern "C" fn rom_state_reset_sized(
     model: *const RomModel,
     state: *mut RomState,
+    state_bytes: usize,
 ) -> RomStatus {
     if state.is_null() {
         return RomStatus::NullArgument;
     }
-    let slot = state.cast::<StateSlot>();
-    if !aligned(slot) {
+    if !aligned(state) {
         return RomStatus::MisalignedArgument;
     }
+    let len = state_bytes.min(size_of::<RomState>());
     if overlap(
         state.cast::<u8>(),
-        size_of::<RomState>(),
+        len,
         model.cast::<u8>(),
         size_of::<RomModel>(),
     ) {
@@ -275,19 +343,28 @@ pub unsafe extern "C" fn rom_state_reset(
         Ok(m) => m,
         Err(s) => return s,
     };
-    // SAFETY: `slot` is non-NULL and aligned (checked), points to ROM_STATE_BYTES >=
-    // size_of::<StateSlot>() writable bytes (caller) that do not overlap the model storage
-    // (checked); `write` neither reads nor drops the old, possibly uninitialised, contents.
+    let play = m.play_count();
+    match occupied(play) {
+        Some(needed) if needed <= len => {}
+        _ => return RomStatus::StateTooSmall,
+    }
+    // SAFETY: `state` is non-NULL and aligned (checked) and points to `len` <= `state_bytes`
+    // writable bytes (caller), at least the `occupied(play)` bytes the header and the state
+    // take (checked), none of them in the model storage (checked); the state starts at
+    // STATE_AT, a multiple of its alignment; `write` neither reads nor drops the old,
+    // possibly uninitialised, contents.
     unsafe {
-        ptr::write_bytes(state.cast::<u8>(), 0, size_of::<RomState>());
-        ptr::addr_of_mut!((*slot).play).write(m.play_count());
-        let states = ptr::addr_of_mut!((*slot).states);
+        let base = state.cast::<u8>();
+        ptr::write_bytes(base, 0, len);
+        base.add(PLAY_AT).cast::<u32>().write(play);
+        let at = base.add(STATE_AT);
         match m {
-            AnyModel::P0(m) => states.cast::<StudyPlayState<0>>().write(m.new_state()),
-            AnyModel::P4(m) => states.cast::<StudyPlayState<4>>().write(m.new_state()),
-            AnyModel::P8(m) => states.cast::<StudyPlayState<8>>().write(m.new_state()),
+            AnyModel::P0(m) => at.cast::<StudyPlayState<0>>().write(m.new_state()),
+            AnyModel::P4(m) => at.cast::<StudyPlayState<4>>().write(m.new_state()),
+            AnyModel::P8(m) => at.cast::<StudyPlayState<8>>().write(m.new_state()),
+            AnyModel::P32(m) => at.cast::<StudyPlayState<32>>().write(m.new_state()),
         }
-        ptr::addr_of_mut!((*slot).mark).write(STATE_MARK);
+        base.add(MARK_AT).cast::<u32>().write(STATE_MARK);
     };
     RomStatus::Ok
 }
@@ -303,9 +380,9 @@ pub unsafe extern "C" fn rom_state_reset(
 /// not poison the history). On any failure `out` is not written.
 ///
 /// # Safety
-/// `model` points to `ROM_MODEL_BYTES` readable bytes, `state` to `ROM_STATE_BYTES` writable
-/// bytes, `forcing` to `ROM_FORCING` readable floats and `out` to `ROM_OUTPUTS` writable
-/// floats.
+/// `model` points to `ROM_MODEL_BYTES` readable bytes, `state` to a state storage (the
+/// `rom_state_t` that `rom_state_reset` was given), `forcing` to `ROM_FORCING` readable floats
+/// and `out` to `ROM_OUTPUTS` writable floats.
 #[no_mangle]
 pub unsafe extern "C" fn rom_step(
     model: *const RomModel,
@@ -316,12 +393,15 @@ pub unsafe extern "C" fn rom_step(
     if state.is_null() || forcing.is_null() || out.is_null() {
         return RomStatus::NullArgument;
     }
-    let slot = state.cast::<StateSlot>();
-    if !aligned(slot) || !aligned(forcing) || !aligned(out) {
+    if !aligned(state) || !aligned(forcing) || !aligned(out) {
         return RomStatus::MisalignedArgument;
     }
+    // SAFETY: non-NULL and aligned (checked), a state storage (caller).
+    let (mark, play) = unsafe { header(state) };
+    // SAFETY: as just said.
+    let state_len = unsafe { footprint(state) };
     let model_bytes = (model.cast::<u8>(), size_of::<RomModel>());
-    let state_bytes = (state.cast::<u8>().cast_const(), size_of::<RomState>());
+    let state_bytes = (state.cast::<u8>().cast_const(), state_len);
     let out_bytes = (
         out.cast::<u8>().cast_const(),
         ROM_OUTPUTS * size_of::<f32>(),
@@ -345,27 +425,25 @@ pub unsafe extern "C" fn rom_step(
     if !u.iter().all(|v| v.is_finite()) {
         return RomStatus::NonFiniteForcing;
     }
-    // SAFETY: `slot` is non-NULL and aligned (checked) with ROM_STATE_BYTES (caller); the
-    // marker is a plain u32.
-    let mark = unsafe { ptr::addr_of!((*slot).mark).read() };
     if mark != STATE_MARK {
         return RomStatus::StateNotReset;
     }
-    // SAFETY: the marker is written only by `rom_state_reset` together with a complete state
-    // (every bit pattern of its f32 arrays is valid anyway); the storage overlaps neither the
-    // model nor `out` (checked), so this is the only reference to it.
-    let play = unsafe { ptr::addr_of!((*slot).play).read() };
     let x = match (m, play) {
-        // `play` equals the model's count, so it names the member `rom_state_reset` wrote; the
-        // storage overlaps neither the model nor `out` (checked): the only reference to it.
+        // The marker is written only by `rom_state_reset_sized`, after a complete state of the
+        // play count it stored, in a storage it checked to hold it (every bit pattern of the
+        // state's f32 arrays is valid anyway); `play` equals the model's count, so it names
+        // that state; the state's bytes overlap neither the model nor `out` (checked): this is
+        // the only reference to them.
         (AnyModel::P0(m), 0) => {
             // SAFETY: as just said.
-            m.step(unsafe { state_mut::<0>(slot) }, &u)
+            m.step(unsafe { state_mut::<0>(state) }, &u)
         }
         // SAFETY: as above.
-        (AnyModel::P4(m), 4) => m.step(unsafe { state_mut::<4>(slot) }, &u),
+        (AnyModel::P4(m), 4) => m.step(unsafe { state_mut::<4>(state) }, &u),
         // SAFETY: as above.
-        (AnyModel::P8(m), 8) => m.step(unsafe { state_mut::<8>(slot) }, &u),
+        (AnyModel::P8(m), 8) => m.step(unsafe { state_mut::<8>(state) }, &u),
+        // SAFETY: as above.
+        (AnyModel::P32(m), 32) => m.step(unsafe { state_mut::<32>(state) }, &u),
         _ => return RomStatus::StateModelMismatch,
     };
     // SAFETY: `out` is non-NULL, aligned, ROM_OUTPUTS writable floats (caller), and overlaps
@@ -382,33 +460,34 @@ pub unsafe extern "C" fn rom_step(
 /// `OVERLAP` (`latent` inside the state).
 ///
 /// # Safety
-/// `state` points to `ROM_STATE_BYTES` readable bytes, `latent` to `ROM_LATENT` writable
-/// floats.
+/// `state` points to a state storage (the `rom_state_t` that `rom_state_reset` was given),
+/// `latent` to `ROM_LATENT` writable floats.
 #[no_mangle]
 pub unsafe extern "C" fn rom_state_latent(state: *const RomState, latent: *mut f32) -> RomStatus {
     if state.is_null() || latent.is_null() {
         return RomStatus::NullArgument;
     }
-    let slot = state.cast::<StateSlot>();
-    if !aligned(slot) || !aligned(latent) {
+    if !aligned(state) || !aligned(latent) {
         return RomStatus::MisalignedArgument;
     }
+    // SAFETY: non-NULL and aligned (checked), a state storage (caller).
+    let (mark, _) = unsafe { header(state) };
+    // SAFETY: as just said.
+    let state_len = unsafe { footprint(state) };
     if overlap(
         latent.cast::<u8>().cast_const(),
         ROM_LATENT * size_of::<f32>(),
         state.cast::<u8>(),
-        size_of::<RomState>(),
+        state_len,
     ) {
         return RomStatus::Overlap;
     }
-    // SAFETY: non-NULL and aligned (checked) with ROM_STATE_BYTES (caller); a plain u32.
-    let mark = unsafe { ptr::addr_of!((*slot).mark).read() };
     if mark != STATE_MARK {
         return RomStatus::StateNotReset;
     }
     // SAFETY: a reset state (marker) is fully written; the copy ends the shared borrow
     // before `latent` is written.
-    let Some((z, _)) = (unsafe { state_view(slot) }) else {
+    let Some((z, _)) = (unsafe { state_view(state) }) else {
         return RomStatus::StateNotReset;
     };
     // SAFETY: non-NULL, aligned, ROM_LATENT writable floats (caller), outside the state
@@ -504,7 +583,7 @@ pub unsafe extern "C" fn rom_dof_name(
     RomStatus::Ok
 }
 
-/// Number of play operators per forcing channel of the model (0, 4 or 8; 0 is the study's
+/// Number of play operators per forcing channel of the model (0, 4, 8 or 32; 0 is the study's
 /// LSTM on the scaled loads alone), or -1 when `model` is NULL, misaligned or not initialised.
 ///
 /// # Safety
@@ -526,7 +605,8 @@ pub unsafe extern "C" fn rom_model_play_count(model: *const RomModel) -> i32 {
 /// `OVERLAP` (`envelope` inside the state).
 ///
 /// # Safety
-/// `state` points to `ROM_STATE_BYTES` readable bytes, `envelope` to one writable
+/// `state` points to a state storage (the `rom_state_t` that `rom_state_reset` was given),
+/// `envelope` to one writable
 /// `rom_envelope_t`.
 #[no_mangle]
 pub unsafe extern "C" fn rom_state_envelope(
@@ -536,25 +616,26 @@ pub unsafe extern "C" fn rom_state_envelope(
     if state.is_null() || envelope.is_null() {
         return RomStatus::NullArgument;
     }
-    let slot = state.cast::<StateSlot>();
-    if !aligned(slot) || !aligned(envelope) {
+    if !aligned(state) || !aligned(envelope) {
         return RomStatus::MisalignedArgument;
     }
+    // SAFETY: non-NULL and aligned (checked), a state storage (caller).
+    let (mark, _) = unsafe { header(state) };
+    // SAFETY: as just said.
+    let state_len = unsafe { footprint(state) };
     if overlap(
         envelope.cast::<u8>().cast_const(),
         size_of::<RomEnvelope>(),
         state.cast::<u8>(),
-        size_of::<RomState>(),
+        state_len,
     ) {
         return RomStatus::Overlap;
     }
-    // SAFETY: non-NULL and aligned (checked) with ROM_STATE_BYTES (caller); a plain u32.
-    let mark = unsafe { ptr::addr_of!((*slot).mark).read() };
     if mark != STATE_MARK {
         return RomStatus::StateNotReset;
     }
     // SAFETY: a reset state (marker) is fully written; the copy ends the shared borrow.
-    let Some((_, status)) = (unsafe { state_view(slot) }) else {
+    let Some((_, status)) = (unsafe { state_view(state) }) else {
         return RomStatus::StateNotReset;
     };
     let e = RomEnvelope::from_status(status);
@@ -611,6 +692,16 @@ mod tests {
         bytes: [0; crate::ROM_STATE_BYTES],
     };
 
+    /// What C's `rom_state_reset(&model, &state)` expands to for a `rom_state_t` of
+    /// `ROM_STATE_FULL_BYTES`.
+    ///
+    /// # Safety
+    /// As `rom_state_reset_sized`, with `state` a whole `RomState`.
+    unsafe fn rom_state_reset(model: *const RomModel, state: *mut RomState) -> RomStatus {
+        // SAFETY: the caller's guarantees; `state` holds size_of::<RomState>() bytes.
+        unsafe { rom_state_reset_sized(model, state, size_of::<RomState>()) }
+    }
+
     #[test]
     fn the_c_calls_compute_the_bits_of_model_step() {
         let spec = ModelSpec::random(11, Dims::STUDY);
@@ -661,24 +752,35 @@ mod tests {
 
     #[test]
     fn play_models_step_as_rom_infer_and_report_the_envelope() {
-        // P = 4 and 8 with an envelope, every precision: the C calls give the bits of
+        // P = 4, 8 and 32 with an envelope, every precision: the C calls give the bits of
         // `Model::step` and the envelope status of the Rust state, step by step; a state reset
         // for another play count is refused; P = 3 is not one the API runs. The same with a
-        // latent skip (format v4: 51 terms for P = 4, 195 with play × load products for P = 8),
-        // and with a play mix (format v5, f32 and int8), which load and run through the same
-        // calls.
+        // latent skip (format v4: 51 terms for P = 4, 195 with play × load products for P = 8,
+        // 163 for P = 32: the cubic of the loads and the 128 play outputs alone, the layout of
+        // rom-train's hysteretic default), and with a play mix (format v5, f32 and int8),
+        // which load and run through the same calls; P = 32 with both is that default's shape.
         let cases = [
             (4usize, false, false),
             (8, false, false),
+            (32, false, false),
             (4, true, false),
             (8, true, false),
+            (32, true, false),
             (8, false, true),
+            (32, false, true),
             (4, true, true),
+            (32, true, true),
         ];
         for (play, skip, mix) in cases {
             let mut spec = ModelSpec::random_with_play(21, Dims::STUDY, play, true);
             if skip {
                 spec = spec.with_random_skip(23, play == 8);
+                let terms = match play {
+                    4 => 35 + 16,
+                    8 => 35 + 4 * 32 + 32,
+                    _ => 35 + 4 * play,
+                };
+                assert_eq!(spec.skip_terms(), terms, "{play}");
             }
             if mix {
                 spec = spec.with_random_play_mix(24);
@@ -742,10 +844,10 @@ mod tests {
                             }
                         }};
                     }
-                    if play == 4 {
-                        run!(4)
-                    } else {
-                        run!(8)
+                    match play {
+                        4 => run!(4),
+                        8 => run!(8),
+                        _ => run!(32),
                     }
                     // A state of the study model (no play) with this model: refused.
                     let plain = encode(&ModelSpec::random(21, Dims::STUDY), precision).unwrap();

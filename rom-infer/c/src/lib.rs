@@ -9,9 +9,11 @@
 //! The design a C firmware engineer needs:
 //!
 //! - **No allocation, no globals.** The model file stays where it is (flash); the caller owns
-//!   a [`RomModel`] (about 200 bytes of slices into the file) and a [`RomState`] (644 bytes),
-//!   typically as `static` variables, sized by [`ROM_MODEL_BYTES`] and [`ROM_STATE_BYTES`].
-//! - **Explicit state.** Nothing is reset behind the caller's back: [`ffi::rom_state_reset`]
+//!   a [`RomModel`] (slices into the file) and a [`RomState`], typically as `static`
+//!   variables, sized by [`ROM_MODEL_BYTES`] and [`ROM_STATE_BYTES`] (in C the smaller
+//!   [`ROM_STATE_P8_BYTES`] with `ROM_INFER_STATE_P8`, for models of at most 8 play operators
+//!   per channel).
+//! - **Explicit state.** Nothing is reset behind the caller's back: [`ffi::rom_state_reset_sized`]
 //!   puts a state at rest, [`ffi::rom_step`] advances it by one sample. One model can drive
 //!   several states.
 //! - **Every failure is a status code.** NULL or misaligned pointers, overlapping arguments,
@@ -62,15 +64,26 @@ pub const ROM_DEC_HIDDEN: usize = 62;
 /// mudline, node 31 at the pile toe).
 pub const ROM_OUTPUTS: usize = 62;
 /// Largest number of play operators per forcing channel a model file may have here; the API
-/// runs files with 0, 4 or this many (rom-infer compiles one engine per count).
-pub const ROM_MAX_PLAY: usize = 8;
+/// runs files with 0, 4, 8 or this many (rom-infer compiles one engine per count, about 33 KB
+/// of Cortex-M4 code each, so the API carries only these four).
+pub const ROM_MAX_PLAY: usize = 32;
 /// Required alignment of the model file's first byte, in bytes (its f32 arrays are used in
 /// place).
 pub const ROM_FILE_ALIGN: usize = 4;
 
-/// Bytes of a `rom_state_t` (`RomState`): the rom-infer state of the largest play count the API
-/// runs (8 operators per channel: 772 bytes), its play count and a 4-byte reset marker.
-pub const ROM_STATE_BYTES: usize = 784;
+/// Bytes of a `rom_state_t` that holds the state of every model the API runs: the rom-infer
+/// state of the largest play count (32 operators per channel: 1 156 bytes) after a 4-byte
+/// reset marker and the 4-byte play count, rounded up to 1 168. The size of `rom_state_t`
+/// unless `ROM_INFER_STATE_P8` is defined.
+pub const ROM_STATE_FULL_BYTES: usize = 1168;
+/// Bytes of a `rom_state_t` compiled with `ROM_INFER_STATE_P8` defined, for firmware that runs
+/// models with at most 8 play operators per channel: the 772-byte state of 8 operators after
+/// the same 8 bytes, rounded up to 784 (the size of every `rom_state_t` before the API ran
+/// 32 operators). `rom_state_reset` refuses a model whose state does not fit.
+pub const ROM_STATE_P8_BYTES: usize = 784;
+/// Bytes of a [`RomState`]: [`ROM_STATE_FULL_BYTES`]. In C, `ROM_STATE_BYTES` is defined by
+/// `rom_infer.h` as `ROM_STATE_FULL_BYTES` or, with `ROM_INFER_STATE_P8`, `ROM_STATE_P8_BYTES`.
+pub const ROM_STATE_BYTES: usize = ROM_STATE_FULL_BYTES;
 /// Alignment of a `rom_state_t` (`RomState`), in bytes.
 pub const ROM_STATE_ALIGN: usize = 4;
 
@@ -125,8 +138,11 @@ const _: () = {
     assert!(align_of::<ffi::ModelSlot>() <= ROM_MODEL_ALIGN);
     assert!(size_of::<RomModel>() == ROM_MODEL_BYTES);
     assert!(align_of::<RomModel>() == ROM_MODEL_ALIGN);
-    assert!(size_of::<ffi::StateSlot>() <= ROM_STATE_BYTES);
-    assert!(align_of::<ffi::StateSlot>() <= ROM_STATE_ALIGN);
+    assert!(ffi::STATE_AT + size_of::<ffi::States>() <= ROM_STATE_FULL_BYTES);
+    assert!(align_of::<ffi::States>() <= ROM_STATE_ALIGN);
+    assert!(ffi::STATE_AT % align_of::<ffi::States>() == 0);
+    assert!(matches!(ffi::occupied(8), Some(n) if n <= ROM_STATE_P8_BYTES));
+    assert!(ROM_STATE_P8_BYTES % ROM_STATE_ALIGN == 0);
     assert!(size_of::<RomState>() == ROM_STATE_BYTES);
     assert!(align_of::<RomState>() == ROM_STATE_ALIGN);
     assert!(ROM_FILE_ALIGN == align_of::<f32>());

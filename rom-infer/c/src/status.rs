@@ -43,6 +43,10 @@ pub enum RomStatus {
     FileTooLarge = 10,
     /// The state was reset for a model with another number of play operators than this one.
     StateModelMismatch = 11,
+    /// The state storage given to `rom_state_reset` is smaller than the model's state (a
+    /// model with more than 8 play operators per channel in a `rom_state_t` compiled with
+    /// `ROM_INFER_STATE_P8`); the storage is not written.
+    StateTooSmall = 12,
     /// The model file is shorter than the smallest possible file.
     FileTruncated = 20,
     /// The model file does not start with the magic bytes `SSIR`.
@@ -86,13 +90,13 @@ pub enum RomStatus {
     /// A fixed-point row of the model file could overflow its 32-bit accumulator.
     FileAccumulatorOverflow = 38,
     /// The model file's number of play operators per channel is not one this library runs
-    /// (`ROM_PLAY_COUNTS`: 0, 4 or 8).
+    /// (0, 4, 8 or 32).
     FileUnsupportedPlayCount = 39,
 }
 
 impl RomStatus {
     /// Every status, in code order.
-    pub(crate) const ALL: [RomStatus; 32] = [
+    pub(crate) const ALL: [RomStatus; 33] = [
         RomStatus::Ok,
         RomStatus::NullArgument,
         RomStatus::MisalignedArgument,
@@ -105,6 +109,7 @@ impl RomStatus {
         RomStatus::FileMisaligned,
         RomStatus::FileTooLarge,
         RomStatus::StateModelMismatch,
+        RomStatus::StateTooSmall,
         RomStatus::FileTruncated,
         RomStatus::FileBadMagic,
         RomStatus::FileUnsupportedVersion,
@@ -181,6 +186,9 @@ impl RomStatus {
             RomStatus::StateModelMismatch => {
                 c"state was reset for a model with another play operator count"
             }
+            RomStatus::StateTooSmall => {
+                c"state storage too small for this model (compiled with ROM_INFER_STATE_P8?)"
+            }
             RomStatus::FileTruncated => c"model file truncated",
             RomStatus::FileBadMagic => c"not a rom-infer model file (magic bytes SSIR missing)",
             RomStatus::FileUnsupportedVersion => c"model file format version not supported",
@@ -211,7 +219,7 @@ impl RomStatus {
                 c"a fixed-point row in the model file could overflow its accumulator"
             }
             RomStatus::FileUnsupportedPlayCount => {
-                c"model file play operator count is not 0, 4 or 8"
+                c"model file play operator count is not 0, 4, 8 or 32"
             }
         }
     }
@@ -390,10 +398,10 @@ mod tests {
             assert_eq!(RomStatus::from_code(s as i32), Some(s));
             assert_eq!(text_of_code(s as i32), s.text().as_ptr());
         }
-        // The codes are 0..=11 and 20..=39 without gaps, so ALL cannot miss a variant.
-        let expected: HashSet<i32> = (0..=11).chain(20..=39).collect();
+        // The codes are 0..=12 and 20..=39 without gaps, so ALL cannot miss a variant.
+        let expected: HashSet<i32> = (0..=12).chain(20..=39).collect();
         assert_eq!(codes, expected);
-        for code in [-1, 12, 19, 40, 255, i32::MIN, i32::MAX] {
+        for code in [-1, 13, 19, 40, 255, i32::MIN, i32::MAX] {
             assert_eq!(RomStatus::from_code(code), None, "{code}");
             assert_eq!(text_of_code(code), UNKNOWN.as_ptr());
         }
