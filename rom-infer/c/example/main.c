@@ -3,7 +3,10 @@
  * (rom-infer/firmware/src/main.rs) so check.sh compares both with host rom-infer:
  *
  *   MODEL <precision> <bytes> bytes, dt <us> us, <steps> steps
- *   S<k> <62 output bits> | <4 latent bits>     every step, f32 bit patterns in hex
+ *   PLAY <n> operators per channel, envelope <yes|no>
+ *   S<k> <62 output bits> | <4 latent bits>     every step, f32 bit patterns in hex, and for
+ *                                               a model with an envelope " | 1" outside it,
+ *                                               " | 0" inside
  *   INSN ...                                    instructions per step (SysTick under -icount)
  *   STACK / SIZE                                stack high-water marks, storage sizes
  *
@@ -182,11 +185,26 @@ int main(void)
     if (status != ROM_STATUS_OK) {
         return fail("reset", status);
     }
+    /* A reset state reports "inside" for a model with an envelope, "none" without one. */
+    rom_envelope envelope = ROM_ENVELOPE_NONE;
+    status = rom_state_envelope(&state, &envelope);
+    if (status != ROM_STATUS_OK) {
+        return fail("envelope", status);
+    }
+    const int has_envelope = envelope != ROM_ENVELOPE_NONE;
+    put_str("PLAY ");
+    put_u32((uint32_t)rom_model_play_count(&model));
+    put_str(" operators per channel, envelope ");
+    put_str(has_envelope ? "yes\n" : "no\n");
+    flush();
     for (size_t k = 0; k < steps; k++) {
         float z[ROM_LATENT];
         status = rom_step(&model, &state, &rom_forcing[4 * k], out);
         if (status == ROM_STATUS_OK) {
             status = rom_state_latent(&state, z);
+        }
+        if (status == ROM_STATUS_OK && has_envelope) {
+            status = rom_state_envelope(&state, &envelope);
         }
         if (status != ROM_STATUS_OK) {
             return fail("step", status);
@@ -201,6 +219,9 @@ int main(void)
         for (size_t i = 0; i < ROM_LATENT; i++) {
             put_str(" ");
             put_bits(z[i]);
+        }
+        if (has_envelope) {
+            put_str(envelope >= ROM_ENVELOPE_OUTSIDE_ELLIPSOID ? " | 1" : " | 0");
         }
         put_str("\n");
         flush();

@@ -896,6 +896,77 @@ mod tests {
     }
 
     #[test]
+    fn a_p8_storage_runs_models_of_up_to_8_operators_and_refuses_32() {
+        // A storage of ROM_STATE_P8_BYTES (a `rom_state_t` compiled with ROM_INFER_STATE_P8) at
+        // the start of a larger buffer, with `out` right behind it: models of 0, 4 and 8
+        // operators per channel reset and step in it bit for bit as in a full storage and
+        // touch no byte past it; a 32-operator model is refused without a byte written; a
+        // storage one byte short of the smallest state is refused too.
+        use crate::{ROM_STATE_FULL_BYTES, ROM_STATE_P8_BYTES};
+        #[repr(C, align(4))]
+        struct Buffer([u8; ROM_STATE_FULL_BYTES]);
+        const FILL: u8 = 0xa5;
+        let out_end = ROM_STATE_P8_BYTES + ROM_OUTPUTS * size_of::<f32>();
+        for play in [0usize, 4, 8, 32] {
+            let spec = ModelSpec::random_with_play(31, Dims::STUDY, play, play > 0);
+            let spec = if play == 32 {
+                spec.with_random_skip(31, false).with_random_play_mix(31)
+            } else {
+                spec
+            };
+            let forcing = random_forcing(32, &spec, 100);
+            let file = File::new(&encode(&spec, Precision::F32).unwrap());
+            let mut model = ZERO_MODEL;
+            let mut full = ZERO_STATE;
+            let mut buffer = Buffer([FILL; ROM_STATE_FULL_BYTES]);
+            let small = buffer.0.as_mut_ptr().cast::<RomState>();
+            // SAFETY: `small` is 4-byte aligned with ROM_STATE_P8_BYTES writable bytes and
+            // `out` the ROM_OUTPUTS floats after them, inside `buffer`; the other pointers are
+            // to live, aligned locals; the file outlives the model.
+            unsafe {
+                let out = buffer.0.as_mut_ptr().add(ROM_STATE_P8_BYTES).cast::<f32>();
+                assert_eq!(
+                    rom_model_init(file.ptr(), file.len, &mut model),
+                    RomStatus::Ok
+                );
+                let st = rom_state_reset_sized(&model, small, ROM_STATE_P8_BYTES);
+                if play == 32 {
+                    assert_eq!(st, RomStatus::StateTooSmall);
+                    assert!(buffer.0.iter().all(|b| *b == FILL), "a refused reset wrote");
+                    continue;
+                }
+                assert_eq!(st, RomStatus::Ok, "{play}");
+                assert!(buffer.0[occupied(play as u32).unwrap()..ROM_STATE_P8_BYTES]
+                    .iter()
+                    .all(|b| *b == 0));
+                assert_eq!(rom_state_reset(&model, &mut full), RomStatus::Ok);
+                for u in forcing.chunks_exact(ROM_FORCING) {
+                    let mut x = [0.0f32; ROM_OUTPUTS];
+                    let (mut z, mut z_full) = ([0.0f32; ROM_LATENT], [0.0f32; ROM_LATENT]);
+                    assert_eq!(rom_step(&model, small, u.as_ptr(), out), RomStatus::Ok);
+                    assert_eq!(
+                        rom_step(&model, &mut full, u.as_ptr(), x.as_mut_ptr()),
+                        RomStatus::Ok
+                    );
+                    assert_eq!(rom_state_latent(small, z.as_mut_ptr()), RomStatus::Ok);
+                    assert_eq!(rom_state_latent(&full, z_full.as_mut_ptr()), RomStatus::Ok);
+                    let got = out.cast::<[f32; ROM_OUTPUTS]>().read();
+                    assert_eq!(got.map(f32::to_bits), x.map(f32::to_bits), "{play}");
+                    assert_eq!(z.map(f32::to_bits), z_full.map(f32::to_bits));
+                }
+                assert!(buffer.0[out_end..].iter().all(|b| *b == FILL), "{play}");
+                if play == 0 {
+                    let short = occupied(0).unwrap() - 1;
+                    assert_eq!(
+                        rom_state_reset_sized(&model, small, short),
+                        RomStatus::StateTooSmall
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
     fn misuse_gives_its_status_and_changes_nothing() {
         let bytes = encode(&ModelSpec::random(3, Dims::STUDY), Precision::F32).unwrap();
         let file = File::new(&bytes);
