@@ -2,15 +2,20 @@
 # Checks rom-infer's C API end to end and prints the figures quoted in rom-infer/c/README.md:
 #
 #  1. host C test (gcc, x86-64, linked against the host librom_infer_c.a), under
-#     AddressSanitizer + UndefinedBehaviorSanitizer and again under valgrind: a 500 s run of the
-#     f32 and the int8 study model equal to host rom-infer bit for bit, and every bad input
-#     giving its own status code (test/host_test.c);
+#     AddressSanitizer + UndefinedBehaviorSanitizer and again under valgrind, built twice (the
+#     default rom_state_t and the 784-byte one of ROM_INFER_STATE_P8): a 500 s run of the f32
+#     and the int8 study model and of two play models (8 and 32 operators per channel, play
+#     mix, envelope; the 32-operator one refused by the small storage) equal to host rom-infer
+#     bit for bit, and every bad input giving its own status code (test/host_test.c);
 #  2. the C example firmware (example/main.c, Arm GNU toolchain, newlib) linked against the
-#     Cortex-M4F staticlib, run under QEMU (mps2-an386): every output and latent bit of 200 steps
-#     equal to host rom-infer, f32 and int8; no panic handler linked;
-#  3. the same run of the Rust firmware (rom-infer/firmware) for comparison: instructions per
-#     step (QEMU -icount, SysTick, calibrated), flash and RAM side by side; the C firmware's
-#     instructions per step must be within 2 % of the Rust firmware's.
+#     Cortex-M4F staticlib, run under QEMU (mps2-an386): every output, latent and envelope bit
+#     of 200 steps equal to host rom-infer for the f32 and int8 study models, the 8-operator
+#     mixed model (also with the ROM_INFER_STATE_P8 storage) and the 32-operator mixed model of
+#     the hysteretic default's shape (examples/make_mix32.rs); no panic handler linked;
+#  3. the same run of the Rust firmware (rom-infer/firmware) for comparison where it has the
+#     model (not for 32 operators): instructions per step (QEMU -icount, SysTick, calibrated),
+#     flash and RAM side by side; the C firmware's instructions per step must be within 2 % of
+#     the Rust firmware's.
 #
 # Usage: rom-infer/c/check.sh   (from anywhere; non-interactive, installs what it lacks)
 # Exit status: 0 when every check passes.
@@ -46,10 +51,14 @@ step "host: seeded random study model (f32 + int8), forcing, expected outputs (r
 # Dev profile: reuses the workspace's test build.
 (cd "$ROOT" && cargo run --quiet --locked -p rom-infer --features std --example make_model -- "$OUT/models" 2026 200)
 (cd "$ROOT" && cargo run --quiet --locked -p rom-infer --features std --example make_model -- "$OUT/models_500s" 2026 10000)
+step "host: the 32-operator mixed model of the hysteretic default's shape (examples/make_mix32.rs)"
+(cd "$ROOT" && cargo run --quiet --locked -p rom-infer-c --example make_mix32 -- "$OUT/models" 2026 200)
+(cd "$ROOT" && cargo run --quiet --locked -p rom-infer-c --example make_mix32 -- "$OUT/models_500s" 2026 10000)
 # The Rust firmware embeds its models from rom-infer/firmware/models (written by its own
 # check.sh from the same seed): copy only what differs, so an up-to-date build stays cached.
 mkdir -p "$FW/models"
-for f in study_f32.postcard study_int8.postcard forcing.bin expected_f32.txt expected_int8.txt; do
+for f in study_f32.postcard study_int8.postcard study_mix8_f32.postcard forcing.bin \
+    expected_f32.txt expected_int8.txt expected_mix8_f32.txt; do
     cmp -s "$OUT/models/$f" "$FW/models/$f" || cp "$OUT/models/$f" "$FW/models/$f"
 done
 
@@ -59,26 +68,39 @@ HOST_LIB="$ROOT/target/debug/librom_infer_c.a"
 # On a hosted target the staticlib carries Rust's std runtime, which needs these system libraries.
 HOST_LIBS=(-lgcc_s -lpthread -ldl -lm -lrt -lutil)
 CFLAGS=(-std=c11 -g -O1 -Wall -Wextra -Werror -pedantic -I"$C")
-models=("$OUT/models_500s/study_f32.postcard" "$OUT/models_500s/study_int8.postcard"
-    "$OUT/models_500s/forcing.bin" "$OUT/models_500s/expected_f32.txt"
-    "$OUT/models_500s/expected_int8.txt")
-gcc "${CFLAGS[@]}" -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer \
-    "$C/test/host_test.c" "$HOST_LIB" "${HOST_LIBS[@]}" -o "$OUT/host_test_asan"
-if ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    "$OUT/host_test_asan" "${models[@]}" >"$OUT/host_test_asan.txt" 2>&1; then
-    ok "host C test under ASan + UBSan: $(tail -n 1 "$OUT/host_test_asan.txt")"
-else
-    cat "$OUT/host_test_asan.txt" | head -n 40
-    bad "host C test under ASan + UBSan"
-fi
-# valgrind also sees reads and writes by the (uninstrumented) Rust code past a C heap buffer.
-gcc "${CFLAGS[@]}" "$C/test/host_test.c" "$HOST_LIB" "${HOST_LIBS[@]}" -o "$OUT/host_test"
-if valgrind --quiet --error-exitcode=99 "$OUT/host_test" "${models[@]}" >"$OUT/host_test_valgrind.txt" 2>&1; then
-    ok "host C test under valgrind: $(tail -n 1 "$OUT/host_test_valgrind.txt")"
-else
-    cat "$OUT/host_test_valgrind.txt" | head -n 40
-    bad "host C test under valgrind"
-fi
+M="$OUT/models_500s"
+models=("$M/study_f32.postcard" "$M/study_int8.postcard" "$M/forcing.bin" "$M/expected_f32.txt"
+    "$M/expected_int8.txt" "$M/study_mix8_f32.postcard" "$M/expected_mix8_f32.txt"
+    "$M/study_mix32_f32.postcard" "$M/expected_mix32_f32.txt")
+# The default rom_state_t, and the 784-byte one of a firmware that runs at most 8 operators.
+for storage in full p8; do
+    defines=()
+    [ "$storage" = p8 ] && defines=(-DROM_INFER_STATE_P8)
+    label="host C test ($storage rom_state_t)"
+    gcc "${CFLAGS[@]}" "${defines[@]}" -fsanitize=address,undefined -fno-sanitize-recover=all \
+        -fno-omit-frame-pointer "$C/test/host_test.c" "$HOST_LIB" "${HOST_LIBS[@]}" \
+        -o "$OUT/host_test_${storage}_asan"
+    log="$OUT/host_test_${storage}_asan.txt"
+    if ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+        "$OUT/host_test_${storage}_asan" "${models[@]}" >"$log" 2>&1; then
+        ok "$label under ASan + UBSan: $(tail -n 1 "$log")"
+    else
+        head -n 40 "$log"
+        bad "$label under ASan + UBSan"
+    fi
+    # valgrind also sees reads and writes by the (uninstrumented) Rust code past a C heap
+    # buffer, such as the play models' heap states of exactly sizeof(rom_state_t) bytes.
+    gcc "${CFLAGS[@]}" "${defines[@]}" "$C/test/host_test.c" "$HOST_LIB" "${HOST_LIBS[@]}" \
+        -o "$OUT/host_test_$storage"
+    log="$OUT/host_test_${storage}_valgrind.txt"
+    if valgrind --quiet --error-exitcode=99 "$OUT/host_test_$storage" "${models[@]}" >"$log" 2>&1; then
+        ok "$label under valgrind: $(tail -n 1 "$log")"
+    else
+        head -n 40 "$log"
+        bad "$label under valgrind"
+    fi
+    grep -E '^(host_test: rom_state_t|play )' "$log" || true
+done
 
 step "C firmware: staticlib for $TARGET (opt-level 3, LTO, one codegen unit: the Rust firmware's profile)"
 # `cargo rustc --crate-type staticlib`: cargo applies LTO only when the library is built without
@@ -101,92 +123,124 @@ footprint() {
 }
 field() { sed -n "s/.*$2 \([0-9]*\) $3.*/\1/p" "$1" | head -n 1; }
 
-declare -A insn flash ram stack_step stack_all
-for precision in f32 int8; do
-    model="$OUT/models/study_$precision.postcard"
-    want_precision=$([ "$precision" = int8 ] && echo Int8 || echo F32)
+# The staticlib's own code: the .text of its rom_infer_c object (rom-infer and core inlined by
+# LTO), without compiler_builtins.
+lib_text=$(cd "$OUT" && rm -rf libobj && mkdir libobj && cd libobj && ar x "$ARM_LIB" \
+    $(ar t "$ARM_LIB" | grep '^rom_infer_c') && arm-none-eabi-size -A ./*.o |
+    awk '$1 ~ /^\.text/ { t += $2 } END { print t }')
+echo "staticlib .text (rom_infer_c object, engines for 0, 4, 8 and 32 operators per channel): $lib_text B"
 
-    step "C firmware ($precision): build and run under QEMU (-icount shift=0)"
-    elf="$OUT/c_firmware_$precision.elf"
+declare -A insn flash ram stack_step stack_all state_bytes
+# c_run NAME [storage]: the C firmware with models/study_NAME.postcard (storage p8: compiled
+# with ROM_INFER_STATE_P8) under QEMU, its step lines against host rom-infer's.
+c_run() {
+    local name=$1 storage=${2:-full} defines=() key
+    key="c_$name${2:+_$2}"
+    [ "$storage" = p8 ] && defines=(-DROM_INFER_STATE_P8)
+    local model="$OUT/models/study_$name.postcard" want_precision=F32
+    case "$name" in *int8) want_precision=Int8 ;; esac
+    local tag="$name, $storage rom_state_t"
+
+    step "C firmware ($tag): build and run under QEMU (-icount shift=0)"
+    local elf="$OUT/c_firmware_$name${2:+_$2}.elf"
     arm-none-eabi-gcc "${ARM_FLAGS[@]}" -std=c11 -O2 -g -Wall -Wextra -Werror \
-        -ffunction-sections -fdata-sections -I"$C" -I"$C/example" \
+        -ffunction-sections -fdata-sections -I"$C" -I"$C/example" "${defines[@]}" \
         -DROM_MODEL_PATH="\"$model\"" -DROM_FORCING_PATH="\"$OUT/models/forcing.bin\"" \
         "$C/example/main.c" "$C/example/startup.c" "$C/example/blobs.S" "$ARM_LIB" \
         -nostartfiles -T "$C/example/link.ld" -Wl,--gc-sections -Wl,-z,noexecstack --specs=nano.specs \
         --specs=nosys.specs -o "$elf"
-    run="$OUT/c_qemu_$precision.txt"
-    timeout 120 qemu-system-arm -machine mps2-an386 -cpu cortex-m4 -nographic \
+    local run="$OUT/c_qemu_$name${2:+_$2}.txt"
+    timeout 300 qemu-system-arm -machine mps2-an386 -cpu cortex-m4 -nographic \
         -semihosting-config enable=on,target=native -icount shift=0 -kernel "$elf" >"$run" || true
     grep -v '^S[0-9]' "$run" || true
-    grep '^S[0-9]' "$run" >"$OUT/c_steps_$precision.txt" || true
-    steps=$(wc -l <"$OUT/models/expected_$precision.txt")
+    grep '^S[0-9]' "$run" >"$OUT/c_steps_$name${2:+_$2}.txt" || true
+    local steps
+    steps=$(wc -l <"$OUT/models/expected_$name.txt")
     if ! grep -q "^MODEL $want_precision " "$run"; then
-        bad "C firmware ($precision): did not run the $want_precision model"
-    elif cmp -s "$OUT/c_steps_$precision.txt" "$OUT/models/expected_$precision.txt"; then
-        ok "C firmware ($precision): $steps steps × (62 outputs + 4 latents) bit-identical to host rom-infer"
+        bad "C firmware ($tag): did not run the $want_precision model"
+    elif cmp -s "$OUT/c_steps_$name${2:+_$2}.txt" "$OUT/models/expected_$name.txt"; then
+        ok "C firmware ($tag): $steps steps × (62 outputs + 4 latents$(grep -q '^PLAY .*envelope yes' "$run" && echo ' + envelope flag')) bit-identical to host rom-infer"
     else
-        bad "C firmware ($precision): QEMU output differs from host rom-infer:"
-        diff "$OUT/c_steps_$precision.txt" "$OUT/models/expected_$precision.txt" | head -n 6 | cut -c1-160
+        bad "C firmware ($tag): QEMU output differs from host rom-infer:"
+        diff "$OUT/c_steps_$name${2:+_$2}.txt" "$OUT/models/expected_$name.txt" | head -n 6 | cut -c1-160
     fi
     # The staticlib brings a panic handler; with LTO it becomes core::panicking::panic_fmt, which
     # the linker keeps only if some code path can reach it.
+    local panics
     panics=$(arm-none-eabi-nm -C "$elf" | grep -E 'core::panicking|slice_index_fail|panic_bounds' || true)
     if [ -n "$panics" ]; then
-        bad "C firmware ($precision): a path to the panic handler is linked:"
+        bad "C firmware ($tag): a path to the panic handler is linked:"
         echo "$panics"
     else
-        ok "C firmware ($precision): no path to the panic handler linked"
+        ok "C firmware ($tag): no path to the panic handler linked"
     fi
-    insn[c_$precision]=$(sed -n 's/.* \([0-9]*\) instructions\/step.*/\1/p' "$run")
+    insn[$key]=$(sed -n 's/.* \([0-9]*\) instructions\/step.*/\1/p' "$run")
+    local f r
     read -r f r _ <<<"$(footprint "$elf")"
-    flash[c_$precision]=$f
-    ram[c_$precision]=$r
-    stack_step[c_$precision]=$(field "$run" "STACK step" "bytes")
-    stack_all[c_$precision]=$(field "$run" "high-water" "bytes")
+    flash[$key]=$f
+    ram[$key]=$r
+    stack_step[$key]=$(field "$run" "STACK step" "bytes")
+    stack_all[$key]=$(field "$run" "high-water" "bytes")
+    state_bytes[$key]=$(field "$run" "SIZE rom_state_t" "bytes")
+}
 
-    step "Rust firmware ($precision), the reference: build and run under QEMU"
-    features=()
-    [ "$precision" = int8 ] && features=(--features int8)
+# rust_run NAME FEATURE...: the Rust firmware with the same model, its bits against the C
+# firmware's, and the C firmware's instructions per step within 2 % of its own.
+rust_run() {
+    local name=$1 features=()
+    shift
+    [ $# -gt 0 ] && features=(--features "$(IFS=,; echo "$*")")
+    step "Rust firmware ($name), the reference: build and run under QEMU"
     (cd "$FW" && cargo build --quiet --locked --release --target-dir "$FW/target" "${features[@]}")
-    rust_elf="$OUT/rust_firmware_$precision.elf"
+    local rust_elf="$OUT/rust_firmware_$name.elf"
     cp "$FW/target/$TARGET/release/rom-infer-firmware" "$rust_elf"
-    rust_run="$OUT/rust_qemu_$precision.txt"
-    timeout 120 qemu-system-arm -machine mps2-an386 -cpu cortex-m4 -nographic \
+    local rust_run="$OUT/rust_qemu_$name.txt"
+    timeout 300 qemu-system-arm -machine mps2-an386 -cpu cortex-m4 -nographic \
         -semihosting-config enable=on,target=native -icount shift=0 -kernel "$rust_elf" >"$rust_run" || true
     grep -v '^S[0-9]' "$rust_run" || true
-    if grep '^S[0-9]' "$rust_run" | cmp -s - "$OUT/c_steps_$precision.txt"; then
-        ok "Rust and C firmware ($precision): identical output bits"
+    if grep '^S[0-9]' "$rust_run" | cmp -s - "$OUT/c_steps_$name.txt"; then
+        ok "Rust and C firmware ($name): identical output bits"
     else
-        bad "Rust and C firmware ($precision): output bits differ"
+        bad "Rust and C firmware ($name): output bits differ"
     fi
-    insn[rust_$precision]=$(sed -n 's/.* \([0-9]*\) instructions\/step.*/\1/p' "$rust_run")
+    local k="rust_$name" f r
+    insn[$k]=$(sed -n 's/.* \([0-9]*\) instructions\/step.*/\1/p' "$rust_run")
     read -r f r _ <<<"$(footprint "$rust_elf")"
-    flash[rust_$precision]=$f
-    ram[rust_$precision]=$r
-    stack_step[rust_$precision]=$(field "$rust_run" "STACK step" "bytes")
-    stack_all[rust_$precision]=$(field "$rust_run" "high-water" "bytes")
-
-    c=${insn[c_$precision]:-0}
-    r=${insn[rust_$precision]:-0}
-    if [ "$r" -gt 0 ] && [ "$c" -gt 0 ] && [ $((c * 100)) -le $((r * 102)) ]; then
-        ok "C firmware ($precision): $c instructions per step, Rust firmware $r (within 2 %)"
+    flash[$k]=$f
+    ram[$k]=$r
+    stack_step[$k]=$(field "$rust_run" "STACK step" "bytes")
+    stack_all[$k]=$(field "$rust_run" "high-water" "bytes")
+    local c=${insn[c_$name]:-0} rr=${insn[$k]:-0}
+    if [ "$rr" -gt 0 ] && [ "$c" -gt 0 ] && [ $((c * 100)) -le $((rr * 102)) ]; then
+        ok "C firmware ($name): $c instructions per step, Rust firmware $rr (within 2 %)"
     else
-        bad "C firmware ($precision): $c instructions per step, Rust firmware $r (target: within 2 %)"
+        bad "C firmware ($name): $c instructions per step, Rust firmware $rr (target: within 2 %)"
     fi
-done
+}
+
+c_run f32
+rust_run f32
+c_run int8
+rust_run int8 int8
+# 8 play operators per channel with a play mix, an envelope and a 67-term skip (rom-infer's
+# make_model), also in the 784-byte storage; then the 32-operator model, which the Rust
+# firmware does not embed.
+c_run mix8_f32
+rust_run mix8_f32 mix8
+c_run mix8_f32 p8
+c_run mix32_f32
 
 step "C API against the Rust firmware (QEMU mps2-an386, Cortex-M4F; bytes)"
-printf '%-14s %12s %12s %9s %9s %12s %12s\n' "" "insn/step" "C/Rust" "flash" "RAM" "stack step" "stack total"
-for precision in f32 int8; do
-    for who in rust c; do
-        k="${who}_$precision"
-        ratio=""
-        if [ "$who" = c ]; then
-            ratio=$(awk -v c="${insn[$k]:-0}" -v r="${insn[rust_$precision]:-1}" 'BEGIN { printf "%+.2f %%", (c / r - 1) * 100 }')
-        fi
-        printf '%-14s %12s %12s %9s %9s %12s %12s\n' "$who $precision" "${insn[$k]:-?}" "$ratio" \
-            "${flash[$k]:-?}" "${ram[$k]:-?}" "${stack_step[$k]:-?}" "${stack_all[$k]:-?}"
-    done
+printf '%-18s %10s %9s %9s %7s %11s %12s %12s\n' "" "insn/step" "C/Rust" "flash" "RAM" "rom_state_t" "stack step" "stack total"
+for k in rust_f32 c_f32 rust_int8 c_int8 rust_mix8_f32 c_mix8_f32 c_mix8_f32_p8 c_mix32_f32; do
+    ratio=""
+    base=${k#c_}
+    base=${base%_p8}
+    if [ "${k%%_*}" = c ] && [ -n "${insn[rust_$base]:-}" ]; then
+        ratio=$(awk -v c="${insn[$k]:-0}" -v r="${insn[rust_$base]:-1}" 'BEGIN { printf "%+.2f %%", (c / r - 1) * 100 }')
+    fi
+    printf '%-18s %10s %9s %9s %7s %11s %12s %12s\n' "$k" "${insn[$k]:-?}" "$ratio" \
+        "${flash[$k]:-?}" "${ram[$k]:-?}" "${state_bytes[$k]:--}" "${stack_step[$k]:-?}" "${stack_all[$k]:-?}"
 done
 echo "flash: vector table + text + rodata (model file and forcing included) + .data image;"
 echo "RAM: .data + .bss (the C firmware keeps model and state there, the Rust one on its stack)."

@@ -4,6 +4,11 @@
  *  1. a 500 s run (10 000 steps of 0.05 s) of the f32 and the int8 study model equals host
  *     rom-infer bit for bit (the expected lines come from rom-infer's examples/make_model.rs);
  *     a reset replays the same bits; two states driven by one model stay independent;
+ *     the same 500 s of two play models with an envelope and a play mix, 8 and 32 operators per
+ *     channel (rom-infer's make_model, this crate's examples/make_mix32.rs: the hysteretic
+ *     default's shape), outputs, latents and envelope flags, in a heap state of exactly
+ *     sizeof(rom_state_t) bytes; built with ROM_INFER_STATE_P8 (784-byte rom_state_t) the
+ *     32-operator model is refused at reset with the storage untouched;
  *  2. every bad input gives its own status code: NULL, misaligned and overlapping pointers,
  *     uninitialised model, state never reset, non-finite forcing (state left unchanged), DOF
  *     index and buffer length, and one corrupted model file per rom_infer::Error variant that
@@ -12,6 +17,7 @@
  *     end is caught.
  *
  * Usage: host_test MODEL_F32 MODEL_INT8 FORCING EXPECTED_F32 EXPECTED_INT8
+ *                  MODEL_MIX8 EXPECTED_MIX8 MODEL_MIX32 EXPECTED_MIX32
  * Prints one line per failed check and "N passed, N failed"; exit status 0 only if none failed. */
 #include <math.h>
 #include <stdint.h>
@@ -191,8 +197,10 @@ static uint32_t bits(float x)
     return u;
 }
 
-/* The line the Rust tools print for one step: "S<k> <62 outputs> | <4 latents>". */
-static void format_step(char *line, size_t cap, size_t k, const float *x, const float *z)
+/* The line the Rust tools print for one step: "S<k> <62 outputs> | <4 latents>", and for a
+ * model with an envelope " | 1" outside it or " | 0" inside (`envelope` NONE: no flag). */
+static void format_step(char *line, size_t cap, size_t k, const float *x, const float *z,
+                        rom_envelope envelope)
 {
     size_t n = (size_t)snprintf(line, cap, "S%04zu", k);
     for (size_t i = 0; i < ROM_OUTPUTS; i++) {
@@ -201,6 +209,9 @@ static void format_step(char *line, size_t cap, size_t k, const float *x, const 
     n += (size_t)snprintf(line + n, cap - n, " |");
     for (size_t i = 0; i < ROM_LATENT; i++) {
         n += (size_t)snprintf(line + n, cap - n, " %08x", bits(z[i]));
+    }
+    if (envelope != ROM_ENVELOPE_NONE) {
+        snprintf(line + n, cap - n, " | %d", envelope >= ROM_ENVELOPE_OUTSIDE_ELLIPSOID);
     }
 }
 
@@ -235,15 +246,19 @@ static size_t run_and_compare(const rom_model_t *model, rom_state_t *state, cons
     size_t mismatches = 0;
     for (size_t k = first; k < first + steps; k++) {
         float x[ROM_OUTPUTS], z[ROM_LATENT];
+        rom_envelope e = ROM_ENVELOPE_NONE;
         rom_status s = rom_step(model, state, &forcing[4 * k], x);
         if (s == ROM_STATUS_OK) {
             s = rom_state_latent(state, z);
+        }
+        if (s == ROM_STATUS_OK) {
+            s = rom_state_envelope(state, &e);
         }
         if (s != ROM_STATUS_OK) {
             CHECK(0, "%s: step %zu failed: %s", what, k, rom_status_str(s));
             return steps;
         }
-        format_step(line, sizeof line, k, x, z);
+        format_step(line, sizeof line, k, x, z, e);
         if (strcmp(line, expected[k]) != 0) {
             if (mismatches == 0) {
                 printf("%s: first difference at step %zu\n  C:    %.100s\n  Rust: %.100s\n", what,
@@ -303,6 +318,77 @@ static void long_run(const char *model_path, const char *expected_path, const bu
     CHECK_STATUS(rom_step(&model, &copy, &forcing[4 * 300], xb), ROM_STATUS_OK, what);
     CHECK(memcmp(xa, xb, sizeof xa) == 0, "%s: a copied state diverges", what);
 
+    free(expected);
+    free(text.bytes);
+    free(file.bytes);
+}
+
+/* A play model (envelope, play mix): the 500 s run, a replay after reset, and a memcpy'd state
+ * that continues identically and compares equal with memcmp (every byte of the storage is
+ * initialised: valgrind would report a memcmp over uninitialised bytes). The state is a heap
+ * block of exactly sizeof(rom_state_t) bytes, so valgrind also sees any access by the library
+ * past the caller's storage. A model whose state does not fit (32 operators per channel in a
+ * ROM_INFER_STATE_P8 build) must be refused at reset with the storage untouched. */
+static void play_run(const char *model_path, const char *expected_path,
+                     const buffer *forcing_file, int32_t play, const char *what)
+{
+    buffer file = read_file(model_path);
+    buffer text = read_file(expected_path);
+    size_t lines = 0;
+    char **expected = lines_of(&text, &lines);
+    const float *forcing = (const float *)(const void *)forcing_file->bytes;
+    const size_t steps = forcing_file->len / 16;
+    rom_state_t *state = malloc(sizeof *state);
+    rom_state_t *copy = malloc(sizeof *copy);
+    if (state == NULL || copy == NULL) {
+        exit(2);
+    }
+
+    static rom_model_t model;
+    CHECK_STATUS(rom_model_init(file.bytes, file.len, &model), ROM_STATUS_OK, what);
+    CHECK(rom_model_play_count(&model) == play, "%s: play count %d", what,
+          (int)rom_model_play_count(&model));
+    CHECK(lines == steps && steps == 10000, "%s: %zu expected lines for %zu forcing steps", what,
+          lines, steps);
+    const int fits = play <= 8 || sizeof(rom_state_t) >= ROM_STATE_FULL_BYTES;
+    memset(state, 0x5a, sizeof *state);
+    CHECK_STATUS(rom_state_reset(&model, state), fits ? ROM_STATUS_OK : ROM_STATUS_STATE_TOO_SMALL,
+                 what);
+    if (!fits) {
+        size_t touched = 0;
+        for (size_t i = 0; i < sizeof *state; i++) {
+            touched += ((const uint8_t *)state)[i] != 0x5a;
+        }
+        CHECK(touched == 0, "%s: a refused reset wrote %zu bytes", what, touched);
+        CHECK_STATUS(rom_state_latent(state, (float[ROM_LATENT]){0}), ROM_STATUS_STATE_NOT_RESET,
+                     what);
+    } else {
+        rom_envelope e = ROM_ENVELOPE_NONE;
+        CHECK_STATUS(rom_state_envelope(state, &e), ROM_STATUS_OK, what);
+        CHECK(e == ROM_ENVELOPE_INSIDE, "%s: envelope %d after a reset", what, (int)e);
+        size_t bad = run_and_compare(&model, state, forcing, 0, steps, expected, what);
+        CHECK(bad == 0, "%s: %zu of %zu steps differ from host rom-infer", what, bad, steps);
+        size_t outside = 0;
+        for (size_t k = 0; k < lines; k++) {
+            const size_t n = strlen(expected[k]);
+            outside += n > 0 && expected[k][n - 1] == '1';
+        }
+        printf("%s: %zu of %zu steps outside the envelope\n", what, outside, lines);
+
+        CHECK_STATUS(rom_state_reset(&model, state), ROM_STATUS_OK, what);
+        bad = run_and_compare(&model, state, forcing, 0, 500, expected, what);
+        CHECK(bad == 0, "%s: replay after reset: %zu steps differ", what, bad);
+
+        memcpy(copy, state, sizeof *copy);
+        CHECK(memcmp(copy, state, sizeof *copy) == 0, "%s: a copied state differs", what);
+        float xa[ROM_OUTPUTS], xb[ROM_OUTPUTS];
+        CHECK_STATUS(rom_step(&model, state, &forcing[4 * 500], xa), ROM_STATUS_OK, what);
+        CHECK_STATUS(rom_step(&model, copy, &forcing[4 * 500], xb), ROM_STATUS_OK, what);
+        CHECK(memcmp(xa, xb, sizeof xa) == 0 && memcmp(copy, state, sizeof *copy) == 0,
+              "%s: a copied state diverges", what);
+    }
+    free(copy);
+    free(state);
     free(expected);
     free(text.bytes);
     free(file.bytes);
@@ -638,6 +724,7 @@ static void status_texts(void)
         ROM_STATUS_FILE_ACCUMULATOR_OVERFLOW,
         ROM_STATUS_STATE_MODEL_MISMATCH,
         ROM_STATUS_FILE_UNSUPPORTED_PLAY_COUNT,
+        ROM_STATUS_STATE_TOO_SMALL,
     };
     const size_t n = sizeof all / sizeof all[0];
     const char *unknown = rom_status_str(-1);
@@ -656,9 +743,9 @@ static void status_texts(void)
 
 int main(int argc, char **argv)
 {
-    if (argc != 6) {
-        fprintf(stderr,
-                "usage: host_test MODEL_F32 MODEL_INT8 FORCING EXPECTED_F32 EXPECTED_INT8\n");
+    if (argc != 10) {
+        fprintf(stderr, "usage: host_test MODEL_F32 MODEL_INT8 FORCING EXPECTED_F32 EXPECTED_INT8 "
+                        "MODEL_MIX8 EXPECTED_MIX8 MODEL_MIX32 EXPECTED_MIX32\n");
         return 2;
     }
     const buffer forcing = read_file(argv[3]);
@@ -666,8 +753,19 @@ int main(int argc, char **argv)
           "rom_model_t is %zu bytes, aligned %zu", sizeof(rom_model_t), _Alignof(rom_model_t));
     CHECK(sizeof(rom_state_t) == ROM_STATE_BYTES && _Alignof(rom_state_t) == ROM_STATE_ALIGN,
           "rom_state_t is %zu bytes, aligned %zu", sizeof(rom_state_t), _Alignof(rom_state_t));
+#if defined(ROM_INFER_STATE_P8)
+    CHECK(ROM_STATE_BYTES == ROM_STATE_P8_BYTES && ROM_STATE_P8_BYTES == 784,
+          "ROM_INFER_STATE_P8: rom_state_t is %zu bytes", sizeof(rom_state_t));
+#else
+    CHECK(ROM_STATE_BYTES == ROM_STATE_FULL_BYTES && ROM_STATE_FULL_BYTES == 1168,
+          "rom_state_t is %zu bytes", sizeof(rom_state_t));
+#endif
+    printf("host_test: rom_state_t %zu bytes, rom_model_t %zu bytes\n", sizeof(rom_state_t),
+           sizeof(rom_model_t));
     long_run(argv[1], argv[4], &forcing, ROM_PRECISION_F32, "f32 500 s");
     long_run(argv[2], argv[5], &forcing, ROM_PRECISION_INT8, "int8 500 s");
+    play_run(argv[6], argv[7], &forcing, 8, "play 8 (mix, envelope) f32 500 s");
+    play_run(argv[8], argv[9], &forcing, 32, "play 32 (mix, envelope, 163-term skip) f32 500 s");
     bad_files(argv[1]);
     bad_files(argv[2]);
     bad_calls(argv[1]);
