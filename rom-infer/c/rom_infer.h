@@ -373,7 +373,9 @@ typedef union {
  *
  * Opaque: `rom_state_reset` initialises it, `rom_step` advances it. A
  * zero-filled `rom_state_t` reads as "not reset". It holds no pointer: it can be copied with
- * `memcpy` to save or restore the ROM's history.
+ * `memcpy` to save or restore the ROM's history. In C its size is `ROM_STATE_BYTES`, which
+ * `ROM_INFER_STATE_P8` makes the smaller `ROM_STATE_P8_BYTES`; the library learns the size
+ * at reset and never accesses the storage past it.
  */
 typedef union {
     /**
