@@ -375,7 +375,8 @@ typedef union {
  * zero-filled `rom_state_t` reads as "not reset". It holds no pointer: it can be copied with
  * `memcpy` to save or restore the ROM's history. In C its size is `ROM_STATE_BYTES`, which
  * `ROM_INFER_STATE_P8` makes the smaller `ROM_STATE_P8_BYTES`; the library learns the size
- * at reset and never accesses the storage past it.
+ * at reset and never accesses the storage past it, so copy a state only into a storage of
+ * the same size.
  */
 typedef union {
     /**
@@ -419,10 +420,10 @@ rom_status rom_model_init(const uint8_t *file, size_t len, rom_model_t *model);
  * `rom_step` and whenever the history should be forgotten (after a sensor outage, say).
  *
  * C calls it as `rom_state_reset(&model, &state)`, a macro of `rom_infer.h` that passes
- * `sizeof(rom_state_t)`: the size the calling code was compiled with (`ROM_STATE_BYTES`,
- * `ROM_STATE_FULL_BYTES` or, with `ROM_INFER_STATE_P8` defined, `ROM_STATE_P8_BYTES`), so a
- * storage too small for the model's state is refused instead of overrun. All
- * `state_bytes` bytes are zeroed first (at most `ROM_STATE_FULL_BYTES`, all a state can use).
+ * `sizeof(rom_state_t)`, the size the calling code was compiled with (`ROM_STATE_BYTES`:
+ * `ROM_STATE_FULL_BYTES`, or `ROM_STATE_P8_BYTES` with `ROM_INFER_STATE_P8` defined), so a
+ * storage too small for the model's state is refused instead of overrun. All `state_bytes`
+ * bytes are zeroed first (at most `ROM_STATE_FULL_BYTES`, all a state can use).
  *
  * Returns `ROM_STATUS_OK`, `NULL_ARGUMENT`, `MISALIGNED_ARGUMENT`, `NOT_INITIALISED` (model),
  * `OVERLAP` (state inside the model storage) or `STATE_TOO_SMALL` (`state_bytes` below the

@@ -19,8 +19,9 @@ use std::process::ExitCode;
 
 use rom_infer::{encode, random_forcing, Dims, ModelSpec, Precision, StudyPlayModel};
 
-/// Play operators per forcing channel of the hysteretic default (8 directions per bending
-/// plane, 8 thresholds each, over 4 channels' worth of inputs).
+/// Play operators per forcing channel of the hysteretic default: 128 in all, 8 thresholds on
+/// each of 16 load combinations (8 directions per bending plane), which the format counts as 32
+/// per forcing channel.
 const PLAY: usize = 32;
 
 fn run() -> Result<(), String> {

@@ -304,10 +304,10 @@ pub unsafe extern "C" fn rom_model_init(
 /// `rom_step` and whenever the history should be forgotten (after a sensor outage, say).
 ///
 /// C calls it as `rom_state_reset(&model, &state)`, a macro of `rom_infer.h` that passes
-/// `sizeof(rom_state_t)`: the size the calling code was compiled with (`ROM_STATE_BYTES`,
-/// `ROM_STATE_FULL_BYTES` or, with `ROM_INFER_STATE_P8` defined, `ROM_STATE_P8_BYTES`), so a
-/// storage too small for the model's state is refused instead of overrun. All
-/// `state_bytes` bytes are zeroed first (at most `ROM_STATE_FULL_BYTES`, all a state can use).
+/// `sizeof(rom_state_t)`, the size the calling code was compiled with (`ROM_STATE_BYTES`:
+/// `ROM_STATE_FULL_BYTES`, or `ROM_STATE_P8_BYTES` with `ROM_INFER_STATE_P8` defined), so a
+/// storage too small for the model's state is refused instead of overrun. All `state_bytes`
+/// bytes are zeroed first (at most `ROM_STATE_FULL_BYTES`, all a state can use).
 ///
 /// Returns `ROM_STATUS_OK`, `NULL_ARGUMENT`, `MISALIGNED_ARGUMENT`, `NOT_INITIALISED` (model),
 /// `OVERLAP` (state inside the model storage) or `STATE_TOO_SMALL` (`state_bytes` below the

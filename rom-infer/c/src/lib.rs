@@ -124,7 +124,8 @@ pub union RomModel {
 /// zero-filled `rom_state_t` reads as "not reset". It holds no pointer: it can be copied with
 /// `memcpy` to save or restore the ROM's history. In C its size is `ROM_STATE_BYTES`, which
 /// `ROM_INFER_STATE_P8` makes the smaller `ROM_STATE_P8_BYTES`; the library learns the size
-/// at reset and never accesses the storage past it.
+/// at reset and never accesses the storage past it, so copy a state only into a storage of
+/// the same size.
 #[repr(C)]
 pub union RomState {
     /// Gives the type 4-byte alignment.
