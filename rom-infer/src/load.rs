@@ -33,9 +33,9 @@ pub(crate) struct Parsed<'a> {
     pub play_thresholds: &'a [f32],
     /// f32 and int8 files with a play stage: `forcing` rest inputs (scaled units); else empty.
     pub play_rest: &'a [f32],
-    /// The play operators' mixing matrix, `forcing · play` rows of `forcing` weights (operator
-    /// `o = c · play + j`), finite; empty: operator `(c, j)` reads `s_c` (always empty for
-    /// fixed point, which runs no mix).
+    /// f32 and int8 files: the play operators' mixing matrix, `forcing · play` rows of
+    /// `forcing` finite weights (operator `o = c · play + j`); empty: operator `(c, j)` reads
+    /// `s_c`. Always empty for fixed point, whose integer mix is in [`FixedWeights`].
     pub play_mix: &'a [f32],
     pub envelope: Option<EnvelopeView<'a>>,
     /// The latent skip, if the file has one.
@@ -262,7 +262,11 @@ fn validate<'a>(
         let rest_len = if play > 0 { forcing } else { 0 };
         (t, vec("play_rest", ext3.play_rest, rest_len)?)
     };
-    let play_mix = play_mix(ext5, p, forcing, operators)?;
+    let (play_mix, fixed_mix) = match play_mix(ext5, p, forcing, operators)? {
+        PlayMix::None => (&[][..], &[][..]),
+        PlayMix::Float(m) => (m, &[][..]),
+        PlayMix::Fixed(m) => (&[][..], m),
+    };
     let envelope = match &ext3.envelope {
         None => None,
         Some(e) => Some(envelope(e, forcing)?),
@@ -287,7 +291,7 @@ fn validate<'a>(
         envelope,
         skip,
         weights: if p.is_fixed() {
-            Weights::Fixed(fixed(file, ext, ext3, p, scale)?)
+            Weights::Fixed(fixed(file, ext, ext3, fixed_mix, p, scale)?)
         } else {
             for (field, blob) in [
                 ("forcing_gain", ext.forcing_gain),
@@ -406,21 +410,21 @@ fn skip<'a>(
     Ok(Some(SkipView { terms, factors, w }))
 }
 
-/// The play mix's checks: empty, or (f32 and int8 files with a play stage) `operators` rows of
-/// `forcing` finite weights. Fixed-point files run no mix (their play stage works in each
-/// channel's own Q15 unit), so a mix there is refused as [`Error::BadLength`] with expected
-/// length 0, as is a mix without play operators.
+/// The play mix's checks: empty, or `operators` rows of `forcing` weights, which needs play
+/// operators (else [`Error::BadLength`] with expected length 0). f32 and int8 files: finite f32
+/// weights, returned here; fixed point: Q15 i32 weights within ±2¹⁵ and every row within the
+/// accumulator bound, returned as integers (the f32 view stays empty).
 fn play_mix<'a>(
     e: &Extension5<'a>,
     p: Precision,
     forcing: usize,
     operators: usize,
-) -> Result<&'a [f32], Error> {
+) -> Result<PlayMix<'a>, Error> {
     let data = e.play_mix.data;
     if data.is_empty() {
-        return Ok(&[]);
+        return Ok(PlayMix::None);
     }
-    if operators == 0 || p.is_fixed() {
+    if operators == 0 {
         return Err(Error::BadLength {
             field: "play_mix",
             expected: 0,
@@ -434,7 +438,21 @@ fn play_mix<'a>(
             field: "play_mix",
             value: operators,
         })?;
-    f32s("play_mix", data, len)
+    if p.is_fixed() {
+        let m = i32s("play_mix", data, len)?;
+        crate::fixed::play::check_mix(m, forcing)?;
+        Ok(PlayMix::Fixed(m))
+    } else {
+        Ok(PlayMix::Float(f32s("play_mix", data, len)?))
+    }
+}
+
+/// A validated play mix in the file's engine's form.
+#[derive(Debug, Clone, Copy)]
+enum PlayMix<'a> {
+    None,
+    Float(&'a [f32]),
+    Fixed(&'a [i32]),
 }
 
 /// The envelope's checks: lengths, finite values, `limit ≥ 0`, `min ≤ max` per channel.
@@ -483,6 +501,7 @@ fn fixed<'a>(
     file: &ModelFile<'a>,
     ext: &Extension<'a>,
     ext3: &Extension3<'a>,
+    play_mix: &'a [i32],
     p: Precision,
     scale: impl Fn(&'static str, WireBlob<'a>, usize) -> Result<&'a [f32], Error>,
 ) -> Result<FixedWeights<'a>, Error> {
@@ -542,6 +561,7 @@ fn fixed<'a>(
         output_gain: scale("output_gain", ext.output_gain, o)?,
         play_thresholds,
         play_rest,
+        play_mix,
         w_ih: matrix("w_ih", &file.lstm.w_ih, gates, lstm_in)?,
         w_hh: matrix("w_hh", &file.lstm.w_hh, gates, h)?,
         e_gate: exps("w_ih", file.lstm.w_ih.row_scales, gates, -31, -1)?,
@@ -1489,8 +1509,7 @@ mod tests {
         for (i, (bytes, want)) in cases.into_iter().enumerate() {
             assert_eq!(SmallPlay::from_bytes(&bytes).unwrap_err(), want, "case {i}");
         }
-        // No mix without play operators, and none in fixed point (whose integer play stage
-        // has no unit for a combination of channels).
+        // No mix without play operators.
         let no_play = encode(&ModelSpec::random(9, SMALL), Precision::F32).unwrap();
         assert_eq!(
             Small::from_bytes(&with_mix(&no_play, 5, &ok)).unwrap_err(),
@@ -1500,11 +1519,58 @@ mod tests {
                 found: 32
             }
         );
+        // Fixed point: Q15 i32 weights, each within ±2¹⁵, each row's Σ|m| · 2¹⁵ within i32.
+        let ints = |v: &[i32]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
+        let good = [32768, 0, -16384, 16384, 1000, -2000, 0, -32768];
         for p in [Precision::Fixed16, Precision::Fixed8] {
             let fixed = encode(&spec, p).unwrap();
             assert!(SmallPlay::from_bytes(&with_mix(&fixed, 5, &[])).is_ok());
+            let mixed = with_mix(&fixed, 5, &ints(&good));
+            assert!(
+                SmallPlay::from_bytes(&mixed).unwrap().has_play_mix(),
+                "{p:?}"
+            );
+            let mut wide = good;
+            wide[5] = -32769;
+            let mut heavy = good;
+            heavy[6] = 32767; // row 3: 32767 + 32768 = 65535, the largest that fits
+            let mut heavier = good;
+            heavier[6] = -32768; // row 3: 65536 · 2¹⁵ = 2³¹
+            assert!(SmallPlay::from_bytes(&with_mix(&fixed, 5, &ints(&heavy))).is_ok());
+            let cases: Vec<(Vec<u8>, Error)> = vec![
+                (
+                    with_mix(&fixed, 5, &ints(&wide)),
+                    Error::OutOfRange {
+                        field: "play_mix",
+                        index: 5,
+                    },
+                ),
+                (
+                    with_mix(&fixed, 5, &ints(&heavier)),
+                    Error::AccumulatorOverflow {
+                        field: "play_mix",
+                        row: 3,
+                    },
+                ),
+                (
+                    with_mix(&fixed, 5, &ints(&good[..7])),
+                    Error::BadLength {
+                        field: "play_mix",
+                        expected: 32,
+                        found: 28,
+                    },
+                ),
+            ];
+            for (i, (bytes, want)) in cases.into_iter().enumerate() {
+                assert_eq!(
+                    SmallPlay::from_bytes(&bytes).unwrap_err(),
+                    want,
+                    "{p:?} case {i}"
+                );
+            }
+            let no_play = encode(&ModelSpec::random(9, SMALL), p).unwrap();
             assert_eq!(
-                SmallPlay::from_bytes(&with_mix(&fixed, 5, &ok)).unwrap_err(),
+                Small::from_bytes(&with_mix(&no_play, 5, &ints(&good))).unwrap_err(),
                 Error::BadLength {
                     field: "play_mix",
                     expected: 0,
@@ -1547,11 +1613,11 @@ mod tests {
 
         #[test]
         fn mutated_play_and_envelope_files_never_panic_and_keep_play_outputs_finite(
-            which in 0usize..6,
+            which in 0usize..8,
             edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..4),
         ) {
-            // Edits anywhere, the play, envelope and (cases 4 and 5: f32 and int8 files with a
-            // play mix) mix fields at the end included.
+            // Edits anywhere, the play, envelope and (cases 4 to 7: files of every precision
+            // with a play mix) mix fields at the end included.
             let mut spec = ModelSpec::random_with_play(9, SMALL, 2, true);
             if which >= 4 {
                 spec = spec.with_random_play_mix(9);
@@ -1574,12 +1640,14 @@ mod tests {
 
         #[test]
         fn mutated_skip_files_never_panic_and_keep_the_latent_clamped(
-            which in 0usize..4,
+            which in 0usize..8,
             edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..4),
             tail in any::<bool>(),
         ) {
-            // Edits anywhere, or (half the cases) in the last 400 bytes: the skip field.
-            let mut bytes = encode(&skip_spec(), ALL[which]).unwrap();
+            // Edits anywhere, or (half the cases) in the last 400 bytes: the skip field (and,
+            // cases 4 to 7, the play mix after it, in every precision).
+            let spec = if which >= 4 { skip_spec().with_random_play_mix(9) } else { skip_spec() };
+            let mut bytes = encode(&spec, ALL[which % 4]).unwrap();
             let body_len = bytes.len() - CRC_LEN;
             let from = if tail { body_len.saturating_sub(400).max(5) } else { 5 };
             for (at, value) in edits {

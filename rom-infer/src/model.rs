@@ -286,7 +286,10 @@ impl<
     /// version 5's play mix: `FORCING` multiply-adds more per operator and step) rather than
     /// one channel each.
     pub fn has_play_mix(&self) -> bool {
-        !self.p.play_mix.is_empty()
+        match &self.p.weights {
+            Weights::Fixed(w) => !w.play_mix.is_empty(),
+            Weights::Float(_) => !self.p.play_mix.is_empty(),
+        }
     }
 
     /// Terms of the file's latent skip (0 without one): each costs one product per factor and
@@ -359,9 +362,17 @@ impl<
                 for z in state.z.iter_mut() {
                     *z = f32::from(fixed::to_q15(*z)) / fixed::ONE_Q15;
                 }
-                for (y, &r) in state.play.iter_mut().zip(w.play_rest) {
-                    // An i16 value (checked at load): exact in f32.
-                    y.fill(r as f32 / fixed::ONE_Q15);
+                if w.play_mix.is_empty() {
+                    for (y, &r) in state.play.iter_mut().zip(w.play_rest) {
+                        // An i16 value (checked at load): exact in f32.
+                        y.fill(r as f32 / fixed::ONE_Q15);
+                    }
+                } else {
+                    // Each operator starts at its own input's value at rest, in its unit.
+                    let rows = w.play_mix.chunks_exact(FORCING);
+                    for (y, m) in state.play.as_flattened_mut().iter_mut().zip(rows) {
+                        *y = fixed::play::mix(m, w.play_rest) as f32 / fixed::ONE_Q15;
+                    }
                 }
             }
             Weights::Float(_) => {
@@ -1019,7 +1030,9 @@ mod tests {
     fn an_identity_play_mix_computes_the_bits_of_no_mix_and_a_mix_moves_the_output() {
         // Row o = c · P + j of the mix the unit vector of channel c: u_o = 0 + 0·s₀ + … + 1·s_c
         // + … is s_c exactly, so the version-5 file steps bit for bit as the version-4 one,
-        // for f32 and int8 (whose play stage is f32). A random mix changes the outputs.
+        // for f32 and int8 (whose play stage is f32); in fixed point the unit row is the Q15
+        // weight 2¹⁵, `(2¹⁵ · s_q) >>ᵣ 15 = s_q`, and `R_o = R_c`, so every threshold, folded
+        // column and skip weight is the unmixed file's too. A random mix changes the outputs.
         type Play<'a> = StudyPlayModel<'a, 4>;
         let plain = ModelSpec::random_with_play(8, Dims::STUDY, 4, true).with_random_skip(8, true);
         let mut identity = plain.clone();
@@ -1031,8 +1044,15 @@ mod tests {
         );
         let mixed = plain.clone().with_random_play_mix(8);
         let forcing = random_forcing(4, &plain, 300);
-        for precision in [Precision::F32, Precision::Int8] {
+        let all = [
+            Precision::F32,
+            Precision::Int8,
+            Precision::Fixed16,
+            Precision::Fixed8,
+        ];
+        for precision in all {
             let files = [&plain, &identity, &mixed].map(|s| encode(s, precision).unwrap());
+            assert_eq!([files[0][4], files[1][4], files[2][4]], [4, 5, 5]);
             let [a, b, c] = files.each_ref().map(|f| Play::from_bytes(f).unwrap());
             assert!(!a.has_play_mix() && b.has_play_mix() && c.has_play_mix());
             let (mut sa, mut sb, mut sc) = (a.new_state(), b.new_state(), c.new_state());
@@ -1070,6 +1090,26 @@ mod tests {
                 (f64::from(*y) - want).abs() <= 1e-6 * (1.0 + want.abs()),
                 "operator {o}"
             );
+        }
+        // Fixed point: the same value in the operator's unit u_o / R_o (R_k = 8, R_o = 8 Σ|w|),
+        // within the Q15 rounding of the rest inputs (½ step each, weighted by |m| summing to 1),
+        // of the mix weights (½ step each, times |rest_q| ≤ 1) and of the final shift (½).
+        for precision in [Precision::Fixed16, Precision::Fixed8] {
+            let file = encode(&mixed, precision).unwrap();
+            let state = Play::from_bytes(&file).unwrap().new_state();
+            for (o, y) in state.play().as_flattened().iter().enumerate() {
+                let row = &w[o * 4..o * 4 + 4];
+                let r_o: f64 = row.iter().map(|v| 8.0 * f64::from(*v).abs()).sum();
+                let want: f64 = (0..4)
+                    .map(|c| f64::from(row[c]) * f64::from(p.rest[c]))
+                    .sum::<f64>()
+                    / r_o;
+                let tol = (0.5 + 4.0 * 0.5 + 0.5) / 32768.0;
+                assert!(
+                    (f64::from(*y) - want).abs() <= tol,
+                    "{precision:?} operator {o}: {y} vs {want}"
+                );
+            }
         }
     }
 

@@ -23,6 +23,7 @@
 
 pub(crate) mod activation;
 pub(crate) mod kernel;
+pub(crate) mod play;
 pub(crate) mod skip;
 
 use activation::{sigmoid_q, tanh_q};
@@ -47,6 +48,11 @@ pub(crate) struct FixedWeights<'a> {
     pub play_thresholds: &'a [i32],
     /// Rest inputs of the play operators, the same unit, each an i16 value (empty without play).
     pub play_rest: &'a [i32],
+    /// The play mix, `[forcing · play][forcing]` Q15 weights `round(w · R_k / R_o · 2¹⁵)`, each
+    /// within ±[`play::MIX_MAX`] and every row within the accumulator bound; empty: operator
+    /// `(c, j)` reads `s_q[c]`. With a mix the thresholds are in each operator's own unit
+    /// `u_o / R_o` (FORMAT.md, "Play mix (version 5)").
+    pub play_mix: &'a [i32],
     /// `2¹⁵ / (forcing_scale · R)` per forcing channel.
     pub forcing_gain: &'a [f32],
     /// `2^(e_dec2[r] − 15) · output_scale[r]` per output.
@@ -145,25 +151,30 @@ pub(crate) fn step<
         let r = if t >= 0.0 { t + 0.5 } else { t - 0.5 };
         *q = (r as i32).clamp(-32768, 32767) as i16;
     }
-    // Play operators on s_q, exact integers: y stays between its previous value and s ± r, so
-    // within the i16 range (the hull of the rest input and every input so far).
+    // Play operators on s_q (or, with a mix, on each operator's own combination u_q of s_q),
+    // exact integers: y stays between its previous value and u ± r, so within the i16 range
+    // (the hull of the rest input and every input so far).
     let mut y = [[0i16; PLAY]; FORCING];
     if PLAY > 0 {
-        let rows = w.play_thresholds.chunks_exact(PLAY);
-        let states = st.play.iter_mut().zip(y.iter_mut());
-        for (((yf, yq), &sq), rs) in states.zip(&s).zip(rows) {
-            for ((yv, q), &r) in yf.iter_mut().zip(yq.iter_mut()).zip(rs) {
-                let (lo, hi) = (i32::from(sq) - r, i32::from(sq) + r);
-                // Comparisons, not `clamp`, which would assert lo ≤ hi (true: r ≥ 0 at load).
-                let prev = from_state(*yv);
-                let v = if prev > hi {
-                    hi
-                } else if prev < lo {
-                    lo
-                } else {
-                    prev
-                };
-                let v = v.clamp(-32768, 32767);
+        if w.play_mix.is_empty() {
+            let rows = w.play_thresholds.chunks_exact(PLAY);
+            let states = st.play.iter_mut().zip(y.iter_mut());
+            for (((yf, yq), &sq), rs) in states.zip(&s).zip(rows) {
+                for ((yv, q), &r) in yf.iter_mut().zip(yq.iter_mut()).zip(rs) {
+                    let v = play::clamp_play(from_state(*yv), i32::from(sq), r);
+                    *q = v as i16;
+                    *yv = v as f32 * INV_Q15;
+                }
+            }
+        } else {
+            let ops = st
+                .play
+                .as_flattened_mut()
+                .iter_mut()
+                .zip(y.as_flattened_mut());
+            let rows = w.play_mix.chunks_exact(FORCING);
+            for (((yv, q), m), &r) in ops.zip(rows).zip(w.play_thresholds) {
+                let v = play::clamp_play(from_state(*yv), play::mix(m, &s), r);
                 *q = v as i16;
                 *yv = v as f32 * INV_Q15;
             }

@@ -49,6 +49,9 @@ pub struct FixedSpec {
     pub play_thresholds: Vec<i32>,
     /// `[forcing]` rest inputs of the play operators, Q15 units of `s / R` (empty without play).
     pub play_rest: Vec<i32>,
+    /// `[forcing · play][forcing]` Q15 mix weights `round(w · R_k / R_o · 2¹⁵)` (empty: no
+    /// mix); with a mix the thresholds are in Q15 units of each operator's `u_o / R_o`.
+    pub play_mix: Vec<i32>,
     /// `[4·hidden][forcing · (1 + play) + latent]`.
     pub w_ih: Vec<i32>,
     /// `[4·hidden][hidden]`.
@@ -89,9 +92,16 @@ pub(super) struct QLayer {
 /// The fixed-point contents of a file, ready for the wire.
 pub(super) struct FixedParts {
     pub forcing_gain: Vec<f32>,
-    /// Play thresholds and rest inputs in Q15 units of `s / R`.
+    /// Play thresholds in Q15 units of each operator's input over its range (`s_c / R_c`, or
+    /// `u_o / R_o` with a mix), rest inputs in Q15 units of `s / R`.
     pub play_thresholds: Vec<i32>,
     pub play_rest: Vec<i32>,
+    /// Q15 mix weights `[operator][forcing]` (empty without a mix).
+    pub play_mix: Vec<i32>,
+    /// The range of every entry of the LSTM's forcing input `[s ; y]`: `R_j` for the scaled
+    /// forcing, then each operator's `R_o` (its channel's `R_c` without a mix): what the
+    /// latent skip's factors are folded with.
+    pub input_ranges: Vec<f64>,
     pub output_gain: Vec<f32>,
     /// Gate rows over `[w_ih | w_hh]`, `forcing · (1 + play) + latent + hidden` columns; the
     /// `w_ih` part and the bias in exponent `gates.e`, the `w_hh` part in `e_hh`.
@@ -206,6 +216,77 @@ fn layer(
     Ok(out)
 }
 
+/// The play mix in Q15 (FORMAT.md, "Play mix (version 5)"): `m_q[o][k] = round(w[o][k] · R_k /
+/// R_o · 2¹⁵)` with `op_ranges` from [`operator_ranges`], each within ±2¹⁵ since
+/// `|w · R_k| ≤ R_o` (an all-zero row stays zeros). `mix` is `[operator][forcing]`, finite
+/// (checked by the caller).
+pub(super) fn quantise_mix(
+    mix: &[f32],
+    forcing: usize,
+    range: &dyn Fn(usize) -> f64,
+    op_ranges: &[f64],
+) -> Vec<i32> {
+    let one = f64::from(crate::fixed::play::MIX_MAX);
+    mix.chunks(forcing.max(1))
+        .zip(op_ranges)
+        .flat_map(|(row, &r_o)| {
+            row.iter().enumerate().map(move |(k, w)| {
+                round_half_away(f64::from(*w) * range(k) / r_o * one).clamp(-one, one) as i32
+            })
+        })
+        .collect()
+}
+
+/// Each play operator's range `R_o`, the unit of its Q15 output, as the writer folds with it:
+/// without a mix its channel's `R_c` (operator `o` belongs to channel `o / play`); with one
+/// `R_o = Σ_k |w[o][k]| · R_k` from the spec's mix `[operator][forcing]`, or 1 for an all-zero
+/// row (an operator whose input is always 0 has no scale; any positive unit describes it).
+pub(super) fn operator_ranges(
+    mix: Option<&[f32]>,
+    forcing: usize,
+    play: usize,
+    range: &dyn Fn(usize) -> f64,
+) -> Vec<f64> {
+    match mix {
+        None => (0..forcing * play)
+            .map(|o| range(o / play.max(1)))
+            .collect(),
+        Some(mix) => mix
+            .chunks(forcing.max(1))
+            .map(|row| {
+                let r: f64 = row
+                    .iter()
+                    .enumerate()
+                    .map(|(k, w)| f64::from(*w).abs() * range(k))
+                    .sum();
+                if r > 0.0 {
+                    r
+                } else {
+                    1.0
+                }
+            })
+            .collect(),
+    }
+}
+
+/// The operator ranges a reader of a fixed-point file unfolds with: each channel's `R_c`
+/// without a mix; with one, 1 for every operator. A file does not keep the writer's `R_o`, and
+/// needs not: scaling row `o` of the mix and threshold `o` by `α`, column `o` of `w_ih` by
+/// `1 / α` and each skip term by `1 / α` per factor `o` is the same model, so [`unfold`] gives
+/// each mixed operator in the engine's own unit `u_o / R_o`.
+pub(super) fn file_operator_ranges(
+    mix_q: &[i32],
+    forcing: usize,
+    play: usize,
+    range: &dyn Fn(usize) -> f64,
+) -> Vec<f64> {
+    if mix_q.is_empty() {
+        operator_ranges(None, forcing, play, range)
+    } else {
+        vec![1.0; forcing * play]
+    }
+}
+
 /// Folds and quantises `spec` for the fixed-point engine (`spec` already length-checked).
 pub(super) fn quantise(
     spec: &ModelSpec,
@@ -216,14 +297,6 @@ pub(super) fn quantise(
         Precision::Fixed8 => 127,
         _ => 32767,
     };
-    // The integer play stage works in each channel's own Q15 unit `s_c / R_c`; an operator on a
-    // combination of channels has no such unit (FORMAT.md, "Play mix (version 5)").
-    if spec.has_play_mix() {
-        return Err(Error::Encode(match precision {
-            Precision::Fixed8 => "play_mix: fixed8 files cannot hold mixed play operators",
-            _ => "play_mix: fixed16 files cannot hold mixed play operators",
-        }));
-    }
     let [f, l, h, d, o] = spec.dims.usizes().map(|(_, v)| v);
     if forcing_range.len() != f {
         return Err(Error::BadLength {
@@ -250,17 +323,20 @@ pub(super) fn quantise(
     let range = |j: usize| g(forcing_range, j);
     let np = spec.play_count();
     let ni = spec.lstm_inputs();
+    let mix = spec.play.as_ref().and_then(|p| p.mix.as_deref());
+    let op_ranges = operator_ranges(mix, f, np, &range);
+    let play_mix = mix.map_or_else(Vec::new, |m| quantise_mix(m, f, &range, &op_ranges));
+    let op_range = |o: usize| op_ranges.get(o).copied().unwrap_or(1.0);
     let gates = (0..4 * h).map(|r| {
         let mut w = Vec::with_capacity(ni + h);
         let mut b = g(&spec.b, r);
         for j in 0..f {
             w.push(g(&spec.w_ih, r * ni + j) * range(j));
         }
-        // Play outputs of channel c are in the unit of s_c / R_c, like the forcing column c.
-        for c in 0..f {
-            for k in 0..np {
-                w.push(g(&spec.w_ih, r * ni + f + c * np + k) * range(c));
-            }
+        // Play output o is in the unit of its input over its range: s_c / R_c, like the
+        // forcing column c, or with a mix u_o / R_o.
+        for o in 0..f * np {
+            w.push(g(&spec.w_ih, r * ni + f + o) * op_range(o));
         }
         for j in 0..l {
             let wf = g(&spec.w_ih, r * ni + f * (1 + np) + j) / g(&spec.latent_scale, j);
@@ -330,19 +406,21 @@ pub(super) fn quantise(
     let forcing_gain = (0..f)
         .map(|j| (32768.0 / (g(&spec.forcing_scale, j) * range(j))) as f32)
         .collect();
-    // Thresholds and rest inputs in the unit of s_q: round(v / R · 2¹⁵), saturated where the
-    // engine's own ranges end (a threshold of 2¹⁶ already never moves).
+    // Thresholds in the unit of each operator's input (s_c / R_c, or u_o / R_o with a mix) and
+    // rest inputs in the unit of s_q: round(v / R · 2¹⁵), saturated where the engine's own
+    // ranges end (a threshold of 2¹⁶ already never moves).
     let (mut play_thresholds, mut play_rest) = (Vec::new(), Vec::new());
     if let Some(p) = &spec.play {
+        for o in 0..f * np {
+            let v = round_half_away(g(&p.thresholds, o) / op_range(o) * 32768.0);
+            play_thresholds.push(v.clamp(0.0, f64::from(crate::fixed::PLAY_R_MAX)) as i32);
+        }
         for c in 0..f {
-            for k in 0..np {
-                let v = round_half_away(g(&p.thresholds, c * np + k) / range(c) * 32768.0);
-                play_thresholds.push(v.clamp(0.0, f64::from(crate::fixed::PLAY_R_MAX)) as i32);
-            }
             let v = round_half_away(g(&p.rest, c) / range(c) * 32768.0);
             play_rest.push(v.clamp(-32768.0, 32767.0) as i32);
         }
     }
+    let input_ranges = (0..f).map(range).chain(op_ranges.iter().copied()).collect();
     let output_gain = dec2
         .e
         .iter()
@@ -353,6 +431,8 @@ pub(super) fn quantise(
         forcing_gain,
         play_thresholds,
         play_rest,
+        play_mix,
+        input_ranges,
         output_gain,
         gates,
         e_hh,
@@ -387,6 +467,7 @@ pub(super) fn raw(
         play,
         play_thresholds: w.play_thresholds.to_vec(),
         play_rest: w.play_rest.to_vec(),
+        play_mix: w.play_mix.to_vec(),
         w_ih: q(&w.w_ih),
         w_hh: q(&w.w_hh),
         e_gate: w.e_gate.to_vec(),
@@ -405,8 +486,10 @@ pub(super) fn raw(
 }
 
 /// The weights a fixed-point file computes with, unfolded back into the spec's units
-/// (docs/rom-math.md): what [`crate::decode`] returns for such a file.
-pub(super) fn unfold(raw: &FixedSpec, forcing_scale: &[f32]) -> [Vec<f32>; 11] {
+/// (docs/rom-math.md): what [`crate::decode`] returns for such a file (the play mix last,
+/// empty without one: `w[o][k] = m_q[o][k] / (2¹⁵ · R_k)`, each mixed operator in the engine's
+/// unit `u_o / R_o`, see [`file_operator_ranges`]).
+pub(super) fn unfold(raw: &FixedSpec, forcing_scale: &[f32]) -> [Vec<f32>; 12] {
     let [f, l, h, d, o] = raw.dims.usizes().map(|(_, v)| v);
     let np = raw.play;
     let ni = f * (1 + np) + l;
@@ -414,6 +497,8 @@ pub(super) fn unfold(raw: &FixedSpec, forcing_scale: &[f32]) -> [Vec<f32>; 11] {
     let qi = |v: &[i32], i: usize| v.get(i).map_or(0.0, |&x| f64::from(x));
     let p2 = |e: &[i8], r: usize| 2f64.powi(e.get(r).map_or(0, |&x| i32::from(x)));
     let range = |j: usize| 32768.0 / (g(forcing_scale, j) * g(&raw.forcing_gain, j));
+    let op_ranges = file_operator_ranges(&raw.play_mix, f, np, &range);
+    let op_range = |o: usize| op_ranges.get(o).copied().unwrap_or(1.0);
     let (mut w_ih, mut w_hh, mut b) = (Vec::new(), Vec::new(), Vec::new());
     for r in 0..4 * h {
         let step = p2(&raw.e_gate, r);
@@ -422,10 +507,8 @@ pub(super) fn unfold(raw: &FixedSpec, forcing_scale: &[f32]) -> [Vec<f32>; 11] {
             // R = 2¹⁵ / (forcing_scale · gain): the folded column is w · R.
             w_ih.push((qi(&raw.w_ih, r * ni + j) * step / range(j)) as f32);
         }
-        for c in 0..f {
-            for k in 0..np {
-                w_ih.push((qi(&raw.w_ih, r * ni + f + c * np + k) * step / range(c)) as f32);
-            }
+        for o in 0..f * np {
+            w_ih.push((qi(&raw.w_ih, r * ni + f + o) * step / op_range(o)) as f32);
         }
         for j in 0..l {
             let wf = qi(&raw.w_ih, r * ni + f * (1 + np) + j) * step;
@@ -459,14 +542,21 @@ pub(super) fn unfold(raw: &FixedSpec, forcing_scale: &[f32]) -> [Vec<f32>; 11] {
     };
     let (w_dec1, b_dec1) = dense(&raw.w_dec1, &raw.e_dec1, &raw.b_dec1, d, l);
     let (w_dec2, b_dec2) = dense(&raw.w_dec2, &raw.e_dec2, &raw.b_dec2, o, d);
-    // Play thresholds and rest inputs back in scaled units: v_q · R / 2¹⁵.
+    // Play thresholds and rest inputs back in scaled units: v_q · R / 2¹⁵ (thresholds in
+    // their operator's unit), the mix m_q · R_o / (2¹⁵ · R_k) with R_o = 1.
     let thresholds = (0..f * np)
-        .map(|i| (qi(&raw.play_thresholds, i) * range(i / np.max(1)) / 32768.0) as f32)
+        .map(|i| (qi(&raw.play_thresholds, i) * op_range(i) / 32768.0) as f32)
         .collect();
     let rest = (0..raw.play_rest.len())
         .map(|c| (qi(&raw.play_rest, c) * range(c) / 32768.0) as f32)
         .collect();
+    let mix = (0..raw.play_mix.len())
+        .map(|i| {
+            let (o, k) = (i / f.max(1), i % f.max(1));
+            (qi(&raw.play_mix, i) * op_range(o) / (32768.0 * range(k))) as f32
+        })
+        .collect();
     [
-        w_ih, w_hh, b, w_head, b_head, w_dec1, b_dec1, w_dec2, b_dec2, thresholds, rest,
+        w_ih, w_hh, b, w_head, b_head, w_dec1, b_dec1, w_dec2, b_dec2, thresholds, rest, mix,
     ]
 }

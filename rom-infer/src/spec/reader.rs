@@ -5,7 +5,7 @@ use std::string::String;
 
 use std::vec::Vec;
 
-use super::fixed::{raw, unfold, FixedSpec};
+use super::fixed::{file_operator_ranges, raw, unfold, FixedSpec};
 use super::{skip, EnvelopeSpec, ModelSpec, PlaySpec, SkipSpec};
 use crate::error::Error;
 use crate::format::Precision;
@@ -102,10 +102,10 @@ fn decode_aligned(bytes: &[u8]) -> Result<(ModelSpec, Precision), Error> {
     let f = p.dims.forcing as usize;
     let ni = f * (1 + p.play) + l;
     let v = |x: &[f32]| x.to_vec();
-    let [w_ih, w_hh, b, w_head, b_head, w_dec1, b_dec1, w_dec2, b_dec2, thresholds, rest]: [Vec<
+    let [w_ih, w_hh, b, w_head, b_head, w_dec1, b_dec1, w_dec2, b_dec2, thresholds, rest, mix]: [Vec<
         f32,
     >;
-        11] = match p.weights {
+        12] = match p.weights {
         Weights::Float(w) => [
             w.w_ih.dequantised(ni),
             w.w_hh.dequantised(h),
@@ -118,6 +118,7 @@ fn decode_aligned(bytes: &[u8]) -> Result<(ModelSpec, Precision), Error> {
             v(w.b_dec2),
             v(p.play_thresholds),
             v(p.play_rest),
+            v(p.play_mix),
         ],
         Weights::Fixed(w) => {
             let vectors = [
@@ -134,13 +135,26 @@ fn decode_aligned(bytes: &[u8]) -> Result<(ModelSpec, Precision), Error> {
             )
         }
     };
+    // Fixed point: the range of every entry of the forcing input, R = 2¹⁵ / (forcing_scale ·
+    // forcing_gain) per channel, then each play operator's R_o.
+    let input_ranges: Vec<f64> = match &p.weights {
+        Weights::Fixed(w) => {
+            let g = |v: &[f32], i: usize| v.get(i).map_or(0.0, |&x| f64::from(x));
+            let range = |j: usize| 32768.0 / (g(p.forcing_scale, j) * g(w.forcing_gain, j));
+            (0..f)
+                .map(range)
+                .chain(file_operator_ranges(w.play_mix, f, p.play, &range))
+                .collect()
+        }
+        Weights::Float(_) => Vec::new(),
+    };
     let fixed = match &p.weights {
-        Weights::Fixed(w) => Some((p.latent_scale, p.forcing_scale, w.forcing_gain)),
+        Weights::Fixed(_) => Some((p.latent_scale, &input_ranges[..])),
         Weights::Float(_) => None,
     };
     let skip = p.skip.map(|view| SkipSpec {
         factors: skip::factors_from(&view),
-        w: skip::weights_from(&view, l, f, p.play, fixed),
+        w: skip::weights_from(&view, l, fixed),
     });
     let spec = ModelSpec {
         dims: p.dims,
@@ -166,7 +180,7 @@ fn decode_aligned(bytes: &[u8]) -> Result<(ModelSpec, Precision), Error> {
             per_channel: p.play,
             thresholds,
             rest,
-            mix: (!p.play_mix.is_empty()).then(|| v(p.play_mix)),
+            mix: (!mix.is_empty()).then_some(mix),
         }),
         envelope: p.envelope.map(|e| EnvelopeSpec {
             mean: v(e.mean),

@@ -2,7 +2,8 @@
 //! precision), its fixed-point folding into the head rows, and the way back for `decode`.
 //!
 //! Fixed point (FORMAT.md, "Latent skip (version 4)"): the engine's terms are products of its
-//! Q15 inputs `s_q ≈ 2¹⁵ · s / R` (play outputs in their channel's unit), so a term of factors
+//! Q15 inputs `s_q ≈ 2¹⁵ · s / R` (play outputs in their operator's unit: their channel's
+//! `R_c`, or with a play mix the operator's own `R_o`), so a term of factors
 //! `q₁ q₂ q₃` is `m / (R_{q₁} R_{q₂} R_{q₃})` in Q15. Head row `l` computes
 //! `z = latent_scale_l · ẑ + latent_offset_l`, so the folded skip weight is
 //! `latent_scale_l · w[l][t] · Π R`, quantised per row with the row's own exponent (the skip's
@@ -43,24 +44,12 @@ pub(super) fn factors_from(view: &SkipView<'_>) -> Vec<Vec<usize>> {
         .collect()
 }
 
-/// `Π R` over a term's factors: the scaled forcing's range of each factor's channel (play
-/// output `j` belongs to channel `j / play`).
-fn range_product(
-    factors: &[usize],
-    forcing: usize,
-    play: usize,
-    range: &dyn Fn(usize) -> f64,
-) -> f64 {
+/// `Π R` over a term's factors: the range of each factor's entry of the forcing input
+/// (`input_ranges`: `R_j` for the scaled forcing, then each play operator's `R_o`).
+fn range_product(factors: &[usize], input_ranges: &[f64]) -> f64 {
     factors
         .iter()
-        .map(|&q| {
-            let c = if q < forcing {
-                q
-            } else {
-                (q - forcing) / play.max(1)
-            };
-            range(c)
-        })
+        .map(|&q| input_ranges.get(q).copied().unwrap_or(1.0))
         .product()
 }
 
@@ -81,17 +70,15 @@ pub(super) fn quantise(
     spec: &ModelSpec,
     skip: &SkipSpec,
     qmax: i32,
-    forcing_range: &[f32],
+    input_ranges: &[f64],
 ) -> Result<(Vec<i32>, Vec<i8>), Error> {
-    let [f, l, _, _, _] = spec.dims.usizes().map(|(_, v)| v);
+    let l = spec.dims.latent as usize;
     let t = skip.terms();
-    let np = spec.play_count();
     let g = |v: &[f32], i: usize| v.get(i).map_or(0.0, |&x| f64::from(x));
-    let range = |c: usize| g(forcing_range, c);
     let fold: Vec<f64> = skip
         .factors
         .iter()
-        .map(|fs| range_product(fs, f, np, &range))
+        .map(|fs| range_product(fs, input_ranges))
         .collect();
     let (mut q, mut exps) = (Vec::with_capacity(l * t), Vec::with_capacity(l));
     for r in 0..l {
@@ -125,26 +112,22 @@ pub(super) fn quantise(
     Ok((q, exps))
 }
 
-/// What unfolding a fixed-point file's skip needs: the file's `latent_scale`, `forcing_scale`
-/// and `forcing_gain`.
-pub(super) type FixedUnfold<'a> = (&'a [f32], &'a [f32], &'a [f32]);
+/// What unfolding a fixed-point file's skip needs: the file's `latent_scale` and the range of
+/// every entry of the forcing input (`R_j`, then each play operator's `R_o`).
+pub(super) type FixedUnfold<'a> = (&'a [f32], &'a [f64]);
 
 /// The skip weights a file computes with, in the spec's units (normalised latent per term):
-/// f32 as stored, int8 `scale · q`, fixed point `q · 2^e / (latent_scale · Π R)` with
-/// `R = 2¹⁵ / (forcing_scale · forcing_gain)`.
+/// f32 as stored, int8 `scale · q`, fixed point `q · 2^e / (latent_scale · Π R)`.
 pub(super) fn weights_from(
     view: &SkipView<'_>,
     latent: usize,
-    forcing: usize,
-    play: usize,
     fixed: Option<FixedUnfold<'_>>,
 ) -> Vec<f32> {
     let t = view.terms;
     match (view.w, fixed) {
         (SkipWeights::Float(m), _) => m.dequantised(t),
-        (SkipWeights::Fixed { w: q, e }, Some((latent_scale, forcing_scale, forcing_gain))) => {
+        (SkipWeights::Fixed { w: q, e }, Some((latent_scale, input_ranges))) => {
             let g = |v: &[f32], i: usize| v.get(i).map_or(0.0, |&x| f64::from(x));
-            let range = |c: usize| 32768.0 / (g(forcing_scale, c) * g(forcing_gain, c));
             let factors = factors_from(view);
             let mut w = Vec::with_capacity(latent * t);
             for r in 0..latent {
@@ -152,7 +135,7 @@ pub(super) fn weights_from(
                 let ls = g(latent_scale, r);
                 for (k, fs) in factors.iter().enumerate() {
                     let qv = q.get(r * t + k).map_or(0.0, |&v| f64::from(v));
-                    w.push((qv * step / (ls * range_product(fs, forcing, play, &range))) as f32);
+                    w.push((qv * step / (ls * range_product(fs, input_ranges))) as f32);
                 }
             }
             w

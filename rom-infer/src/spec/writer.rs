@@ -141,6 +141,31 @@ pub fn encode_with_forcing_range(
     precision: Precision,
     forcing_range: &[f32],
 ) -> Result<Vec<u8>, Error> {
+    let quantised = prepare(spec, precision, forcing_range)?;
+    let bytes = write(spec, precision, quantised.as_ref())?;
+    // What the quantiser guarantees (exponent ranges, accumulator bounds), checked again by
+    // the loader itself.
+    parse(&bytes, None)?;
+    Ok(bytes)
+}
+
+/// The fixed-point contents of a file beyond the spec's f32 vectors: the folded layers, play
+/// stage and mix ([`fixed::quantise`]) and the latent skip's i32 weights and row exponents.
+struct Quantised {
+    parts: fixed::FixedParts,
+    skip: Option<(Vec<i32>, Vec<i8>)>,
+}
+
+/// Every check and the quantisation of [`encode_with_forcing_range`], without writing the
+/// file: lengths and dimensions, DOF names, the contents as the loader checks them (finite
+/// values, positive scales, ranges of `z_init`, the play stage, the envelope and the skip,
+/// through the f32 file of the spec), then for the fixed-point precisions the forcing ranges
+/// and the quantisation, which refuses weights too large for any allowed exponent.
+fn prepare(
+    spec: &ModelSpec,
+    precision: Precision,
+    forcing_range: &[f32],
+) -> Result<Option<Quantised>, Error> {
     spec.check_lengths()?;
     for name in &spec.dof_names {
         if name.is_empty() || !name.bytes().all(|c| c.is_ascii_graphic()) {
@@ -149,6 +174,75 @@ pub fn encode_with_forcing_range(
             });
         }
     }
+    parse(&write(spec, Precision::F32, None)?, None)?;
+    if !precision.is_fixed() {
+        return Ok(None);
+    }
+    let parts = fixed::quantise(spec, precision, forcing_range)?;
+    let skip = match &spec.skip {
+        Some(sk) => Some(skip::quantise(
+            spec,
+            sk,
+            crate::fixed::skip::W_MAX,
+            &parts.input_ranges,
+        )?),
+        None => None,
+    };
+    Ok(Some(Quantised { parts, skip }))
+}
+
+impl ModelSpec {
+    /// Whether [`encode`] can write this spec in `precision`, and if not why: `Ok(())` exactly
+    /// when `encode(self, precision)` returns a file, else the error it returns. See
+    /// [`fits_with_forcing_range`](Self::fits_with_forcing_range) for what is checked.
+    ///
+    /// ```
+    /// use rom_infer::{Dims, Error, ModelSpec, Precision};
+    /// // A play mix fits every precision, fixed point included.
+    /// let mixed = ModelSpec::random_with_play(3, Dims::STUDY, 8, false).with_random_play_mix(3);
+    /// for p in [Precision::F32, Precision::Int8, Precision::Fixed16, Precision::Fixed8] {
+    ///     assert_eq!(mixed.fits(p), Ok(()));
+    /// }
+    /// // Weights no fixed-point exponent can hold fit f32 and int8 only.
+    /// let mut huge = ModelSpec::random(3, Dims::STUDY);
+    /// huge.w_dec1[0] = 1.0e12;
+    /// assert_eq!(huge.fits(Precision::Int8), Ok(()));
+    /// assert!(matches!(huge.fits(Precision::Fixed16), Err(Error::Encode(m)) if m.starts_with("w_dec1")));
+    /// ```
+    pub fn fits(&self, precision: Precision) -> Result<(), Error> {
+        let range = vec![DEFAULT_FORCING_RANGE; self.forcing_scale.len()];
+        self.fits_with_forcing_range(precision, &range)
+    }
+
+    /// [`fits`](Self::fits) for [`encode_with_forcing_range`]: `Ok(())` exactly when that
+    /// writes a file of this spec in `precision` with these ranges, else its error. The
+    /// checks, in order: the lengths every dimension implies and the dimensions themselves
+    /// ([`Error::BadLength`], [`Error::InvalidDimension`]); the DOF names
+    /// ([`Error::BadDofNames`]); the contents the loader checks in every precision (finite
+    /// values, scales > 0, `z_init` in [−1, 1], thresholds ≥ 0, the envelope's limit and
+    /// bounds, the latent skip's factor indices); then, for [`Precision::Fixed16`] and
+    /// [`Precision::Fixed8`] only, `forcing_range` (one finite value > 0 per channel) and the
+    /// quantisation: a layer whose folded weights are too large for every allowed row exponent,
+    /// or a latent skip whose folded weights need an exponent above 0, is refused with
+    /// [`Error::Encode`] naming the field (`w_ih/w_hh`, `w_head`, `w_dec1`, `w_dec2`,
+    /// `w_skip`). f32 and int8 ignore `forcing_range`. This runs the quantiser itself (the
+    /// same function `encode` runs before it writes the bytes), so it costs about an encode.
+    pub fn fits_with_forcing_range(
+        &self,
+        precision: Precision,
+        forcing_range: &[f32],
+    ) -> Result<(), Error> {
+        prepare(self, precision, forcing_range).map(|_| ())
+    }
+}
+
+/// The byte writer: `spec` in `precision`, with the fixed-point contents `quantised` (required
+/// for the fixed-point precisions, ignored otherwise); `spec` already checked by [`prepare`].
+fn write(
+    spec: &ModelSpec,
+    precision: Precision,
+    quantised: Option<&Quantised>,
+) -> Result<Vec<u8>, Error> {
     let [_, l, h, d, _] = spec.dims.usizes().map(|(_, v)| v);
     let lstm_in = spec.lstm_inputs();
     let names = spec.dof_names.join("\n");
@@ -180,8 +274,8 @@ pub fn encode_with_forcing_range(
         Some(p) => (le_bytes(&p.thresholds), le_bytes(&p.rest)),
         None => (Vec::new(), Vec::new()),
     };
-    // The play mix, f32 (f32 and int8 files; the fixed-point quantiser refuses one).
-    let play_mix = spec
+    // The play mix, f32 (f32 and int8 files; fixed point: Q15 integers, below).
+    let mut play_mix = spec
         .play
         .as_ref()
         .and_then(|p| p.mix.as_deref())
@@ -199,12 +293,15 @@ pub fn encode_with_forcing_range(
         None => (Vec::new(), Vec::new()),
     };
     if precision.is_fixed() {
-        // Check the f32 contents first (the same errors as the other precisions).
-        parse(
-            &encode_with_forcing_range(spec, Precision::F32, forcing_range)?,
-            None,
-        )?;
-        let parts = fixed::quantise(spec, precision, forcing_range)?;
+        let Some(Quantised {
+            parts,
+            skip: skip_q,
+        }) = quantised
+        else {
+            return Err(Error::Encode(
+                "fixed point: the writer needs the quantised contents",
+            ));
+        };
         // Gate rows cover [w_ih | w_hh]; split them back into the two matrices.
         let (mut ih, mut hh) = (Vec::new(), Vec::new());
         for row in parts.gates.q.chunks(lstm_in + h) {
@@ -227,9 +324,10 @@ pub fn encode_with_forcing_range(
         gains = (le_bytes(&parts.forcing_gain), le_bytes(&parts.output_gain));
         let ints = |v: &[i32]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
         play = (ints(&parts.play_thresholds), ints(&parts.play_rest));
-        if let Some(sk) = &spec.skip {
-            let (q, e) = skip::quantise(spec, sk, crate::fixed::skip::W_MAX, forcing_range)?;
-            skip_w = (ints(&q), e.iter().map(|&v| v as u8).collect());
+        // The mix in Q15 integers (FORMAT.md, "Play mix (version 5)").
+        play_mix = ints(&parts.play_mix);
+        if let Some((q, e)) = skip_q {
+            skip_w = (ints(q), e.iter().map(|&v| v as u8).collect());
         }
     }
     let env = spec.envelope.as_ref().map(|e| {
@@ -312,9 +410,7 @@ pub fn encode_with_forcing_range(
     let ext5 = Extension5 {
         play_mix: blob(&play_mix),
     };
-    let bytes = write_file(&file, &ext, &ext3, &ext4, &ext5)?;
-    parse(&bytes, None)?;
-    Ok(bytes)
+    write_file(&file, &ext, &ext3, &ext4, &ext5)
 }
 
 /// A blob whose padding `write_file` fills in.
@@ -580,12 +676,14 @@ mod tests {
         let without = encode(&plain, Precision::F32).unwrap();
         let extra = f.len() - without.len();
         assert!((2 + 72..=5 + 72).contains(&extra), "{extra} more bytes");
-        // Fixed point refuses a mix by name.
+        // Fixed point holds the mix too, as version 5 (its Q15 integers: the same blob size).
         for p in [Precision::Fixed16, Precision::Fixed8] {
-            match encode(&spec, p).unwrap_err() {
-                Error::Encode(m) => assert!(m.starts_with("play_mix") && m.contains("fixed")),
-                other => panic!("{other:?}"),
-            }
+            let fixed = encode(&spec, p).unwrap();
+            assert_eq!(fixed[4], 5, "{p:?}");
+            let fixed_plain = encode(&plain, p).unwrap();
+            assert_eq!(fixed_plain[4], 4, "{p:?}");
+            let extra = fixed.len() as isize - fixed_plain.len() as isize;
+            assert!((2 + 72 - 3..=5 + 72 + 3).contains(&extra), "{p:?}: {extra}");
         }
         let bad = |edit: &dyn Fn(&mut Vec<f32>)| {
             let mut s = spec.clone();
@@ -687,6 +785,171 @@ mod tests {
                 field: "skip_terms",
                 value: 0
             }
+        );
+    }
+
+    #[test]
+    fn a_fixed_point_play_mix_is_folded_with_each_operators_range_and_decodes_back() {
+        // Each operator o gets R_o = Σ_k |w[o][k]| · R_k (R_k = 8 here), Q15 weights
+        // m_q = round(w · R_k / R_o · 2¹⁵), threshold round(r / R_o · 2¹⁵), w_ih column w · R_o
+        // and skip factor R_o. Checked on the raw integers, and on decode, which gives each
+        // mixed operator in the engine's unit u_o / R_o (the file keeps no R_o): the spec's
+        // operator divided by R_o.
+        let (f, np) = (3, 2);
+        let spec = ModelSpec::random_with_play(17, ODD, np, true)
+            .with_random_skip(4, true)
+            .with_random_play_mix(5);
+        let mix = spec.play.as_ref().unwrap().mix.clone().unwrap();
+        let thresholds = spec.play.as_ref().unwrap().thresholds.clone();
+        let r_o: Vec<f64> = mix
+            .chunks(f)
+            .map(|row| row.iter().map(|w| 8.0 * f64::from(*w).abs()).sum())
+            .collect();
+        for precision in [Precision::Fixed16, Precision::Fixed8] {
+            let file = encode(&spec, precision).unwrap();
+            let raw = crate::decode_fixed(&file).unwrap();
+            let (back, _) = decode(&file).unwrap();
+            let bp = back.play.as_ref().unwrap();
+            let back_mix = bp.mix.clone().unwrap();
+            assert_eq!(raw.play_mix.len(), f * np * f);
+            for o in 0..f * np {
+                let row = &mix[o * f..(o + 1) * f];
+                let m = &raw.play_mix[o * f..(o + 1) * f];
+                for k in 0..f {
+                    let want = round_half(f64::from(row[k]) * 8.0 / r_o[o] * 32768.0);
+                    assert_eq!(f64::from(m[k]), want, "{precision:?} op {o} weight {k}");
+                    // decode: m_q / (2¹⁵ · R_k), the spec's w / R_o to half a Q15 step / R_k.
+                    let got = f64::from(back_mix[o * f + k]);
+                    assert!((got - f64::from(m[k]) / (32768.0 * 8.0)).abs() <= 1e-6 * got.abs());
+                    let w = f64::from(row[k]) / r_o[o];
+                    assert!((got - w).abs() <= 0.5 / 32768.0 / 8.0 * (1.0 + 1e-6) + 1e-9);
+                }
+                let t = round_half(f64::from(thresholds[o]) / r_o[o] * 32768.0);
+                assert_eq!(f64::from(raw.play_thresholds[o]), t, "{precision:?} op {o}");
+                let tb = f64::from(bp.thresholds[o]);
+                assert!((tb - t / 32768.0).abs() <= 1e-7, "{tb} {t}");
+                // Play column o of every gate row: q · 2^e within half a step of w · R_o, and
+                // decode returns q · 2^e.
+                let ni = f * (1 + np) + 5;
+                for r in 0..4 * 7 {
+                    let step = 2f64.powi(i32::from(raw.e_gate[r]));
+                    let folded = f64::from(spec.w_ih[r * ni + f + o]) * r_o[o];
+                    let q = f64::from(raw.w_ih[r * ni + f + o]) * step;
+                    assert!((q - folded).abs() <= 0.5 * step * (1.0 + 1e-9), "row {r}");
+                    let qb = f64::from(back.w_ih[r * ni + f + o]);
+                    assert!((qb - q).abs() <= 1e-6 * q.abs(), "row {r}: {qb} {q}");
+                }
+            }
+            // The rest inputs stay per channel, in s / R.
+            for c in 0..f {
+                let rest = f64::from(spec.play.as_ref().unwrap().rest[c]);
+                assert!((f64::from(bp.rest[c]) - rest).abs() <= 0.5 * 8.0 / 32768.0 + 1e-6);
+            }
+            // The skip's play factors are folded with R_o: q · 2^e within half a step of
+            // w · latent_scale · Π R, and decode returns the weight of the operators in their
+            // unit, w · Π_{play factors} R_o.
+            let raw_skip = crate::decode_fixed_skip(&file).unwrap().unwrap();
+            let (a, b) = (spec.skip.as_ref().unwrap(), back.skip.as_ref().unwrap());
+            let t = a.terms();
+            for l in 0..5 {
+                let step = 2f64.powi(i32::from(raw_skip.e[l]));
+                let ls = f64::from(spec.latent_scale[l]);
+                for (k, fs) in a.factors.iter().enumerate() {
+                    let range = |q: usize| if q < f { 8.0 } else { r_o[q - f] };
+                    let fold: f64 = fs.iter().map(|&q| range(q)).product::<f64>() * ls;
+                    let q = f64::from(raw_skip.w[l * t + k]) * step;
+                    let err = f64::from(a.w[l * t + k]) * fold - q;
+                    assert!(
+                        err.abs() <= 0.5 * step * (1.0 + 1e-6) + 1e-6 * fold,
+                        "{precision:?} row {l} term {k}: {err:e} vs step {step:e}"
+                    );
+                    let unit: f64 = fs
+                        .iter()
+                        .filter(|&&q| q >= f)
+                        .map(|&q| r_o[q - f])
+                        .product();
+                    let want = f64::from(a.w[l * t + k]) * unit;
+                    let got = f64::from(b.w[l * t + k]);
+                    let tol =
+                        0.5 * step / (ls * 8f64.powi(fs.iter().filter(|&&q| q < f).count() as i32));
+                    assert!((got - want).abs() <= tol * (1.0 + 1e-6) + 1e-6 * want.abs());
+                }
+            }
+        }
+    }
+
+    /// `round`, halves away from zero (f64).
+    fn round_half(x: f64) -> f64 {
+        if x >= 0.0 {
+            (x + 0.5).floor()
+        } else {
+            -((-x + 0.5).floor())
+        }
+    }
+
+    #[test]
+    fn fits_says_what_encode_does_in_every_precision() {
+        let all = [
+            Precision::F32,
+            Precision::Int8,
+            Precision::Fixed16,
+            Precision::Fixed8,
+        ];
+        let base = ModelSpec::random_with_play(3, ODD, 2, true).with_random_skip(3, true);
+        let mut specs = vec![base.clone(), base.clone().with_random_play_mix(3)];
+        // Refusals of every kind: a length, a name, a non-finite weight, a negative threshold,
+        // a layer too large for any exponent (fixed point only), a skip too large for its
+        // exponent (fixed point only).
+        let edits: [&dyn Fn(&mut ModelSpec); 6] = [
+            &|s| {
+                s.w_hh.pop();
+            },
+            &|s| s.dof_names[0] = "x 1".into(),
+            &|s| s.w_dec2[3] = f32::INFINITY,
+            &|s| s.play.as_mut().unwrap().thresholds[1] = -1.0,
+            &|s| s.w_head[2] = 1.0e12,
+            &|s| s.skip.as_mut().unwrap().w[0] = 1.0e9,
+        ];
+        for edit in edits {
+            let mut s = base.clone().with_random_play_mix(3);
+            edit(&mut s);
+            specs.push(s);
+        }
+        let mut fixed_only = 0;
+        for (i, spec) in specs.iter().enumerate() {
+            for p in all {
+                let fits = spec.fits(p);
+                match encode(spec, p) {
+                    Ok(_) => assert_eq!(fits, Ok(()), "spec {i} {p:?}"),
+                    Err(e) => assert_eq!(fits, Err(e), "spec {i} {p:?}"),
+                }
+            }
+            if spec.fits(Precision::Int8).is_ok() && spec.fits(Precision::Fixed8).is_err() {
+                fixed_only += 1;
+            }
+            // With measured ranges: a wrong count of ranges is refused by name in fixed point.
+            assert_eq!(
+                spec.fits_with_forcing_range(Precision::Fixed16, &[3.0; 2])
+                    .is_ok(),
+                encode_with_forcing_range(spec, Precision::Fixed16, &[3.0; 2]).is_ok()
+            );
+        }
+        assert_eq!(fixed_only, 2, "the two quantiser refusals");
+        for p in all {
+            assert_eq!(specs[1].fits(p), Ok(()), "a mixed model fits {p:?}");
+        }
+        assert_eq!(
+            specs[0].fits_with_forcing_range(Precision::Fixed8, &[3.0; 2]),
+            Err(Error::BadLength {
+                field: "forcing_range",
+                expected: 3,
+                found: 2
+            })
+        );
+        assert_eq!(
+            specs[0].fits_with_forcing_range(Precision::Int8, &[3.0; 2]),
+            Ok(()),
+            "f32 and int8 ignore the ranges"
         );
     }
 
