@@ -7,8 +7,7 @@
 //! writes `OUT_DIR/study_{f32,int8,fixed16,fixed8}.postcard`, `forcing.bin` (LE f32
 //! `[step][fx, fy, mx, my]`) and `expected_{f32,int8,fixed16,fixed8}.txt` (one `S<k>` line per
 //! step: 62 output and 4 latent f32 bit patterns in hex); the same for the play model
-//! (`study_play8_*`, every precision) and for the play model with a play mix (`study_mix8_*`,
-//! f32 and int8).
+//! (`study_play8_*`) and for the play model with a play mix (`study_mix8_*`), every precision.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -70,9 +69,9 @@ fn run() -> Result<(), String> {
         println!("play8_{tag}: {} bytes, {steps} steps", file.len());
     }
     // The same play model with a play mix (format version 5): each of its 32 operators on its
-    // own combination of the four scaled loads; f32 and int8 (fixed point holds no mix).
+    // own combination of the four scaled loads; every precision.
     let mixed = play.with_random_play_mix(seed);
-    for (precision, tag) in &precisions[..2] {
+    for (precision, tag) in &precisions {
         let file = encode(&mixed, *precision).map_err(|e| e.to_string())?;
         write(&format!("study_mix8_{tag}.postcard"), &file)?;
         let text = expected::<8>(&file, &forcing)?;

@@ -48,7 +48,8 @@ if command -v python3 >/dev/null 2>&1; then
         "$MODELS/study_f32.postcard" "$MODELS/study_int8.postcard" \
         "$MODELS/study_fixed16.postcard" "$MODELS/study_fixed8.postcard" \
         "$MODELS/study_play8_f32.postcard" "$MODELS/study_play8_fixed16.postcard" \
-        "$MODELS/study_mix8_f32.postcard"; then
+        "$MODELS/study_mix8_f32.postcard" "$MODELS/study_mix8_fixed16.postcard" \
+        "$MODELS/study_mix8_fixed8.postcard"; then
         passed=$((passed + 1))
     else
         failed=$((failed + 1))
@@ -118,8 +119,8 @@ for precision in f32 fixed16 fixed8; do
     run thumbv7em-none-eabihf mps2-an386 "$precision" play8
 done
 # The same play model with a play mix (format version 5: 32 operators on their own
-# combinations of the loads); f32 and int8, the precisions that hold a mix.
-for precision in f32 int8; do
+# combinations of the loads), in every precision.
+for precision in f32 int8 fixed16 fixed8; do
     run thumbv7em-none-eabihf mps2-an386 "$precision" mix8
 done
 
@@ -147,6 +148,11 @@ fi
 
 for precision in f32 fixed16 fixed8; do
     run thumbv6m-none-eabi microbit "$precision"
+done
+# The play model without and with its mix in fixed16 on the Cortex-M0, the chip without an FPU
+# that needs the fixed-point files: the mix's cost per step beside the unmixed model's.
+for variant in play8 mix8; do
+    run thumbv6m-none-eabi microbit fixed16 "$variant"
 done
 
 # ram MACHINE PRECISION: the study model's RAM, state plus the step's stack (what the firmware
@@ -181,6 +187,16 @@ for precision in fixed16 fixed8; do
     q_m0=$(m0_per_step "$precision")
     if [ -n "$f32_m0" ] && [ -n "$q_m0" ] && [ "$q_m0" -gt 0 ]; then
         echo "Cortex-M0: f32 (soft float) $f32_m0, $precision $q_m0 instructions/step: $((f32_m0 / q_m0))× fewer"
+    fi
+done
+
+# per_step MACHINE NAME: instructions per step of a run (its `INSN` line).
+per_step() { sed -n 's/.* \([0-9]*\) instructions\/step.*/\1/p' "$OUT/qemu_$1_$2.txt"; }
+for machine in mps2-an386 microbit; do
+    plain=$(per_step "$machine" play8_fixed16)
+    mixed=$(per_step "$machine" mix8_fixed16)
+    if [ -n "$plain" ] && [ -n "$mixed" ]; then
+        echo "$machine fixed16 play model: $plain instructions/step without the mix, $mixed with it ($((mixed - plain)) more)"
     fi
 done
 

@@ -21,6 +21,17 @@ fn quantise_f32(t: f32) -> i64 {
     i64::from(r as i32).clamp(-32768, 32767)
 }
 
+/// A mixed operator's input from FORMAT.md: `clamp((Σ_k m[k] · x[k]) >>ᵣ 15, i16)`, the sum in
+/// i64 and checked against the i32 range the engine sums in.
+fn mixed(m: &[i32], x: &[i64]) -> i64 {
+    let acc: i64 = m.iter().zip(x).map(|(&w, &v)| i64::from(w) * v).sum();
+    assert!(
+        acc.abs() <= i64::from(i32::MAX),
+        "mix sum {acc} outside i32"
+    );
+    shr_round(acc, 15).clamp(-32768, 32767)
+}
+
 /// The integer engine's state and weights.
 pub struct FixedReference {
     m: FixedSpec,
@@ -54,15 +65,23 @@ impl FixedReference {
             })
             .collect();
         let h = m.dims.hidden as usize;
+        let f = m.dims.forcing as usize;
+        let rest: Vec<i64> = m.play_rest.iter().map(|&r| i64::from(r)).collect();
+        // At rest each operator holds its input's value at rest: the channel's rest input, or
+        // with a mix its combination of them (FORMAT.md, "Play mix (version 5)").
+        let y = if m.play_mix.is_empty() {
+            rest.iter()
+                .flat_map(|&r| std::iter::repeat_n(r, m.play))
+                .collect()
+        } else {
+            m.play_mix.chunks(f).map(|row| mixed(row, &rest)).collect()
+        };
         FixedReference {
             z: m.z_init
                 .iter()
                 .map(|&v| quantise_f32(v * 32768.0))
                 .collect(),
-            y: m.play_rest
-                .iter()
-                .flat_map(|&r| std::iter::repeat_n(i64::from(r), m.play))
-                .collect(),
+            y,
             m: m.clone(),
             table,
             h: vec![0; h],
@@ -131,12 +150,19 @@ impl FixedReference {
                 (forcing[j] - m.forcing_offset[j]) * m.forcing_gain[j],
             ));
         }
-        // Play operators on s_q (FORMAT.md, "Play operators and envelope").
+        // Play operators on s_q (FORMAT.md, "Play operators and envelope"), or with a mix on
+        // each operator's combination u_q of s_q ("Play mix (version 5)").
         for c in 0..nf {
             for j in 0..np {
-                let r = i64::from(m.play_thresholds[c * np + j]);
-                let y = &mut self.y[c * np + j];
-                *y = (*y).max(v[c] - r).min(v[c] + r);
+                let o = c * np + j;
+                let u = if m.play_mix.is_empty() {
+                    v[c]
+                } else {
+                    mixed(&m.play_mix[o * nf..(o + 1) * nf], &v[..nf])
+                };
+                let r = i64::from(m.play_thresholds[o]);
+                let y = &mut self.y[o];
+                *y = (*y).max(u - r).min(u + r);
                 assert!((-32768..=32767).contains(y), "play output {y} outside i16");
             }
         }

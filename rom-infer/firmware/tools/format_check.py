@@ -132,12 +132,24 @@ def read(path):
         m["skip"] = {"factors": factors, "w": w_skip}
     elif slots:
         sys.exit("%s: skip factors without a term count" % path)
-    # Field 26e (version 5), the play mix: F*P rows of F f32, or empty; f32 and int8 files only.
-    mix = floats(blob()) if version >= 5 else []
+    # Field 26e (version 5), the play mix: F*P rows of F weights, or empty; f32 in f32 (and
+    # int8) files, Q15 i32 in fixed point, each |m| <= 2^15 and each row's sum |m| * 2^15
+    # within the i32 accumulator.
+    raw_mix = blob() if version >= 5 else b""
+    mix = (floats(raw_mix) if precision == 0 else ints(raw_mix, 4)) if raw_mix else []
     if mix:
-        if not p or precision != 0 or len(mix) != f * p * f:
-            sys.exit("%s: a play mix without play operators, in fixed point, or of the wrong length" % path)
-        m["play"]["mix"] = [mix[o * f:(o + 1) * f] for o in range(f * p)]
+        if not p or len(mix) != f * p * f:
+            sys.exit("%s: a play mix without play operators or of the wrong length" % path)
+        rows = [mix[o * f:(o + 1) * f] for o in range(f * p)]
+        if precision != 0:
+            if any(abs(q) > 2**15 for row in rows for q in row):
+                sys.exit("%s: a fixed-point mix weight outside +-2^15" % path)
+            if any(sum(abs(q) for q in row) * 32768 > 2**31 - 1 for row in rows):
+                sys.exit("%s: a fixed-point mix row can overflow its accumulator" % path)
+            print("%s: fixed-point play mix, %d operators, sum |m| per row %d..%d (2^15 = 32768)" % (
+                path.split("/")[-1], len(rows), min(sum(abs(q) for q in r) for r in rows),
+                max(sum(abs(q) for q in r) for r in rows)))
+        m["play"]["mix"] = rows
     cols = f * (1 + p) + l
     flat = [v for row in w_ih for v in row]
     m["w_ih"] = [flat[i:i + cols] for i in range(0, len(flat), cols)]

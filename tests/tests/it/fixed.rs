@@ -16,7 +16,7 @@ use rom_infer::{
 };
 use ssi_rom_tests::check::{self, Scenario};
 use ssi_rom_tests::fixed_ref::FixedReference;
-use ssi_rom_tests::host::{run_engine, run_engine_play};
+use ssi_rom_tests::host::run_engine_play;
 
 /// An engine run of `file` against the reference over `forcing`: every output and latent bit.
 fn bit_exact<
@@ -167,6 +167,35 @@ proptest! {
         bit_exact::<3, 5, 7, 9, 11>(&file, &sc.forcing(&small))?;
     }
 
+    /// The play mix in integers (format v5): 32 operators on their own combinations of the
+    /// four scaled loads, with an envelope and a latent skip (play outputs linearly, or with
+    /// play × load products), at the default range and at a narrow one that saturates s_q and
+    /// drives the mixed inputs to the i16 rails; then odd sizes (3 per channel) and all ones.
+    #[test]
+    fn fixed_study_with_32_mixed_play_operators_equals_the_integer_reference(
+        sc in check::scenario(150),
+        eight in any::<bool>(),
+        products in any::<bool>(),
+    ) {
+        let p = if eight { Precision::Fixed8 } else { Precision::Fixed16 };
+        let spec = sc.spec_mixed(Dims::STUDY, 8, true).with_random_skip(sc.model_seed, products);
+        let file = encode(&spec, p).map_err(|e| TestCaseError::fail(e.to_string()))?;
+        prop_assert_eq!(file[4], 5);
+        prop_assert_eq!(decode_fixed(&file).unwrap().play_mix.len(), 4 * 8 * 4);
+        bit_exact_play::<4, 4, 45, 62, 62, 8>(&file, &sc.forcing(&spec))?;
+        let file = encode_with_forcing_range(&spec, p, &[0.5; 4])
+            .map_err(|e| TestCaseError::fail(e.to_string()))?;
+        bit_exact_play::<4, 4, 45, 62, 62, 8>(&file, &sc.forcing(&spec))?;
+        let small = sc.spec_mixed(SMALL, 3, false);
+        let file = encode_with_forcing_range(&small, p, &[3.0, 1.0, 0.25])
+            .map_err(|e| TestCaseError::fail(e.to_string()))?;
+        bit_exact_play::<3, 5, 7, 9, 11, 3>(&file, &sc.forcing(&small))?;
+        let one = Dims { forcing: 1, latent: 1, hidden: 1, dec_hidden: 1, output: 1 };
+        let ones = sc.spec_mixed(one, 2, false);
+        let file = encode(&ones, p).map_err(|e| TestCaseError::fail(e.to_string()))?;
+        bit_exact_play::<1, 1, 1, 1, 1, 2>(&file, &sc.forcing(&ones))?;
+    }
+
     #[test]
     fn fixed_other_sizes_equal_the_integer_reference(sc in check::scenario(100), eight in any::<bool>()) {
         let p = if eight { Precision::Fixed8 } else { Precision::Fixed16 };
@@ -193,6 +222,83 @@ proptest! {
     #[test]
     fn fixed8_decoder_stays_within_its_derived_bound_of_f32(sc in check::scenario(300)) {
         decoder_within_bound(&sc, Precision::Fixed8, None)?;
+    }
+
+    /// The same bound and latent tolerance for the study sizes with 32 mixed play operators
+    /// and an envelope (format v5): the fixed-point file against the f32 file of the same
+    /// spec.
+    #[test]
+    fn fixed16_with_a_play_mix_stays_within_the_derived_bound_of_f32(sc in check::scenario(300)) {
+        let spec = sc.spec_mixed(Dims::STUDY, 8, true);
+        decoder_within_bound_play::<8>(&spec, &sc.forcing(&spec), Precision::Fixed16, Some(2e-2))?;
+    }
+
+    #[test]
+    fn fixed8_with_a_play_mix_stays_within_the_derived_bound_of_f32(sc in check::scenario(300)) {
+        let spec = sc.spec_mixed(Dims::STUDY, 8, true);
+        decoder_within_bound_play::<8>(&spec, &sc.forcing(&spec), Precision::Fixed8, None)?;
+    }
+}
+
+/// Worst latent difference (tanh units) and worst output difference relative to each DOF's
+/// range (`check::output_floor` as in the equivalence tests) of `p` against f32 for `spec`.
+fn worst_against_f32<const PLAY: usize>(
+    spec: &rom_infer::ModelSpec,
+    forcing: &[f32],
+    p: Precision,
+) -> (f64, f64) {
+    let a =
+        run_engine_play::<4, 4, 45, 62, 62, PLAY>(&encode(spec, Precision::F32).unwrap(), forcing)
+            .unwrap();
+    let q = run_engine_play::<4, 4, 45, 62, 62, PLAY>(&encode(spec, p).unwrap(), forcing).unwrap();
+    let dz =
+        a.z.iter()
+            .zip(&q.z)
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+    let dx = check::deviation(&q.x, &a.x, 62, &check::output_floor(spec));
+    (dz, dx.rel)
+}
+
+/// Eight seeded study models with 8 play operators per channel and an envelope, 300 steps of
+/// forcing at its training amplitude: fixed16 and fixed8 against f32, for the play model with
+/// a random play mix and, as the baseline of the same run, for the same model without it.
+/// Prints the worst figures (`cargo test -p ssi-rom-tests --release -- --nocapture
+/// fixed_point_error_of_a_mixed_model`) and asserts the derived decoder bound at every step,
+/// and fixed16's latent tolerance, for each.
+#[test]
+fn fixed_point_error_of_a_mixed_model_beside_the_unmixed_one() {
+    let mut worst = [[(0.0f64, 0.0f64); 2]; 2];
+    for seed in 0..8u64 {
+        let sc = Scenario {
+            model_seed: 7000 + seed,
+            lstm_gain: 1.0,
+            forcing_seed: 9000 + seed,
+            forcing_gain: 1.0,
+            steps: 300,
+        };
+        let plain = sc.spec_play(Dims::STUDY, 8, true);
+        let mixed = sc.spec_mixed(Dims::STUDY, 8, true);
+        let forcing = sc.forcing(&plain);
+        for (i, spec) in [&plain, &mixed].into_iter().enumerate() {
+            for (j, (p, tol)) in [(Precision::Fixed16, Some(2e-2)), (Precision::Fixed8, None)]
+                .into_iter()
+                .enumerate()
+            {
+                decoder_within_bound_play::<8>(spec, &forcing, p, tol).unwrap();
+                let (dz, dx) = worst_against_f32::<8>(spec, &forcing, p);
+                worst[i][j] = (worst[i][j].0.max(dz), worst[i][j].1.max(dx));
+            }
+        }
+    }
+    for (i, name) in ["without a mix", "with a play mix"].iter().enumerate() {
+        for (j, p) in ["fixed16", "fixed8"].iter().enumerate() {
+            let (dz, dx) = worst[i][j];
+            println!(
+                "play model {name}, {p} vs f32 (8 models × 300 steps): worst |Δz| {dz:.2e}, \
+                 worst |Δx| {:.2} % of the DOF's range",
+                100.0 * dx
+            );
+        }
     }
 }
 
@@ -222,12 +328,22 @@ fn decoder_within_bound(
     latent_tol: Option<f64>,
 ) -> Result<(), TestCaseError> {
     let spec = sc.spec(Dims::STUDY);
-    let forcing = sc.forcing(&spec);
-    let f32_file = encode(&spec, Precision::F32).map_err(|e| TestCaseError::fail(e.to_string()))?;
-    let q_file = encode(&spec, p).map_err(|e| TestCaseError::fail(e.to_string()))?;
-    let ra = run_engine::<4, 4, 45, 62, 62>(&f32_file, &forcing)
+    decoder_within_bound_play::<0>(&spec, &sc.forcing(&spec), p, latent_tol)
+}
+
+/// [`decoder_within_bound`] for any study-sized `spec` with `PLAY` play operators per channel
+/// (with or without a play mix) over `forcing`.
+fn decoder_within_bound_play<const PLAY: usize>(
+    spec: &rom_infer::ModelSpec,
+    forcing: &[f32],
+    p: Precision,
+    latent_tol: Option<f64>,
+) -> Result<(), TestCaseError> {
+    let f32_file = encode(spec, Precision::F32).map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let q_file = encode(spec, p).map_err(|e| TestCaseError::fail(e.to_string()))?;
+    let ra = run_engine_play::<4, 4, 45, 62, 62, PLAY>(&f32_file, forcing)
         .map_err(|e| TestCaseError::fail(e.to_string()))?;
-    let rq = run_engine::<4, 4, 45, 62, 62>(&q_file, &forcing)
+    let rq = run_engine_play::<4, 4, 45, 62, 62, PLAY>(&q_file, forcing)
         .map_err(|e| TestCaseError::fail(e.to_string()))?;
     let raw = decode_fixed(&q_file).map_err(|e| TestCaseError::fail(e.to_string()))?;
     let (l, d, o) = (4, 62, 62);
