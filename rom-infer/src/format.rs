@@ -293,8 +293,9 @@ pub(crate) struct Extension4<'a> {
 /// The version-5 field after the version-4 skip: the play operators' mixing matrix.
 #[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
 pub(crate) struct Extension5<'a> {
-    /// `F · P` rows of `F` f32 weights (operator `o = c · P + j`, then its weight on each
-    /// scaled forcing channel), or empty: operator `(c, j)` reads `s_c`.
+    /// `F · P` rows of `F` weights (operator `o = c · P + j`, then its weight on each scaled
+    /// forcing channel): f32 in f32 and int8 files, i32 Q15 `round(w · R_k / R_o · 2¹⁵)` in
+    /// fixed point; or empty: operator `(c, j)` reads `s_c`.
     #[serde(borrow)]
     pub play_mix: WireBlob<'a>,
 }

@@ -12,7 +12,9 @@
 //! - gate and decoder pre-activations requantised to Q16 (i32) by a rounding shift, σ and tanh
 //!   from the table of `activation` into Q15;
 //! - the cell state i32 Q15, saturated to ±256 (its only unproven bound; a trained LSTM's cells
-//!   stay within a few units).
+//!   stay within a few units);
+//! - play operators (`play`) i16 Q15 in their input's unit: their channel's `s / R`, or with a
+//!   play mix each operator's `u_o / R_o`, its input an i32 sum of Q15 mix weights times `s_q`.
 //!
 //! The writer folds the normalisations into the weights, so the integer step needs none: the
 //! forcing columns of `w_ih` carry the range `R`, the latent columns `1 / latent_scale` (and

@@ -121,8 +121,9 @@ pub struct PlaySpec {
     /// `[forcing]` rest inputs (the scaled forcing of the structure at rest), finite.
     pub rest: Vec<f32>,
     /// `[forcing · per_channel][forcing]` weights, finite: each operator's combination of the
-    /// scaled forcing; `None`: operator `(c, j)` reads channel `c`. f32 and int8 files only
-    /// (the fixed-point quantiser refuses a mix).
+    /// scaled forcing; `None`: operator `(c, j)` reads channel `c`. Every precision: f32 in
+    /// f32 and int8 files, Q15 integers of each operator's own unit in fixed point (FORMAT.md,
+    /// "Play mix (version 5)").
     pub mix: Option<Vec<f32>>,
 }
 
