@@ -1,8 +1,11 @@
 //! Fuzz target: rom-infer's model-file loader on arbitrary bytes.
 //!
 //! Properties (a violation aborts the fuzzer with the input saved under `artifacts/`):
-//! - `Model::from_bytes` never panics, for the study sizes and a small architecture;
-//! - it accepts exactly what the host reader `decode` accepts with those dimensions;
+//! - `Model::from_bytes` never panics, for the study sizes (without play operators and with 8
+//!   per channel, the firmware check's play models, mixed or not, in every precision) and a
+//!   small architecture;
+//! - it accepts exactly what the host reader `decode` accepts with those dimensions and play
+//!   count;
 //! - an accepted model steps without panicking and keeps its latent in [−1, 1] (or NaN).
 //!
 //! An input of even length whose last four bytes are not its CRC-32 gets a correct CRC-32
@@ -22,18 +25,28 @@ fn aligned(bytes: &[u8]) -> (Vec<u8>, usize) {
     (buf, start)
 }
 
-fn check<const F: usize, const L: usize, const H: usize, const D: usize, const O: usize>(
+fn check<
+    const F: usize,
+    const L: usize,
+    const H: usize,
+    const D: usize,
+    const O: usize,
+    const P: usize,
+>(
     bytes: &[u8],
-    host_dims: Option<Dims>,
+    host_dims: Option<(Dims, usize)>,
 ) {
-    let want = Dims {
-        forcing: F as u32,
-        latent: L as u32,
-        hidden: H as u32,
-        dec_hidden: D as u32,
-        output: O as u32,
-    };
-    match Model::<F, L, H, D, O>::from_bytes(bytes) {
+    let want = (
+        Dims {
+            forcing: F as u32,
+            latent: L as u32,
+            hidden: H as u32,
+            dec_hidden: D as u32,
+            output: O as u32,
+        },
+        P,
+    );
+    match Model::<F, L, H, D, O, P>::from_bytes(bytes) {
         Ok(model) => {
             assert_eq!(
                 host_dims,
@@ -73,7 +86,10 @@ fuzz_target!(|data: &[u8]| {
     }
     let (buf, start) = aligned(&input);
     let bytes = &buf[start..start + input.len()];
-    let host_dims = decode(bytes).ok().map(|(spec, _)| spec.dims);
-    check::<4, 4, 45, 62, 62>(bytes, host_dims);
-    check::<4, 2, 3, 5, 6>(bytes, host_dims);
+    let host_dims = decode(bytes)
+        .ok()
+        .map(|(spec, _)| (spec.dims, spec.play_count()));
+    check::<4, 4, 45, 62, 62, 0>(bytes, host_dims);
+    check::<4, 4, 45, 62, 62, 8>(bytes, host_dims);
+    check::<4, 2, 3, 5, 6, 0>(bytes, host_dims);
 });
