@@ -227,6 +227,17 @@ impl ModelSpec {
     /// [`Error::Encode`] naming the field (`w_ih/w_hh`, `w_head`, `w_dec1`, `w_dec2`,
     /// `w_skip`). f32 and int8 ignore `forcing_range`. This runs the quantiser itself (the
     /// same function `encode` runs before it writes the bytes), so it costs about an encode.
+    ///
+    /// ```
+    /// use rom_infer::{Dims, Error, ModelSpec, Precision};
+    /// let spec = ModelSpec::random(3, Dims::STUDY);
+    /// assert_eq!(spec.fits_with_forcing_range(Precision::Fixed8, &[3.0; 4]), Ok(()));
+    /// // One range per forcing channel.
+    /// assert_eq!(
+    ///     spec.fits_with_forcing_range(Precision::Fixed8, &[3.0; 3]),
+    ///     Err(Error::BadLength { field: "forcing_range", expected: 4, found: 3 })
+    /// );
+    /// ```
     pub fn fits_with_forcing_range(
         &self,
         precision: Precision,
