@@ -413,15 +413,11 @@ pub const PRECISIONS: [Precision; 4] = [
     Precision::Fixed8,
 ];
 
-/// The precisions of [`PRECISIONS`] whose files can hold `rom`: all four, or f32 and int8 for
-/// a mixed play bank (rom-infer's fixed-point files hold no play mix, and [`encode`] refuses
-/// them with an error naming `play_mix`).
-pub fn precisions_for(rom: &Rom) -> Vec<Precision> {
-    let mixed = rom.play.as_ref().is_some_and(PlayBank::is_mixed);
-    PRECISIONS
-        .into_iter()
-        .filter(|p| !(mixed && p.is_fixed()))
-        .collect()
+/// Whether rom-infer can write `rom` in `precision`: `Ok(())` exactly when [`encode`] would
+/// succeed, else its error (rom-infer's own checks and quantiser, [`ModelSpec::fits`]; e.g.
+/// weights too large for every fixed-point row exponent). It costs about an encode.
+pub fn fits(rom: &Rom, precision: Precision) -> Result<(), Error> {
+    try_spec(rom)?.fits(precision).map_err(infer_err)
 }
 
 /// The precision's name as the report and `metrics.json` write it (`f32`, `int8`, `fixed16`,
@@ -575,13 +571,22 @@ mod tests {
             assert_eq!(engine.play_count(), p);
             let e = worst_relative(&f32_run, &engine.run(&test).unwrap());
             assert!(e < 0.06, "k = {k}, P = {p}: int8 {e:e} of the range");
-            for precision in [Precision::Fixed16, Precision::Fixed8] {
-                let err = encode(&rom, precision).unwrap_err().to_string();
-                assert!(err.contains("play_mix"), "{err}");
+            // The fixed-point files hold the mix too (rom-infer verifies their arithmetic):
+            // here each file's engine against the f32 file's, fixed16 within 2 % of the range
+            // and fixed8 within 10 % (measured: 0.26–0.83 % and 3.5–5.3 % for k = 2, 4, 6).
+            for (precision, tol) in [(Precision::Fixed16, 0.02), (Precision::Fixed8, 0.10)] {
+                fits(&rom, precision).unwrap();
+                let file = encode(&rom, precision).unwrap();
+                let (spec, read) = rom_infer::decode(&file).unwrap();
+                assert_eq!(read, precision);
+                assert!(spec.play.as_ref().unwrap().mix.is_some());
+                let run = Embedded::parse(&file).unwrap().run(&test).unwrap();
+                let e = worst_relative(&f32_run, &run);
+                assert!(
+                    e < tol,
+                    "k = {k}, P = {p}: {precision:?} {e:e} of the range"
+                );
             }
-            assert_eq!(precisions_for(&rom), [Precision::F32, Precision::Int8]);
-            rom.play = None;
-            assert_eq!(precisions_for(&rom), PRECISIONS);
         }
     }
 
@@ -679,6 +684,28 @@ mod tests {
             let (back, _) = rom_infer::decode(&encode(&rom, p).unwrap()).unwrap();
             let back = back.skip.expect("every precision keeps the skip");
             assert_eq!(back.factors, skip.factors(), "{p:?}");
+        }
+    }
+
+    #[test]
+    fn fits_says_what_encode_does() {
+        // A decoder weight no fixed-point row exponent can hold: f32 and int8 still fit, the
+        // fixed-point precisions are refused with encode's own error, naming the layer.
+        let mut rom = random_rom(5, 4, 3, 5, 8);
+        for p in PRECISIONS {
+            fits(&rom, p).unwrap();
+        }
+        rom.autoencoder.dec1.w.set(0, 0, 1.0e12);
+        for p in PRECISIONS {
+            match (fits(&rom, p), encode(&rom, p)) {
+                (Ok(()), Ok(_)) => assert!(!p.is_fixed(), "{p:?}"),
+                (Err(a), Err(b)) => {
+                    assert!(p.is_fixed(), "{p:?}");
+                    assert_eq!(a.to_string(), b.to_string());
+                    assert!(a.to_string().contains("w_dec1"), "{a}");
+                }
+                (a, b) => panic!("{p:?}: fits {a:?}, encode {:?}", b.map(|f| f.len())),
+            }
         }
     }
 

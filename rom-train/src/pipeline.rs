@@ -113,23 +113,23 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
 
     let mut embedded = Vec::new();
     let mut not_exported = Vec::new();
-    let writable = export::precisions_for(rom);
     let study = export::spec(rom).dims == rom_infer::Dims::STUDY;
     for precision in export::PRECISIONS {
         let file = files::model(precision)
             .ok_or_else(|| Error::Model(format!("no file name for precision {precision:?}")))?;
-        let bytes = match export::encode(rom, precision) {
-            Ok(b) => b,
-            // The fixed-point formats hold play operators on the load channels only.
-            Err(e) if !writable.contains(&precision) => {
+        // The f32 file is the reference every other precision is compared with: a model it
+        // cannot hold is an error. A narrower precision that cannot hold this model (weights
+        // beyond its row exponents) is named in the report with rom-infer's reason.
+        if precision != rom_infer::Precision::F32 {
+            if let Err(e) = export::fits(rom, precision) {
                 not_exported.push(NotExported {
                     precision: export::precision_name(precision).into(),
                     reason: e.to_string(),
                 });
                 continue;
             }
-            Err(e) => return Err(e),
-        };
+        }
+        let bytes = export::encode(rom, precision)?;
         write_atomic(&out.join(file), &bytes)?;
         if !study {
             // rom-infer's engine is compiled for the study's sizes only.

@@ -757,7 +757,7 @@ mod tests {
         // for another play count is refused; P = 3 is not one the API runs. The same with a
         // latent skip (format v4: 51 terms for P = 4, 195 with play × load products for P = 8,
         // 163 for P = 32: the cubic of the loads and the 128 play outputs alone, the layout of
-        // rom-train's hysteretic default), and with a play mix (format v5, f32 and int8),
+        // rom-train's hysteretic default), and with a play mix (format v5, every precision),
         // which load and run through the same calls; P = 32 with both is that default's shape.
         let cases = [
             (4usize, false, false),
@@ -792,11 +792,6 @@ mod tests {
                 Precision::Fixed16,
                 Precision::Fixed8,
             ] {
-                if mix && precision.is_fixed() {
-                    // The fixed-point quantiser refuses a play mix.
-                    assert!(encode(&spec, precision).is_err());
-                    continue;
-                }
                 let bytes = encode(&spec, precision).unwrap();
                 assert_eq!(rom_infer::decode(&bytes).unwrap().0.skip.is_some(), skip);
                 assert_eq!(bytes[4], if mix { 5 } else { 4 }, "format version");

@@ -31,17 +31,16 @@ pub fn run(args: Args, progress: Progress) -> anyhow::Result<()> {
     let checkpoints = Checkpoints::In(args.out.join(files::CHECKPOINTS));
     let fitted = fit(&cfg, &ds.train, &checkpoints, progress).context("training")?;
     fitted.rom.save(&args.out.join(files::HOST))?;
-    let writable = export::precisions_for(&fitted.rom);
     for precision in export::PRECISIONS {
         let file = files::model(precision)
             .with_context(|| format!("no file name for precision {precision:?}"))?;
-        if !writable.contains(&precision) {
-            // The fixed-point formats hold play operators on the load channels only.
-            eprintln!(
-                "no {file}: {} files cannot hold play operators on load combinations",
-                export::precision_name(precision)
-            );
-            continue;
+        // As in the pipeline: the f32 file must be written; a narrower precision that cannot
+        // hold this model is skipped with rom-infer's reason.
+        if precision != rom_infer::Precision::F32 {
+            if let Err(e) = export::fits(&fitted.rom, precision) {
+                eprintln!("no {file}: {e}");
+                continue;
+            }
         }
         export::write(&fitted.rom, precision, &args.out.join(file))?;
     }

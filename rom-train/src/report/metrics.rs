@@ -87,8 +87,8 @@ pub struct Metrics {
     pub baselines_seconds: f64,
     /// The exported model files run by rom-infer.
     pub embedded: Vec<EmbeddedResult>,
-    /// Precisions the model file format cannot hold for this model, with the encoder's
-    /// reason (fixed point with play operators on load combinations); no file is written.
+    /// Precisions rom-infer cannot write this model in, with its reason (e.g. weights beyond
+    /// every fixed-point row exponent); no file is written.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub not_exported: Vec<NotExported>,
     /// Training histories and times.

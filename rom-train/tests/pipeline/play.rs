@@ -1,6 +1,6 @@
 //! A model whose play operators run on combinations of the loads (`[lstm.play] directions`)
-//! through the whole pipeline: the files the format can hold are written and read back with
-//! their play mix, and the precisions it cannot hold are named with the reason.
+//! through the whole pipeline: every precision's file is written and read back with its play
+//! mix, and the report names none as missing.
 
 use rom_train::config::PlayInputs;
 use rom_train::pipeline::{self, files};
@@ -8,7 +8,7 @@ use rom_train::pipeline::{self, files};
 use crate::{quiet_options, small};
 
 #[test]
-fn a_model_with_play_directions_writes_the_files_the_format_holds_and_names_the_others() {
+fn a_model_with_play_directions_writes_every_precision_with_its_mix() {
     let (ds, mut cfg) = small();
     cfg.autoencoder.epochs = 4;
     cfg.lstm.epochs = 2;
@@ -20,7 +20,7 @@ fn a_model_with_play_directions_writes_the_files_the_format_holds_and_names_the_
     let m = pipeline::run(&cfg, &ds, dir.path(), &quiet_options()).unwrap();
 
     // 2 · 3 combinations × 2 thresholds = 12 operators, 3 per load channel in the file.
-    for precision in [rom_infer::Precision::F32, rom_infer::Precision::Int8] {
+    for precision in rom_train::export::PRECISIONS {
         let path = dir.path().join(files::model(precision).unwrap());
         let (spec, read) = rom_infer::decode(&std::fs::read(&path).unwrap()).unwrap();
         assert_eq!(read, precision);
@@ -28,6 +28,10 @@ fn a_model_with_play_directions_writes_the_files_the_format_holds_and_names_the_
         assert_eq!(play.per_channel, 3);
         let mix = play.mix.as_ref().expect("a play mix");
         assert_eq!(mix.len(), 4 * 3 * 4);
+        if precision.is_fixed() {
+            // Fixed point stores each operator's weights in its own unit (FORMAT.md).
+            continue;
+        }
         // File operator 2 (channel 0, j = 2) is bank input 1 (two thresholds per input): the
         // x–z plane's direction at 60°, cos 60° · fx + sin 60° · my.
         let w = &mix[2 * 4..3 * 4];
@@ -38,28 +42,8 @@ fn a_model_with_play_directions_writes_the_files_the_format_holds_and_names_the_
         );
         assert!((w[3] - s).abs() < 1e-6, "{w:?}");
     }
-    let names: Vec<&str> = m
-        .not_exported
-        .iter()
-        .map(|n| n.precision.as_str())
-        .collect();
-    assert_eq!(names, ["fixed16", "fixed8"]);
+    // Every precision is written (read back above), none named as missing.
+    assert!(m.not_exported.is_empty(), "{:?}", m.not_exported);
     let report = std::fs::read_to_string(dir.path().join(files::REPORT)).unwrap();
-    for n in &m.not_exported {
-        assert!(!dir
-            .path()
-            .join(
-                files::model(match n.precision.as_str() {
-                    "fixed16" => rom_infer::Precision::Fixed16,
-                    _ => rom_infer::Precision::Fixed8,
-                })
-                .unwrap()
-            )
-            .exists());
-        assert!(n.reason.contains("play_mix"), "{}", n.reason);
-        assert!(
-            report.contains(&format!("No {} file: {}", n.precision, n.reason)),
-            "{report}"
-        );
-    }
+    assert!(!report.contains("No fixed"), "{report}");
 }
