@@ -16,9 +16,11 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 cargo build --release -q -p fom-sim -p rom-train
 ./target/release/fom-sim dataset --out "$work/dataset" --quiet
-# The study's LSTM training: pure teacher forcing (no feedback noise, no own-prediction feeds);
-# every other hyperparameter at rom-train's default (`rom-train config` prints them).
-printf '[lstm]\nfeedback_noise = 0.0\nrollout_probability = 0.0\n' > "$work/study.toml"
+# The study's setup as rom-train names it (rom-train/configs/study.toml): pure teacher forcing,
+# three streams per case, no latent skip, the encoder's latents as targets, the autoencoder's
+# early stopping with patience 8; every other hyperparameter at rom-train's default
+# (`rom-train config` prints them). Copied so that WORKDIR records what ran.
+cp rom-train/configs/study.toml "$work/study.toml"
 rm -rf "$work/rom-train"
 /usr/bin/time -f "rom-train train: %e s wall, %U s user" \
   ./target/release/rom-train --quiet train --data "$work/dataset" --out "$work/rom-train" --config "$work/study.toml"
