@@ -11,7 +11,7 @@
 #     Cortex-M4F staticlib, run under QEMU (mps2-an386): every output, latent and envelope bit
 #     of 200 steps equal to host rom-infer for the f32 and int8 study models, the 8-operator
 #     mixed model (also with the ROM_INFER_STATE_P8 storage) and the 32-operator mixed model of
-#     the hysteretic default's shape (examples/make_mix32.rs); no panic handler linked;
+#     the hysteretic default's shape (rom-infer's examples/make_model.rs); no panic handler linked;
 #  3. the same run of the Rust firmware (rom-infer/firmware) for comparison where it has the
 #     model (not for 32 operators): instructions per step (QEMU -icount, SysTick, calibrated),
 #     flash and RAM side by side; the C firmware's instructions per step must be within 2 % of
@@ -46,14 +46,11 @@ if [ ${#need[@]} -gt 0 ]; then
 fi
 mkdir -p "$OUT"
 
-step "host: seeded random study model (f32 + int8), forcing, expected outputs (rom-infer examples/make_model.rs)"
+step "host: seeded random study models (among them the 32-operator mixed model of the hysteretic default's shape), forcing, expected outputs (rom-infer examples/make_model.rs)"
 # 200 steps for the firmwares, 10 000 steps (500 s at the model's 0.05 s) for the host test.
 # Dev profile: reuses the workspace's test build.
 (cd "$ROOT" && cargo run --quiet --locked -p rom-infer --features std --example make_model -- "$OUT/models" 2026 200)
 (cd "$ROOT" && cargo run --quiet --locked -p rom-infer --features std --example make_model -- "$OUT/models_500s" 2026 10000)
-step "host: the 32-operator mixed model of the hysteretic default's shape (examples/make_mix32.rs)"
-(cd "$ROOT" && cargo run --quiet --locked -p rom-infer-c --example make_mix32 -- "$OUT/models" 2026 200)
-(cd "$ROOT" && cargo run --quiet --locked -p rom-infer-c --example make_mix32 -- "$OUT/models_500s" 2026 10000)
 # The Rust firmware embeds its models from rom-infer/firmware/models (written by its own
 # check.sh from the same seed): copy only what differs, so an up-to-date build stays cached.
 mkdir -p "$FW/models"

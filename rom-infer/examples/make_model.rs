@@ -7,7 +7,9 @@
 //! writes `OUT_DIR/study_{f32,int8,fixed16,fixed8}.postcard`, `forcing.bin` (LE f32
 //! `[step][fx, fy, mx, my]`) and `expected_{f32,int8,fixed16,fixed8}.txt` (one `S<k>` line per
 //! step: 62 output and 4 latent f32 bit patterns in hex); the same for the play model
-//! (`study_play8_*`) and for the play model with a play mix (`study_mix8_*`), every precision.
+//! (`study_play8_*`) and for the play model with a play mix (`study_mix8_*`), every precision,
+//! and for a model of the hysteretic default's shape (`study_mix32_*`, 32 operators per channel,
+//! f32 and int8), which the C API's check runs.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -77,6 +79,23 @@ fn run() -> Result<(), String> {
         let text = expected::<8>(&file, &forcing)?;
         write(&format!("expected_mix8_{tag}.txt"), text.as_bytes())?;
         println!("mix8_{tag}: {} bytes, {steps} steps", file.len());
+    }
+    // The hysteretic default's shape (rom-train's `configs/hysteretic.toml`): 32 operators per
+    // channel (8 thresholds on each of 16 load combinations), a play mix, the envelope and a
+    // 163-term skip (the cubic of the loads and the 128 play outputs alone), in f32 and int8.
+    let mix32 = ModelSpec::random_with_play(seed, Dims::STUDY, 32, true)
+        .with_random_skip(seed, false)
+        .with_random_play_mix(seed);
+    for (precision, tag) in &precisions[..2] {
+        let file = encode(&mix32, *precision).map_err(|e| e.to_string())?;
+        write(&format!("study_mix32_{tag}.postcard"), &file)?;
+        let text = expected::<32>(&file, &forcing)?;
+        write(&format!("expected_mix32_{tag}.txt"), text.as_bytes())?;
+        println!(
+            "mix32_{tag}: {} bytes, {} skip terms, {steps} steps",
+            file.len(),
+            mix32.skip_terms()
+        );
     }
     Ok(())
 }

@@ -5,7 +5,7 @@
  *     rom-infer bit for bit (the expected lines come from rom-infer's examples/make_model.rs);
  *     a reset replays the same bits; two states driven by one model stay independent;
  *     the same 500 s of two play models with an envelope and a play mix, 8 and 32 operators per
- *     channel (rom-infer's make_model, this crate's examples/make_mix32.rs: the hysteretic
+ *     channel (rom-infer's examples/make_model.rs; the 32-operator one has the hysteretic
  *     default's shape), outputs, latents and envelope flags, in a heap state of exactly
  *     sizeof(rom_state_t) bytes; built with ROM_INFER_STATE_P8 (784-byte rom_state_t) the
  *     32-operator model is refused at reset with the storage untouched;
