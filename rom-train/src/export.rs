@@ -420,6 +420,17 @@ pub fn fits(rom: &Rom, precision: Precision) -> Result<(), Error> {
     try_spec(rom)?.fits(precision).map_err(infer_err)
 }
 
+/// Why a file of `rom` in `precision` is left out, or `None` when it is written: rom-infer's
+/// reason ([`fits`]) for a precision narrower than f32 that cannot hold this model. f32 is
+/// never left out: every other precision is compared with it, so a model it cannot hold fails
+/// when it is encoded.
+pub fn left_out(rom: &Rom, precision: Precision) -> Option<Error> {
+    if precision == Precision::F32 {
+        return None;
+    }
+    fits(rom, precision).err()
+}
+
 /// The precision's name as the report and `metrics.json` write it (`f32`, `int8`, `fixed16`,
 /// `fixed8`; `unknown` for a precision newer than this build names).
 pub fn precision_name(p: Precision) -> &'static str {
@@ -706,6 +717,8 @@ mod tests {
                 }
                 (a, b) => panic!("{p:?}: fits {a:?}, encode {:?}", b.map(|f| f.len())),
             }
+            // The pipeline and `train` leave out exactly the precisions that do not fit.
+            assert_eq!(left_out(&rom, p).is_some(), p.is_fixed(), "{p:?}");
         }
     }
 

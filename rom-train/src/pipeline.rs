@@ -117,17 +117,13 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
     for precision in export::PRECISIONS {
         let file = files::model(precision)
             .ok_or_else(|| Error::Model(format!("no file name for precision {precision:?}")))?;
-        // The f32 file is the reference every other precision is compared with: a model it
-        // cannot hold is an error. A narrower precision that cannot hold this model (weights
-        // beyond its row exponents) is named in the report with rom-infer's reason.
-        if precision != rom_infer::Precision::F32 {
-            if let Err(e) = export::fits(rom, precision) {
-                not_exported.push(NotExported {
-                    precision: export::precision_name(precision).into(),
-                    reason: e.to_string(),
-                });
-                continue;
-            }
+        // A precision that cannot hold this model is named in the report with the reason.
+        if let Some(e) = export::left_out(rom, precision) {
+            not_exported.push(NotExported {
+                precision: export::precision_name(precision).into(),
+                reason: e.to_string(),
+            });
+            continue;
         }
         let bytes = export::encode(rom, precision)?;
         write_atomic(&out.join(file), &bytes)?;

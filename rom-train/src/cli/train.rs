@@ -34,13 +34,9 @@ pub fn run(args: Args, progress: Progress) -> anyhow::Result<()> {
     for precision in export::PRECISIONS {
         let file = files::model(precision)
             .with_context(|| format!("no file name for precision {precision:?}"))?;
-        // As in the pipeline: the f32 file must be written; a narrower precision that cannot
-        // hold this model is skipped with rom-infer's reason.
-        if precision != rom_infer::Precision::F32 {
-            if let Err(e) = export::fits(&fitted.rom, precision) {
-                eprintln!("no {file}: {e}");
-                continue;
-            }
+        if let Some(e) = export::left_out(&fitted.rom, precision) {
+            eprintln!("no {file}: {e}");
+            continue;
         }
         export::write(&fitted.rom, precision, &args.out.join(file))?;
     }
