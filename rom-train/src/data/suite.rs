@@ -18,6 +18,7 @@
 //! assert_eq!(held_out[0], "prod-13");
 //! assert_eq!(held_out.len(), 6);
 //! assert_eq!(SuiteSpec::of(Suite::Hysteretic).generated, 36);
+//! assert_eq!(SuiteSpec::of(Suite::Study).generated, 36);
 //! ```
 
 use std::path::PathBuf;
@@ -31,8 +32,12 @@ use fom_sim::{DatasetOptions, Model};
 /// start every Masing loop from a shock.
 pub const HYSTERETIC_RAMP_S: f64 = 20.0;
 
-/// Default number of generated training histories of the study suite.
-pub const DEFAULT_GENERATED: usize = 12;
+/// Default number of generated training histories of the study suite: 36 instead of 12 lowered
+/// the ROM's error on `ood-sweep` (1.71 / 0.68 / 1.29 % → 0.29 / 0.29 / 0.20 %), `ood-steps`
+/// and `ood-pink` on all three seeds measured and kept `prod-13` below the static map; 24 gave
+/// the sweep 0.11–0.46 % (rom-train/README.md, "How many generated histories: the study
+/// suite").
+pub const DEFAULT_GENERATED: usize = 36;
 
 /// Default number of generated training histories of the hysteretic suite: on Masing soil 36
 /// histories instead of 12 (the suite's configuration, seeds 1 and 2) lowered the ROM's error
