@@ -28,8 +28,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value = "study", conflicts_with_all = ["data", "synthetic"])]
     suite: Suite,
     /// Generated training histories (fom-sim's `excite` kind, gen-001 …) added to the 11
-    /// training presets; 0 trains on the study's cases alone. Default: 36 for each
-    /// suite.
+    /// training presets; 0 trains on the study's cases alone. Default: 36 for each suite.
     #[arg(long, conflicts_with_all = ["data", "synthetic"])]
     generated: Option<usize>,
     /// Duration of each generated history (s).
