@@ -83,6 +83,6 @@ pub use model::{
 #[cfg(any(test, feature = "std"))]
 pub use spec::{
     decode, decode_fixed, decode_fixed_skip, encode, encode_with_forcing_range, random_forcing,
-    study_dof_names, EnvelopeSpec, FixedSkip, FixedSpec, ModelSpec, PlaySpec, SkipSpec,
-    DEFAULT_FORCING_RANGE,
+    study_dof_names, EnvelopeSpec, FixedSkip, FixedSpec, InertiaSpec, ModelSpec, PlaySpec,
+    SkipSpec, DEFAULT_FORCING_RANGE,
 };

@@ -894,6 +894,7 @@ mod tests {
             // The skip changes the output: without it the same weights differ by far more.
             let plain = ModelSpec {
                 skip: None,
+                inertia: None,
                 ..spec.clone()
             };
             let a = StudyModel::from_bytes(&encode(&spec, Precision::F32).unwrap())

@@ -99,6 +99,7 @@ pub fn try_spec(rom: &Rom) -> Result<ModelSpec, Error> {
         play,
         envelope,
         skip,
+        inertia: None,
     })
 }
 

@@ -82,6 +82,22 @@ pub struct ModelSpec {
     /// Latent skip: a static polynomial of the LSTM's forcing input added to the head's
     /// output; `None`: the study's head alone.
     pub skip: Option<SkipSpec>,
+    /// Quasi-static inertia correction added to the physical output (format version 6);
+    /// `None`: the output is the decoder's alone.
+    pub inertia: Option<InertiaSpec>,
+}
+
+/// The quasi-static inertia correction of docs/rom-math.md ("Inertia correction"): after the
+/// physical output `x_k` of step `k`, `x_k ← x_k + w · (s_k − 2 s_{k−1} + s_{k−2})`, the
+/// second difference of the scaled forcing over the last three steps (at the first step after
+/// a reset `s_{k−1} = s_{k−2} = s_k`, so it adds nothing). rom-train takes `w` from the full
+/// model, `−K0⁻¹ M K0⁻¹ B` at the soil's initial tangent, with the forcing scales and `1/dt²`
+/// folded in; it is not fitted.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InertiaSpec {
+    /// Weights `[output][forcing]`, row-major, metres per scaled-forcing unit of second
+    /// difference (finite).
+    pub w: Vec<f32>,
 }
 
 /// The latent skip of docs/rom-math.md ("Latent skip"): `T` terms, each the product of at most

@@ -103,6 +103,7 @@ impl ModelSpec {
             play: None,
             envelope: None,
             skip: None,
+            inertia: None,
         }
     }
 

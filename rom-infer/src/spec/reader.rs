@@ -190,6 +190,7 @@ fn decode_aligned(bytes: &[u8]) -> Result<(ModelSpec, Precision), Error> {
             max: v(e.max),
         }),
         skip,
+        inertia: None,
     };
     Ok((spec, p.precision))
 }
