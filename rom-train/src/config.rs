@@ -388,6 +388,19 @@ impl LstmConfig {
     }
 }
 
+/// Where the model's inertia correction comes from (`inertia`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum InertiaMode {
+    /// From the dataset's FOM model when its manifest records one, else none.
+    #[default]
+    Auto,
+    /// From the dataset's FOM model; data without one is an error.
+    Fom,
+    /// No correction: the decoder's output is the prediction (the study's model).
+    None,
+}
+
 /// The latents the LSTM is trained to reproduce (`[lstm] targets`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -436,6 +449,10 @@ impl Default for EvalConfig {
 pub struct Config {
     /// Seed of every random choice (initial weights, splits, shuffles, noise); default 1.
     pub seed: u64,
+    /// The quasi-static inertia correction (docs/rom-math.md, "Inertia correction"): `auto`
+    /// (the default) takes it from the FOM model a dataset's manifest records and goes
+    /// without for data that has none, `fom` requires it, `none` turns it off.
+    pub inertia: InertiaMode,
     /// Autoencoder.
     pub autoencoder: AeConfig,
     /// LSTM.
@@ -450,6 +467,7 @@ impl Default for Config {
     fn default() -> Self {
         Self {
             seed: 1,
+            inertia: InertiaMode::default(),
             autoencoder: AeConfig::default(),
             lstm: LstmConfig::default(),
             eval: EvalConfig::default(),

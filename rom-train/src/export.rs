@@ -13,7 +13,8 @@
 use std::path::Path;
 
 use rom_infer::{
-    Dims, EnvelopeSpec, EnvelopeStatus, ModelSpec, PlaySpec, Precision, SkipSpec, StudyPlayModel,
+    Dims, EnvelopeSpec, EnvelopeStatus, InertiaSpec, ModelSpec, PlaySpec, Precision, SkipSpec,
+    StudyPlayModel,
 };
 
 use crate::error::Error;
@@ -99,7 +100,9 @@ pub fn try_spec(rom: &Rom) -> Result<ModelSpec, Error> {
         play,
         envelope,
         skip,
-        inertia: None,
+        inertia: rom.inertia.as_ref().map(|i| InertiaSpec {
+            w: f32s(&i.scaled_weights(&rom.load_scaling, rom.dt_s)),
+        }),
     })
 }
 

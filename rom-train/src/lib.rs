@@ -35,7 +35,7 @@
 //! cfg.lstm.epochs = 1;
 //! cfg.lstm.hidden = 8;
 //! cfg.lstm.window = 20;
-//! let fitted = fit(&cfg, &ds.train, &Checkpoints::Off, Progress::Hide)?;
+//! let fitted = fit(&cfg, &ds.train, None, &Checkpoints::Off, Progress::Hide)?;
 //! let x = fitted.rom.predict(&ds.test[0].loads); // free run from rest, metres
 //! assert_eq!((x.rows(), x.cols()), (8, ds.test[0].steps()));
 //! # Ok::<(), rom_train::Error>(())

@@ -24,6 +24,7 @@ use crate::data::dataset::Dataset;
 use crate::error::Error;
 use crate::evaluate::score::evaluate;
 use crate::io::write_atomic;
+use crate::model::inertia::Inertia;
 use crate::report::loo::{markdown, summarise, FoldCost, LooReport, RomFold, LOO_FORMAT};
 use crate::timing::Stopwatch;
 use crate::train::fit::{fit, Checkpoints};
@@ -219,6 +220,13 @@ pub fn run(
     let cases = fold_cases(ds, &fold_refs, &cfg.eval)?;
     let pool = pool(ds, &preset_refs);
     let config_toml = cfg.to_toml();
+    let inertia = Inertia::for_data(cfg.inertia, ds.model.as_ref(), &ds.train[0].dof_names)?;
+    // `inertia = "auto"` resolves by the data: a fold trained with the correction is not one
+    // trained without it.
+    let fold_config = match &inertia {
+        Some(_) => format!("{config_toml}\n# inertia correction from the dataset's FOM model\n"),
+        None => config_toml.clone(),
+    };
     let digests: Vec<(&str, [u8; 32])> = pool
         .iter()
         .map(|c| (c.name.as_str(), case_digest(c)))
@@ -232,7 +240,7 @@ pub fn run(
         let train = fold_training(&pool, &case.name);
         let train_digests: Vec<[u8; 32]> = train.iter().filter_map(|c| digest(&c.name)).collect();
         let left = digest(&case.name).unwrap_or_else(|| case_digest(case));
-        let fingerprint = fold_fingerprint(&config_toml, left, &train_digests);
+        let fingerprint = fold_fingerprint(&fold_config, left, &train_digests);
         let dir = out.join(files::FOLDS).join(&case.name);
         let path = dir.join(files::FOLD);
         if path.exists() {
@@ -297,20 +305,21 @@ pub fn run(
             let Some((i, plan)) = plans.get(k) else {
                 break;
             };
-            let outcome = run_fold(cfg, plan, progress, on_event).and_then(|fold| {
-                let mut results = shared.lock().unwrap_or_else(|e| e.into_inner());
-                results[*i] = Some(fold);
-                let r = report(&results);
-                write_report(&r)?;
-                if let Some(f) = &results[*i] {
-                    on_event(Event::Finished {
-                        fold: f,
-                        done: r.folds.len(),
-                        total,
-                    });
-                }
-                Ok(())
-            });
+            let outcome =
+                run_fold(cfg, plan, inertia.as_ref(), progress, on_event).and_then(|fold| {
+                    let mut results = shared.lock().unwrap_or_else(|e| e.into_inner());
+                    results[*i] = Some(fold);
+                    let r = report(&results);
+                    write_report(&r)?;
+                    if let Some(f) = &results[*i] {
+                        on_event(Event::Finished {
+                            fold: f,
+                            done: r.folds.len(),
+                            total,
+                        });
+                    }
+                    Ok(())
+                });
             if let Err(e) = outcome {
                 failed.store(true, Ordering::SeqCst);
                 first_error
@@ -338,6 +347,7 @@ pub fn run(
 fn run_fold(
     cfg: &Config,
     plan: &Plan<'_>,
+    inertia: Option<&Inertia>,
     progress: Progress,
     on_event: &(dyn Fn(Event<'_>) + Sync),
 ) -> Result<RomFold, Error> {
@@ -348,7 +358,7 @@ fn run_fold(
         train_cases: plan.train.len(),
         resuming: ckpt.exists(),
     });
-    let fitted = fit(cfg, &plan.train, &Checkpoints::In(ckpt), progress)?;
+    let fitted = fit(cfg, &plan.train, inertia, &Checkpoints::In(ckpt), progress)?;
     fitted.rom.save(&plan.dir.join(files::HOST))?;
     let baselines = fit_fold(&plan.train, plan.case, &cfg.baselines, &cfg.eval)?;
     let mut eval = evaluate(&fitted.rom, &[], plan.case, &cfg.eval)?.scores;
@@ -401,7 +411,11 @@ mod tests {
             c.name = name.into();
         }
         let test = all.split_off(3);
-        Dataset { train: all, test }
+        Dataset {
+            train: all,
+            test,
+            model: None,
+        }
     }
 
     fn options(folds: Option<&[&str]>) -> Options {

@@ -21,12 +21,15 @@ use crate::evaluate::predictor::Predictor;
 use crate::evaluate::windows::{check_windows, window_nmse};
 use crate::export::{self, Embedded};
 use crate::io::write_atomic;
+use crate::model::inertia::Inertia;
 use crate::report::figures::write_figures;
 use crate::report::markdown::markdown;
 use crate::report::metrics::{CaseNmse, EmbeddedResult, Metrics, NotExported, VariantResult};
 use crate::timing::Stopwatch;
 use crate::train::ablation::ablation_variants;
-use crate::train::fit::{assemble, fit, fit_lstm, latent_data, Checkpoints, LatentData};
+use crate::train::fit::{
+    assemble, fit, fit_lstm, latent_data, quasi_static_cases, Checkpoints, LatentData,
+};
 use crate::train::progress::Progress;
 
 /// File names inside the output directory.
@@ -89,9 +92,11 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
     }
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     let ckpt_dir = out.join(files::CHECKPOINTS);
+    let inertia = Inertia::for_data(cfg.inertia, ds.model.as_ref(), &ds.train[0].dof_names)?;
     let fitted = fit(
         cfg,
         &ds.train,
+        inertia.as_ref(),
         &Checkpoints::In(ckpt_dir.clone()),
         opts.progress,
     )?;
@@ -165,6 +170,8 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
         // Latent data of the variants whose targets differ from the main run's, derived once
         // per kind of target.
         let mut other_targets: Vec<(LatentTargets, f64, LatentData)> = Vec::new();
+        // The variants learn what the main run's autoencoder models.
+        let train = quasi_static_cases(&ds.train, inertia.as_ref());
         for v in ablation_variants(&cfg.lstm) {
             let key = (v.lstm.targets, v.lstm.target_anchor);
             let latent = if key == (cfg.lstm.targets, cfg.lstm.target_anchor) {
@@ -173,7 +180,7 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
                 let i = match other_targets.iter().position(|(t, a, _)| (*t, *a) == key) {
                     Some(i) => i,
                     None => {
-                        let d = latent_data(&rom.autoencoder, &rom.output, &ds.train, &v.lstm);
+                        let d = latent_data(&rom.autoencoder, &rom.output, &train, &v.lstm);
                         other_targets.push((key.0, key.1, d));
                         other_targets.len() - 1
                     }
@@ -191,12 +198,13 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
                 &v.name,
             )?;
             let vrom = assemble(
-                &ds.train,
+                &train,
                 rom.output.clone(),
                 rom.autoencoder.clone(),
                 latent,
                 run.state.best.clone(),
                 run.play.clone(),
+                inertia.clone(),
             )?;
             // Only the free-run NMSE: the autoencoder and its decoder bound are the main run's.
             let free_run = |c: &crate::data::case::Case| {

@@ -6,6 +6,7 @@ use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rom_infer::{Model, ModelSpec};
 use rom_train::data::envelope::Envelope;
+use rom_train::model::inertia::Inertia;
 use rom_train::model::play::PlayBank;
 use rom_train::model::rom::HOST_FORMAT;
 use rom_train::model::skip::LatentSkip;
@@ -124,6 +125,17 @@ pub fn rom_from_spec(spec: &ModelSpec, encoder_seed: u64) -> Rom {
             limit: f64::from(e.limit),
             min: f64s(&e.min),
             max: f64s(&e.max),
+        }),
+        // The file's weights act on the scaled loads' second difference, with 1/dt² folded
+        // in; the host's `G` on the physical load acceleration: G = −w · dt² / scale.
+        inertia: spec.inertia.as_ref().map(|i| {
+            let dt2 = f64::from(spec.dt_s).powi(2);
+            let f = spec.forcing_scale.len();
+            Inertia {
+                g: Tensor::from_fn(o, f, |r, c| {
+                    -f64::from(i.w[r * f + c]) * dt2 / f64::from(spec.forcing_scale[c])
+                }),
+            }
         }),
     }
 }

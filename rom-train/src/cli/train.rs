@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use rom_train::baseline::fit_all;
+use rom_train::model::inertia::Inertia;
 use rom_train::pipeline::files;
 use rom_train::{export, fit, Checkpoints, Dataset, Progress};
 
@@ -29,7 +30,10 @@ pub fn run(args: Args, progress: Progress) -> anyhow::Result<()> {
     let ds = Dataset::read_dir(&args.data)
         .with_context(|| format!("reading dataset {}", args.data.display()))?;
     let checkpoints = Checkpoints::In(args.out.join(files::CHECKPOINTS));
-    let fitted = fit(&cfg, &ds.train, &checkpoints, progress).context("training")?;
+    let inertia = Inertia::for_data(cfg.inertia, ds.model.as_ref(), &ds.train[0].dof_names)
+        .context("inertia correction")?;
+    let fitted =
+        fit(&cfg, &ds.train, inertia.as_ref(), &checkpoints, progress).context("training")?;
     fitted.rom.save(&args.out.join(files::HOST))?;
     for precision in export::PRECISIONS {
         let file = files::model(precision)

@@ -16,6 +16,9 @@ pub struct Dataset {
     pub train: Vec<Case>,
     /// Held-out test cases.
     pub test: Vec<Case>,
+    /// The FOM model the cases were simulated with, when the source records it (a fom-sim
+    /// dataset's manifest); what the inertia correction is taken from.
+    pub model: Option<fom_sim::Model>,
 }
 
 impl Dataset {
@@ -49,7 +52,14 @@ impl Dataset {
                 train.push(case);
             }
         }
-        let ds = Dataset { train, test };
+        let model = manifest
+            .model
+            .map(|v| {
+                serde_json::from_value::<fom_sim::Model>(v)
+                    .map_err(|e| Error::Data(format!("{}: field `model`: {e}", path.display())))
+            })
+            .transpose()?;
+        let ds = Dataset { train, test, model };
         ds.validate()?;
         Ok(ds)
     }
@@ -57,7 +67,7 @@ impl Dataset {
 
 impl Dataset {
     /// Writes the dataset in fom-sim's format ([`fom_sim::dataset::write_case`] per case, then
-    /// the manifest, without a FOM model or load-case parameters), which
+    /// the manifest, with [`Dataset::model`] and without load-case parameters), which
     /// [`Dataset::read_dir`] reads back.
     pub fn write_dir(&self, dir: &Path) -> Result<(), Error> {
         let mut cases = Vec::new();
@@ -76,7 +86,13 @@ impl Dataset {
                 &to_response(&c.response, &c.dof_names, &c.times()),
             )?);
         }
-        write_manifest(dir, None, cases)?;
+        let model = self
+            .model
+            .as_ref()
+            .map(serde_json::to_value)
+            .transpose()
+            .map_err(|e| Error::Data(format!("{}: model: {e}", dir.display())))?;
+        write_manifest(dir, model, cases)?;
         Ok(())
     }
 }

@@ -168,7 +168,11 @@ pub fn dataset(spec: &SyntheticSpec, seed: u64) -> Dataset {
         })
         .collect();
     let test = cases.pop().into_iter().collect();
-    Dataset { train: cases, test }
+    Dataset {
+        train: cases,
+        test,
+        model: None,
+    }
 }
 
 #[cfg(test)]

@@ -150,14 +150,17 @@ pub fn evaluate(
 ) -> Result<Evaluation, Error> {
     let t = Stopwatch::start();
     let z_rom = rom.predict_latent(&case.loads);
-    let pred = rom.decode(&z_rom);
+    let pred = rom.with_inertia(rom.decode(&z_rom), &case.loads);
     let Elapsed {
         wall_s: predict_seconds,
         cpu_s: predict_cpu_seconds,
     } = t.elapsed();
     let x = &case.response;
-    let z_enc = rom.encode(x);
-    let ae = rom.decode(&z_enc);
+    // The autoencoder and the decoder bound work on what they model: the displacements less
+    // the inertia correction, which is added back to the autoencoder's reconstruction.
+    let x_qs = rom.quasi_static(x, &case.loads);
+    let z_enc = rom.encode(&x_qs);
+    let ae = rom.with_inertia(rom.decode(&z_enc), &case.loads);
     let [steady, _, _] = windows(cfg, x.cols(), case.dt);
     let eval = CaseEval {
         steady_std_m: window_std(x, steady.start, steady.end),
@@ -165,7 +168,7 @@ pub fn evaluate(
         case: case.name.clone(),
         rom: window_nmse(cfg, x, &pred, case.dt),
         autoencoder: window_nmse(cfg, x, &ae, case.dt),
-        decoder_bound: window_bound(cfg, rom, x, &[&z_enc, &z_rom], case.dt),
+        decoder_bound: window_bound(cfg, rom, &x_qs, &[&z_enc, &z_rom], case.dt),
         predict_seconds,
         predict_cpu_seconds,
         duration_s: case.duration_s(),

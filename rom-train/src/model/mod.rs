@@ -12,6 +12,7 @@ pub mod autoencoder;
 pub mod dense;
 #[cfg(test)]
 pub(crate) mod gradient_check;
+pub mod inertia;
 pub mod latent_lstm;
 pub mod lstm_cell;
 pub mod params;

@@ -13,6 +13,7 @@ use crate::data::scaling::Scaling;
 use crate::error::Error;
 use crate::io::write_atomic;
 use crate::model::autoencoder::Autoencoder;
+use crate::model::inertia::Inertia;
 use crate::model::latent_lstm::LatentLstm;
 use crate::model::play::PlayBank;
 use crate::tensor::Tensor;
@@ -50,6 +51,11 @@ pub struct Rom {
     /// Where the training loads lie, in scaled units; `None` for a model trained without it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub envelope: Option<Envelope>,
+    /// Quasi-static inertia correction added to the decoder's output; the autoencoder and
+    /// the LSTM model the displacements without it ([`Rom::quasi_static`]). `None`: the
+    /// decoder's output alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inertia: Option<Inertia>,
 }
 
 /// The LSTM's forcing for *scaled* loads `scaled` (`load channels × steps`): the loads, then,
@@ -92,6 +98,33 @@ impl Rom {
             .collect()
     }
 
+    /// The inertia correction (`dofs × steps`, m) for `loads` (`load channels × steps`, SI);
+    /// `None` without [`Rom::inertia`].
+    pub fn inertia_correction(&self, loads: &Tensor) -> Option<Tensor> {
+        self.inertia
+            .as_ref()
+            .map(|i| i.correction(loads, self.dt_s))
+    }
+
+    /// What the autoencoder and the LSTM model: displacements `x` (`dofs × steps`, m) less
+    /// the inertia correction of `loads`; `x` itself without [`Rom::inertia`].
+    pub fn quasi_static(&self, x: &Tensor, loads: &Tensor) -> Tensor {
+        match &self.inertia {
+            Some(i) => i.remove(x, loads, self.dt_s),
+            None => x.clone(),
+        }
+    }
+
+    /// `x` plus the inertia correction of `loads` (the inverse of [`Rom::quasi_static`]).
+    pub fn with_inertia(&self, mut x: Tensor, loads: &Tensor) -> Tensor {
+        if let Some(c) = self.inertia_correction(loads) {
+            for (v, d) in x.data_mut().iter_mut().zip(c.data()) {
+                *v += d;
+            }
+        }
+        x
+    }
+
     /// Latent of normalised snapshots.
     pub fn encode(&self, x: &Tensor) -> Tensor {
         self.autoencoder.encode(&self.output.normalise(x))
@@ -132,9 +165,9 @@ impl Rom {
     }
 
     /// ROM prediction: displacements (`dofs × steps`, m) for loads (`load channels × steps`,
-    /// SI), a free run from rest.
+    /// SI), a free run from rest, with the inertia correction when the model has one.
     pub fn predict(&self, loads: &Tensor) -> Tensor {
-        self.decode(&self.predict_latent(loads))
+        self.with_inertia(self.decode(&self.predict_latent(loads)), loads)
     }
 
     /// Writes the model as JSON.
@@ -206,6 +239,7 @@ pub(crate) mod tests {
             z_init: vec![0.0; latent],
             play: None,
             envelope: None,
+            inertia: None,
         }
     }
 

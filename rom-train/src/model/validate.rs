@@ -268,6 +268,11 @@ pub fn validate(rom: &Rom) -> Result<(), Defect> {
         });
     }
 
+    if let Some(inertia) = &rom.inertia {
+        shape("inertia.g", &inertia.g, rom.dofs(), loads)?;
+        finite("inertia.g", inertia.g.data())?;
+    }
+
     if let Some(env) = &rom.envelope {
         let c = loads;
         for (name, v, n) in [

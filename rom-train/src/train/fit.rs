@@ -1,6 +1,7 @@
 //! The whole training run: normalisation → autoencoder → encoded latents → LSTM → [`Rom`],
 //! with checkpoints after every epoch and a progress bar per stage.
 
+use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -12,7 +13,9 @@ use crate::data::dataset::check_agree;
 use crate::data::envelope::Envelope;
 use crate::data::scaling::Scaling;
 use crate::error::Error;
+
 use crate::model::autoencoder::Autoencoder;
+use crate::model::inertia::Inertia;
 use crate::model::latent_lstm::LatentLstm;
 use crate::model::play::PlayBank;
 use crate::model::rom::{forcing, Rom, HOST_FORMAT};
@@ -359,7 +362,8 @@ pub fn fit_lstm(
 }
 
 /// The model assembled from a trained autoencoder and LSTM (with the play operators its
-/// forcing was built with), carrying the envelope of the scaled training loads.
+/// forcing was built with, and the inertia correction its targets were taken without),
+/// carrying the envelope of the scaled training loads.
 ///
 /// # Errors
 /// As [`Envelope::fit`] (training loads with a channel that never varies).
@@ -370,6 +374,7 @@ pub fn assemble(
     data: &LatentData,
     lstm: LatentLstm,
     play: Option<PlayBank>,
+    inertia: Option<Inertia>,
 ) -> Result<Rom, Error> {
     let envelope = Envelope::fit(&data.seq.loads.iter().collect::<Vec<_>>())?;
     Ok(Rom {
@@ -383,7 +388,25 @@ pub fn assemble(
         z_init: data.z_init.clone(),
         play,
         envelope: Some(envelope),
+        inertia,
     })
+}
+
+/// The training cases as the autoencoder and the LSTM see them: each response less the
+/// inertia correction of its loads ([`Inertia::remove`]); the cases themselves without one.
+pub fn quasi_static_cases<'a>(cases: &'a [Case], inertia: Option<&Inertia>) -> Cow<'a, [Case]> {
+    match inertia {
+        None => Cow::Borrowed(cases),
+        Some(i) => Cow::Owned(
+            cases
+                .iter()
+                .map(|c| Case {
+                    response: i.remove(&c.response, &c.loads, c.dt),
+                    ..c.clone()
+                })
+                .collect(),
+        ),
+    }
 }
 
 /// Everything [`fit`] hands back for reports and ablations.
@@ -399,7 +422,8 @@ pub struct Fitted {
     pub fingerprint: String,
 }
 
-/// Trains the whole model on `cases`.
+/// Trains the whole model on `cases`; with an `inertia` correction, the autoencoder and the
+/// LSTM learn the responses less it ([`quasi_static_cases`]) and the model adds it back.
 ///
 /// # Errors
 /// Bad data or configuration, an unusable checkpoint, or a diverging stage
@@ -407,6 +431,7 @@ pub struct Fitted {
 pub fn fit(
     cfg: &Config,
     cases: &[Case],
+    inertia: Option<&Inertia>,
     ckpt: &Checkpoints,
     progress: Progress,
 ) -> Result<Fitted, Error> {
@@ -416,6 +441,7 @@ pub fn fit(
     }
     check_agree(cases)?;
     crate::data::sanity::check(cases)?;
+    let cases = &*quasi_static_cases(cases, inertia);
     let AeRun {
         output,
         state: ae_state,
@@ -449,6 +475,7 @@ pub fn fit(
         &latent,
         lstm_state.best.clone(),
         play,
+        inertia.cloned(),
     )?;
     Ok(Fitted {
         rom,
@@ -541,7 +568,7 @@ mod tests {
     #[test]
     fn a_model_with_play_directions_runs_its_operators_on_the_load_combinations() {
         let (ds, cfg) = play_run(2, 20.0, 1, 4, 3);
-        let f = fit(&cfg, &ds.train, &Checkpoints::Off, Progress::Hide).unwrap();
+        let f = fit(&cfg, &ds.train, None, &Checkpoints::Off, Progress::Hide).unwrap();
         let bank = f.rom.play.as_ref().unwrap();
         // Three directions in each of the two planes, two thresholds each.
         assert_eq!((bank.inputs(), bank.operators()), (6, 12));
@@ -571,7 +598,7 @@ mod tests {
     #[test]
     fn a_play_model_is_trained_on_the_forcing_it_predicts_with_and_carries_its_envelope() {
         let (ds, cfg) = play_run(3, 30.0, 2, 6, 0);
-        let f = fit(&cfg, &ds.train, &Checkpoints::Off, Progress::Hide).unwrap();
+        let f = fit(&cfg, &ds.train, None, &Checkpoints::Off, Progress::Hide).unwrap();
         let rom = &f.rom;
         let bank = rom.play.as_ref().unwrap();
         assert_eq!(bank.operators(), 4 * 2);

@@ -12,7 +12,7 @@ fn bad_datasets_are_rejected_with_the_reason() {
     let (ds, cfg) = small();
     let mut nan = ds.clone();
     nan.train[1].response.set(3, 17, f64::NAN);
-    let e = fit(&cfg, &nan.train, &Checkpoints::Off, Progress::Hide).unwrap_err();
+    let e = fit(&cfg, &nan.train, None, &Checkpoints::Off, Progress::Hide).unwrap_err();
     assert!(
         e.to_string()
             .contains("non-finite value in response at step 17"),
@@ -49,6 +49,7 @@ fn bad_datasets_are_rejected_with_the_reason() {
     let none = Dataset {
         train: vec![],
         test: ds.test.clone(),
+        model: None,
     };
     assert!(none
         .validate()

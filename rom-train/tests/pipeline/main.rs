@@ -28,6 +28,7 @@ pub fn small() -> (Dataset, Config) {
 pub fn small_with(spec: SyntheticSpec, ae_hidden: usize, lstm_hidden: usize) -> (Dataset, Config) {
     let cfg = Config {
         seed: 3,
+        inertia: rom_train::config::InertiaMode::Auto,
         autoencoder: AeConfig {
             hidden: ae_hidden,
             epochs: 25,

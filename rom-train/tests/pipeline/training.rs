@@ -14,16 +14,16 @@ fn checkpoints_resume_and_refuse_other_runs() {
     let (ds, mut cfg) = small();
     cfg.autoencoder.epochs = 4;
     cfg.lstm.epochs = 2;
-    let full = fit(&cfg, &ds.train, &Checkpoints::Off, Progress::Hide).unwrap();
+    let full = fit(&cfg, &ds.train, None, &Checkpoints::Off, Progress::Hide).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let ckpt = Checkpoints::In(dir.path().to_path_buf());
-    let first = fit(&cfg, &ds.train, &ckpt, Progress::Hide).unwrap();
-    let again = fit(&cfg, &ds.train, &ckpt, Progress::Hide).unwrap();
+    let first = fit(&cfg, &ds.train, None, &ckpt, Progress::Hide).unwrap();
+    let again = fit(&cfg, &ds.train, None, &ckpt, Progress::Hide).unwrap();
     assert_eq!(first.rom, full.rom);
     assert_eq!(again.rom, full.rom);
     let mut other = cfg.clone();
     other.autoencoder.lr *= 2.0;
-    let err = fit(&other, &ds.train, &ckpt, Progress::Hide).unwrap_err();
+    let err = fit(&other, &ds.train, None, &ckpt, Progress::Hide).unwrap_err();
     assert!(err.to_string().contains("another configuration"), "{err}");
 }
 

@@ -137,9 +137,12 @@ fn cli_end_to_end_on_fom_sim_data() {
         })
         .collect();
     let (train, test) = cases.split_at(2);
+    // The manifest records the model, so `rom-train train` takes the inertia correction from
+    // it (`inertia = "auto"`) and the engines run it.
     rom_train::Dataset {
         train: train.to_vec(),
         test: test.to_vec(),
+        model: Some(model),
     }
     .write_dir(&dir.path().join("data"))
     .unwrap();
@@ -356,8 +359,14 @@ fn int8_costs_a_trained_model_no_more_than_documented() {
         ..Default::default()
     };
     let ds = rom_train::data::synthetic::dataset(&spec, 8);
-    let fitted = rom_train::fit(&tiny_config(), &ds.train, &Checkpoints::Off, Progress::Hide)
-        .expect("training the tiny model");
+    let fitted = rom_train::fit(
+        &tiny_config(),
+        &ds.train,
+        None,
+        &Checkpoints::Off,
+        Progress::Hide,
+    )
+    .expect("training the tiny model");
     let test = &ds.test[0];
     let forcing: Vec<f32> = (0..test.steps())
         .flat_map(|k| {
