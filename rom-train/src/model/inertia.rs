@@ -192,8 +192,8 @@ mod tests {
                 let plane = usize::from(r >= 31);
                 let stat = u0[system.dofs.index(plane, node, W)];
                 let (mut s, mut c) = (0.0, 0.0);
-                for k in from..steps - 1 {
-                    let phase = w * time[k];
+                for (k, t) in time.iter().enumerate().take(steps - 1).skip(from) {
+                    let phase = w * t;
                     let e = response.row(k)[r] - stat * phase.sin();
                     s += e * phase.sin();
                     c += e * phase.cos();
