@@ -53,6 +53,9 @@ pub mod files {
     /// The baselines, one JSON file each ([`crate::baseline::Baseline::save`]), named by
     /// [`crate::baseline::Baseline::file_name`].
     pub const BASELINES: [&str; 2] = ["baseline-static.json", "baseline-arx.json"];
+    /// The static map with the model's inertia correction, written beside [`BASELINES`] for
+    /// a model that has one.
+    pub const BASELINE_INERTIA: &str = "baseline-static-inertia.json";
 
     /// The rom-infer model file of `precision` (`model-<name>.rom`; `None` for a precision
     /// this build does not name).
@@ -103,7 +106,7 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
     let rom = &fitted.rom;
     rom.save(&out.join(files::HOST))?;
     let t_baselines = Stopwatch::start();
-    let baselines = fit_all(&ds.train, &cfg.baselines)?;
+    let baselines = fit_all(&ds.train, &cfg.baselines, inertia.as_ref())?;
     let baselines_seconds = t_baselines.elapsed().wall_s;
     for b in &baselines {
         b.save(&out.join(b.file_name()))?;

@@ -86,7 +86,7 @@ pub fn fit_fold(
     config: &BaselineConfig,
     eval: &EvalConfig,
 ) -> Result<Fold, Error> {
-    let baselines = fit_all(train, config)?;
+    let baselines = fit_all(train, config, None)?;
     let scores = baselines
         .iter()
         .map(|b| {
@@ -169,7 +169,7 @@ mod tests {
             .filter(|c| c.name != left.name)
             .cloned()
             .collect();
-        let by_hand = fit_all(&others, &cfg).unwrap();
+        let by_hand = fit_all(&others, &cfg, None).unwrap();
         for (b, got) in by_hand.iter().zip(&folds[1].baselines) {
             assert_eq!(got.model, b.label());
             assert_eq!(got.nmse, score(b, left, &eval).unwrap().nmse);

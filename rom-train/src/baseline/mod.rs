@@ -47,6 +47,7 @@ use crate::data::case::Case;
 use crate::error::Error;
 use crate::evaluate::predictor::Predictor;
 use crate::io::write_atomic;
+use crate::model::inertia::Inertia;
 use crate::tensor::Tensor;
 
 /// Hyperparameters of the baselines (TOML section `[baselines]`, with `[baselines.poly]` and
@@ -60,15 +61,29 @@ pub struct BaselineConfig {
     pub arx: ArxConfig,
 }
 
-/// Fits every baseline of `config` on `cases`: the static map first, then the ARX model.
+/// Fits every baseline of `config` on `cases`: the static map first, then the ARX model,
+/// then, for a ROM with an `inertia` correction, the static map with the same correction
+/// ([`StaticPoly::fit_with_inertia`]).
 ///
 /// # Errors
 /// As [`StaticPoly::fit`] and [`Arx::fit`].
-pub fn fit_all(cases: &[Case], config: &BaselineConfig) -> Result<Vec<Baseline>, Error> {
-    Ok(vec![
+pub fn fit_all(
+    cases: &[Case],
+    config: &BaselineConfig,
+    inertia: Option<&Inertia>,
+) -> Result<Vec<Baseline>, Error> {
+    let mut all = vec![
         Baseline::StaticPoly(StaticPoly::fit(cases, &config.poly)?),
         Baseline::Arx(Arx::fit(cases, &config.arx)?),
-    ])
+    ];
+    if let Some(i) = inertia {
+        all.push(Baseline::StaticPoly(StaticPoly::fit_with_inertia(
+            cases,
+            &config.poly,
+            i,
+        )?));
+    }
+    Ok(all)
 }
 
 /// File format tag of a saved baseline (JSON).
@@ -119,9 +134,10 @@ impl Baseline {
     }
 
     /// The file name the pipeline saves this baseline under (`baseline-static.json`,
-    /// `baseline-arx.json`).
+    /// `baseline-arx.json`, `baseline-static-inertia.json`).
     pub fn file_name(&self) -> &'static str {
         match self {
+            Baseline::StaticPoly(m) if m.inertia.is_some() => "baseline-static-inertia.json",
             Baseline::StaticPoly(_) => "baseline-static.json",
             Baseline::Arx(_) => "baseline-arx.json",
         }

@@ -13,6 +13,7 @@ use crate::data::case::Case;
 use crate::data::scaling::Scaling;
 use crate::error::Error;
 use crate::evaluate::predictor::Predictor;
+use crate::model::inertia::Inertia;
 use crate::model::play::PlayBank;
 use crate::tensor::{gemm, Tensor};
 
@@ -219,6 +220,10 @@ pub struct StaticPoly {
     pub coef: Tensor,
     /// Root-mean-square residual of the fit per DOF over the training steps (m).
     pub train_rms_m: Vec<f64>,
+    /// The ROM's inertia correction, when this map is fitted to the responses less it and
+    /// adds it back ([`StaticPoly::fit_with_inertia`]); `None`: a map of the loads alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inertia: Option<Inertia>,
 }
 
 impl StaticPoly {
@@ -260,6 +265,7 @@ impl StaticPoly {
             exponents,
             coef: Tensor::zeros(0, 0),
             train_rms_m: Vec::new(),
+            inertia: None,
         };
         let dofs = model.dof_names.len();
         let mut ls = Lstsq::new(model.exponents.len(), dofs);
@@ -320,7 +326,37 @@ impl StaticPoly {
             self.coef.mat().transpose(),
             phi.mat(),
         );
-        self.output.denormalise(&y)
+        let mut x = self.output.denormalise(&y);
+        if let Some(i) = &self.inertia {
+            let c = i.correction(loads, self.dt_s);
+            for (v, d) in x.data_mut().iter_mut().zip(c.data()) {
+                *v += d;
+            }
+        }
+        x
+    }
+
+    /// The same map fitted to the responses less `inertia`'s correction, which its
+    /// predictions add back: the static map with the ROM's own physics, so that the ROM's
+    /// dynamics are judged against a baseline that has it too.
+    ///
+    /// # Errors
+    /// As [`StaticPoly::fit`].
+    pub fn fit_with_inertia(
+        cases: &[Case],
+        config: &PolyConfig,
+        inertia: &Inertia,
+    ) -> Result<Self, Error> {
+        let qs: Vec<Case> = cases
+            .iter()
+            .map(|c| Case {
+                response: inertia.remove(&c.response, &c.loads, c.dt),
+                ..c.clone()
+            })
+            .collect();
+        let mut m = Self::fit(&qs, config)?;
+        m.inertia = Some(inertia.clone());
+        Ok(m)
     }
 }
 
@@ -332,7 +368,7 @@ impl Predictor for StaticPoly {
             3 => "cubic".to_string(),
             d => format!("degree-{d}"),
         };
-        match &self.play {
+        let map = match &self.play {
             Some(b) if b.is_mixed() => format!(
                 "static {degree} + {} play operators on {} load combinations",
                 b.operators(),
@@ -340,6 +376,10 @@ impl Predictor for StaticPoly {
             ),
             Some(b) => format!("static {degree} + {} play operators", b.operators()),
             None => format!("static {degree}"),
+        };
+        match self.inertia {
+            Some(_) => format!("{map} + inertia"),
+            None => map,
         }
     }
 

@@ -157,10 +157,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The baselines saved in `dir`, each checked against the model's DOFs and time step.
+/// The baselines saved in `dir`, each checked against the model's DOFs and time step: the
+/// static map and the ARX model, and the static map with the inertia correction when the
+/// model has one.
 fn load_baselines(dir: &Path, rom: &Rom) -> anyhow::Result<Vec<Baseline>> {
+    let inertia = rom.inertia.is_some().then_some(files::BASELINE_INERTIA);
     files::BASELINES
         .iter()
+        .copied()
+        .chain(inertia)
         .map(|name| {
             let path = dir.join(name);
             if !path.exists() {

@@ -44,7 +44,9 @@ pub fn run(args: Args, progress: Progress) -> anyhow::Result<()> {
         }
         export::write(&fitted.rom, precision, &args.out.join(file))?;
     }
-    for b in fit_all(&ds.train, &cfg.baselines).context("fitting the baselines")? {
+    for b in
+        fit_all(&ds.train, &cfg.baselines, inertia.as_ref()).context("fitting the baselines")?
+    {
         b.save(&args.out.join(b.file_name()))?;
     }
     println!(
