@@ -1,4 +1,4 @@
-//! Model file format v5 (v1 to v4 still read): the serde types that *are* the file, the CRC, and the checks of single
+//! Model file format v6 (v1 to v5 still read): the serde types that *are* the file, the CRC, and the checks of single
 //! wire arrays (length, alignment, finiteness, positivity) that the parser (`load`) applies.
 //!
 //! Byte-level description for other writers: `rom-infer/FORMAT.md`. In short, a file is
@@ -20,13 +20,17 @@ pub const MAGIC: [u8; 4] = *b"SSIR";
 /// the scaled forcing and the optional training envelope of the forcing (FORMAT.md, fields 26a–26c);
 /// version 4 the optional latent skip (field 26d) and, in the fixed-point precisions, exponents of
 /// `lstm.w_hh`'s own; version 5 the optional mixing matrix of the play operators (field 26e), so
-/// that each operator reads a linear combination of the scaled forcing. A file without a mix is
-/// written as version 4 ([`MIX_VERSION`] only when there is one), so it stays byte for byte what
-/// earlier builds wrote.
-pub const FORMAT_VERSION: u16 = 5;
+/// that each operator reads a linear combination of the scaled forcing; version 6 the optional
+/// inertia correction of the output (field 26f). A file without a mix is written as version 4
+/// ([`MIX_VERSION`] only when there is one, [`INERTIA_VERSION`] only with an inertia
+/// correction), so it stays byte for byte what earlier builds wrote.
+pub const FORMAT_VERSION: u16 = 6;
 /// The first format version with the play operators' mixing matrix (field 26e); the writer uses
 /// it only for a model that has one.
 pub const MIX_VERSION: u16 = 5;
+/// The first format version with the inertia correction of the output (field 26f); the writer
+/// uses it only for a model that has one.
+pub const INERTIA_VERSION: u16 = 6;
 /// The oldest format version this build reads (version 1: f32 and int8 files without the
 /// version-2 gains; they load and run exactly as before).
 pub const OLDEST_VERSION: u16 = 1;
@@ -298,6 +302,15 @@ pub(crate) struct Extension5<'a> {
     /// fixed point; or empty: operator `(c, j)` reads `s_c`.
     #[serde(borrow)]
     pub play_mix: WireBlob<'a>,
+}
+
+/// The version-6 field after the version-5 play mix: the quasi-static inertia correction.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+pub(crate) struct Extension6<'a> {
+    /// `[output][forcing]` f32 weights on the second difference of the scaled forcing, metres
+    /// per scaled unit, in every precision; or empty: no correction.
+    #[serde(borrow)]
+    pub inertia: WireBlob<'a>,
 }
 
 /// A length-checked, aligned array of little-endian `T` borrowed from a file: `len` values,

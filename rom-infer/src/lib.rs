@@ -74,8 +74,8 @@ mod tensor;
 pub use error::Error;
 pub use format::Aligned;
 pub use format::{
-    crc32, Activation, Dims, Precision, FORMAT_VERSION, MAGIC, MAX_SKIP_TERMS, MIX_VERSION,
-    OLDEST_VERSION, SKIP_FACTORS, SKIP_NO_FACTOR,
+    crc32, Activation, Dims, Precision, FORMAT_VERSION, INERTIA_VERSION, MAGIC, MAX_SKIP_TERMS,
+    MIX_VERSION, OLDEST_VERSION, SKIP_FACTORS, SKIP_NO_FACTOR,
 };
 pub use model::{
     EnvelopeStatus, Model, State, StudyModel, StudyPlayModel, StudyPlayState, StudyState,

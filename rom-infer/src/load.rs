@@ -7,8 +7,8 @@ use crate::fixed::kernel::QMatrix;
 use crate::fixed::FixedWeights;
 use crate::format::{
     check_positive, crc32, f32s, i16s, i32s, i8s, u16s, Activation, Dims, Extension, Extension3,
-    Extension4, Extension5, ModelFile, Precision, WireBlob, WireEnvelope, WireMatrix, CRC_LEN,
-    FORMAT_VERSION, MAGIC, MAX_SKIP_TERMS, OLDEST_VERSION, SKIP_FACTORS, SKIP_NO_FACTOR,
+    Extension4, Extension5, Extension6, ModelFile, Precision, WireBlob, WireEnvelope, WireMatrix,
+    CRC_LEN, FORMAT_VERSION, MAGIC, MAX_SKIP_TERMS, OLDEST_VERSION, SKIP_FACTORS, SKIP_NO_FACTOR,
 };
 use crate::tensor::Matrix;
 
@@ -40,6 +40,9 @@ pub(crate) struct Parsed<'a> {
     pub envelope: Option<EnvelopeView<'a>>,
     /// The latent skip, if the file has one.
     pub skip: Option<SkipView<'a>>,
+    /// The inertia correction's `[output][forcing]` finite f32 weights (every precision), if
+    /// the file has one (format version 6).
+    pub inertia: Option<&'a [f32]>,
     pub weights: Weights<'a>,
 }
 
@@ -170,13 +173,19 @@ pub(crate) fn parse(bytes: &[u8], expected: Option<Dims>) -> Result<Parsed<'_>, 
     } else {
         (Extension5::default(), rest)
     };
+    let (ext6, rest) = if version >= 6 {
+        postcard::take_from_bytes::<Extension6<'_>>(rest)
+            .map_err(|e| Error::Decode(postcard_kind(e)))?
+    } else {
+        (Extension6::default(), rest)
+    };
     if !rest.is_empty() {
         return Err(Error::TrailingBytes(rest.len()));
     }
     if file.precision.is_fixed() && version < 2 {
         return Err(Error::PrecisionNeedsVersion { version, needs: 2 });
     }
-    validate(&file, &ext, &ext3, &ext4, &ext5, expected)
+    validate(&file, &ext, &ext3, &ext4, &ext5, &ext6, expected)
 }
 
 fn validate<'a>(
@@ -185,6 +194,7 @@ fn validate<'a>(
     ext3: &Extension3<'a>,
     ext4: &Extension4<'a>,
     ext5: &Extension5<'a>,
+    ext6: &Extension6<'a>,
     expected: Option<Dims>,
 ) -> Result<Parsed<'a>, Error> {
     let dims = file.dims;
@@ -272,6 +282,11 @@ fn validate<'a>(
         Some(e) => Some(envelope(e, forcing)?),
     };
     let skip = skip(ext4, p, forcing + operators, latent)?;
+    // f32 in every precision; forcing, output ≤ 2¹⁶ − 1: the product stays under 2³².
+    let inertia = match ext6.inertia.data {
+        [] => None,
+        data => Some(f32s("w_inertia", data, output * forcing)?),
+    };
     let parsed = Parsed {
         precision: p,
         dims,
@@ -290,6 +305,7 @@ fn validate<'a>(
         play_mix,
         envelope,
         skip,
+        inertia,
         weights: if p.is_fixed() {
             Weights::Fixed(fixed(file, ext, ext3, fixed_mix, p, scale)?)
         } else {
@@ -675,6 +691,7 @@ mod tests {
             &Extension3::default(),
             &Extension4::default(),
             &Extension5::default(),
+            &Extension6::default(),
         )
         .unwrap()
     }
@@ -688,7 +705,15 @@ mod tests {
         let (ext3, rest) = postcard::take_from_bytes::<Extension3<'a>>(rest).unwrap();
         let ext4: Extension4<'a> = postcard::from_bytes(rest).unwrap();
         edit(&mut file);
-        crate::spec::writer::write_file(&file, &ext, &ext3, &ext4, &Extension5::default()).unwrap()
+        crate::spec::writer::write_file(
+            &file,
+            &ext,
+            &ext3,
+            &ext4,
+            &Extension5::default(),
+            &Extension6::default(),
+        )
+        .unwrap()
     }
 
     #[test]
@@ -1261,7 +1286,15 @@ mod tests {
         let (ext3, rest) = postcard::take_from_bytes::<Extension3<'a>>(rest).unwrap();
         let mut ext4: Extension4<'a> = postcard::from_bytes(rest).unwrap();
         edit(&mut ext4);
-        crate::spec::writer::write_file(&file, &ext, &ext3, &ext4, &Extension5::default()).unwrap()
+        crate::spec::writer::write_file(
+            &file,
+            &ext,
+            &ext3,
+            &ext4,
+            &Extension5::default(),
+            &Extension6::default(),
+        )
+        .unwrap()
     }
 
     #[test]
@@ -1427,6 +1460,7 @@ mod tests {
             &ext3,
             &Extension4::default(),
             &Extension5::default(),
+            &Extension6::default(),
         )
         .unwrap();
         // The skip field of a file without one: count 0, an empty blob, an empty matrix (7
@@ -1458,8 +1492,15 @@ mod tests {
                 data: mix,
             },
         };
-        crate::spec::writer::write_file(&ModelFile { version, ..file }, &ext, &ext3, &ext4, &ext5)
-            .unwrap()
+        crate::spec::writer::write_file(
+            &ModelFile { version, ..file },
+            &ext,
+            &ext3,
+            &ext4,
+            &ext5,
+            &Extension6::default(),
+        )
+        .unwrap()
     }
 
     #[test]

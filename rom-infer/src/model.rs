@@ -112,9 +112,10 @@ impl EnvelopeStatus {
 }
 
 /// Everything that changes from step to step: LSTM hidden and cell state, the fed-back latent,
-/// the play operators' outputs, the last output and the last envelope status. For the study
-/// without play: 4·4 + 2·45·4 + 4·4 + 62·4 + 4 = 644 bytes; each play operator adds 4 bytes
-/// (`PLAY = 8`: 772 bytes).
+/// the play operators' outputs, the last output, the last envelope status and the inertia
+/// correction's forcing history. For the study without play: 4·4 + 2·45·4 + 4·4 + 62·4 + 4 +
+/// (2·4·4 + 4) = 680 bytes (644 before format v6's history); each play operator adds 4 bytes
+/// (`PLAY = 8`: 808 bytes). A model without an inertia correction never touches the history.
 ///
 /// Make one with [`Model::new_state`] (or [`State::zeroed`] for a `static`, followed by
 /// [`Model::reset`]).
@@ -142,6 +143,13 @@ pub struct State<
     x: [f32; OUTPUT],
     /// [`EnvelopeStatus::code`] of the last step.
     envelope: u32,
+    /// Scaled forcing of the last step, `s_{k−1}` (inertia correction only).
+    s_prev: [f32; FORCING],
+    /// Scaled forcing of the step before, `s_{k−2}` (inertia correction only).
+    s_prev2: [f32; FORCING],
+    /// 1 once a step has filled the history, 0 after a reset (a u32, like `envelope`, so the
+    /// state has no padding bytes).
+    history: u32,
 }
 
 impl<
@@ -164,6 +172,9 @@ impl<
             play: [[0.0; PLAY]; FORCING],
             x: [0.0; OUTPUT],
             envelope: EnvelopeStatus::NoEnvelope.code(),
+            s_prev: [0.0; FORCING],
+            s_prev2: [0.0; FORCING],
+            history: 0,
         }
     }
 
@@ -303,6 +314,13 @@ impl<
         self.p.skip.is_some()
     }
 
+    /// Whether the file carries the inertia correction of the output (format version 6,
+    /// docs/rom-math.md "Inertia correction"): `FORCING · OUTPUT` f32 multiply-adds more per
+    /// step, in every precision.
+    pub fn has_inertia(&self) -> bool {
+        self.p.inertia.is_some()
+    }
+
     /// Whether the file carries a training envelope (else every step reports
     /// [`EnvelopeStatus::NoEnvelope`]).
     pub fn has_envelope(&self) -> bool {
@@ -342,7 +360,8 @@ impl<
     }
 
     /// Puts `state` at rest: `h = c = 0`, latent `z_init`, fed-back latent
-    /// `(z_init − latent_offset) / latent_scale`, output zeros.
+    /// `(z_init − latent_offset) / latent_scale`, output zeros, the inertia correction's
+    /// forcing history empty (the next step's forcing fills it: a warm start).
     ///
     /// For a fixed-point file the latent is `z_init` rounded to Q15 (the engine's latent
     /// format, within 2⁻¹⁶ of `z_init`).
@@ -350,6 +369,9 @@ impl<
         state.h = [0.0; HIDDEN];
         state.c = [0.0; HIDDEN];
         state.x = [0.0; OUTPUT];
+        state.s_prev = [0.0; FORCING];
+        state.s_prev2 = [0.0; FORCING];
+        state.history = 0;
         state.envelope = if self.p.envelope.is_some() {
             EnvelopeStatus::Inside
         } else {
@@ -454,6 +476,9 @@ impl<
                 );
                 self.feed_back(state);
             }
+        }
+        if let Some(w) = self.p.inertia {
+            add_inertia(w, state, &scaled(&self.p, forcing));
         }
         &state.x
     }
@@ -575,6 +600,48 @@ impl<
             *x = *x * scale + off;
         }
     }
+}
+
+/// The inertia correction (docs/rom-math.md, "Inertia correction"), after either engine's
+/// physical output: `x[r] += w[r][j] · d_j` for j in index order, with
+/// `d_j = (s_k[j] − 2 s_{k−1}[j]) + s_{k−2}[j]` in f32; then the history shifts. The first
+/// step after a reset starts from `s_{k−1} = s_{k−2} = s_k`, so `d = 0`. Separate multiplies
+/// and adds (no fused multiply-add) so that every target computes the host's bits; it never
+/// touches the latent, the LSTM or the envelope status.
+#[inline(never)]
+fn add_inertia<
+    const FORCING: usize,
+    const LATENT: usize,
+    const HIDDEN: usize,
+    const OUTPUT: usize,
+    const PLAY: usize,
+>(
+    w: &[f32],
+    state: &mut State<FORCING, LATENT, HIDDEN, OUTPUT, PLAY>,
+    s: &[f32; FORCING],
+) {
+    if state.history == 0 {
+        state.s_prev = *s;
+        state.s_prev2 = *s;
+        state.history = 1;
+    }
+    let mut d = [0.0f32; FORCING];
+    for ((dv, &sk), (&s1, &s2)) in d
+        .iter_mut()
+        .zip(s)
+        .zip(state.s_prev.iter().zip(&state.s_prev2))
+    {
+        *dv = (sk - 2.0 * s1) + s2;
+    }
+    for (x, row) in state.x.iter_mut().zip(w.chunks_exact(FORCING)) {
+        let mut acc = *x;
+        for (&wj, &dj) in row.iter().zip(&d) {
+            acc += wj * dj;
+        }
+        *x = acc;
+    }
+    state.s_prev2 = state.s_prev;
+    state.s_prev = *s;
 }
 
 /// The latent skip into the head's output, term by term so no buffer of `terms` values is

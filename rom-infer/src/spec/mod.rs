@@ -246,6 +246,9 @@ impl ModelSpec {
             v.push(("envelope_min", &e.min, f));
             v.push(("envelope_max", &e.max, f));
         }
+        if let Some(i) = &self.inertia {
+            v.push(("w_inertia", &i.w, self.dims.output as usize * f));
+        }
         v
     }
 

@@ -6,7 +6,7 @@ use std::string::String;
 use std::vec::Vec;
 
 use super::fixed::{file_operator_ranges, raw, unfold, FixedSpec};
-use super::{skip, EnvelopeSpec, ModelSpec, PlaySpec, SkipSpec};
+use super::{skip, EnvelopeSpec, InertiaSpec, ModelSpec, PlaySpec, SkipSpec};
 use crate::error::Error;
 use crate::format::Precision;
 use crate::load::{parse, Parsed, Weights};
@@ -61,7 +61,7 @@ pub fn decode_fixed_skip(bytes: &[u8]) -> Result<Option<FixedSkip>, Error> {
     })
 }
 
-/// Reads any valid file (format v1 to v5), whatever its dimensions, into an owned spec; int8
+/// Reads any valid file (format v1 to v6), whatever its dimensions, into an owned spec; int8
 /// weights come back dequantised as `scale[r] · q[r][k]` (so
 /// `decode(encode(s, Int8)) == s.quantised()`), fixed-point weights as `q · 2^e` with the
 /// folded scalings taken out again (the weights the integer engine computes with, in the spec's
@@ -190,7 +190,7 @@ fn decode_aligned(bytes: &[u8]) -> Result<(ModelSpec, Precision), Error> {
             max: v(e.max),
         }),
         skip,
-        inertia: None,
+        inertia: p.inertia.map(|w| InertiaSpec { w: w.to_vec() }),
     };
     Ok((spec, p.precision))
 }

@@ -1,7 +1,8 @@
 //! The model-file writer: [`encode`] and [`encode_with_forcing_range`] turn a [`ModelSpec`] into
-//! format-v5 bytes (quantising weights for int8 and the fixed-point precisions), through a
-//! byte-level writer that pads every array to a 4-byte boundary. A model without a play mix is
-//! written as format v4, byte for byte what the writers before v5 produced.
+//! format-v6 bytes (quantising weights for int8 and the fixed-point precisions), through a
+//! byte-level writer that pads every array to a 4-byte boundary. A model without an inertia
+//! correction is written as format v5 if it has a play mix, else as format v4, byte for byte
+//! what the writers before v6 (and v5) produced.
 
 use std::vec::Vec;
 
@@ -9,8 +10,9 @@ use super::fixed::{self, QLayer, DEFAULT_FORCING_RANGE};
 use super::{skip, ModelSpec};
 use crate::error::{postcard_kind, Error};
 use crate::format::{
-    crc32, Activation, Extension, Extension3, Extension4, Extension5, ModelFile, Precision,
-    WireBlob, WireDense, WireEnvelope, WireLstm, WireMatrix, MAGIC, MIX_VERSION,
+    crc32, Activation, Extension, Extension3, Extension4, Extension5, Extension6, ModelFile,
+    Precision, WireBlob, WireDense, WireEnvelope, WireLstm, WireMatrix, INERTIA_VERSION, MAGIC,
+    MIX_VERSION,
 };
 
 /// The version written for a model without a play mix: the last version before the mix, so
@@ -92,8 +94,9 @@ impl ModelSpec {
     }
 }
 
-/// Writes `spec` as a model file with the given precision: format v5 if its play operators
-/// have a mix ([`crate::PlaySpec::mix`]), else format v4.
+/// Writes `spec` as a model file with the given precision: format v6 if it has an inertia
+/// correction ([`ModelSpec::inertia`]), else v5 if its play operators have a mix
+/// ([`crate::PlaySpec::mix`]), else format v4. The inertia weights are f32 in every precision.
 ///
 /// Int8 quantises each weight matrix per output row (see FORMAT.md); biases, scalings and
 /// `z_init` stay f32. [`Precision::Fixed16`] and [`Precision::Fixed8`] fold the scalings into
@@ -359,7 +362,9 @@ fn write(
     }
     let file = ModelFile {
         magic: MAGIC,
-        version: if spec.has_play_mix() {
+        version: if spec.inertia.is_some() {
+            INERTIA_VERSION
+        } else if spec.has_play_mix() {
             MIX_VERSION
         } else {
             VERSION_WITHOUT_MIX
@@ -421,7 +426,16 @@ fn write(
     let ext5 = Extension5 {
         play_mix: blob(&play_mix),
     };
-    write_file(&file, &ext, &ext3, &ext4, &ext5)
+    // f32 in every precision: the stage runs in f32 after the output's exit.
+    let inertia = spec
+        .inertia
+        .as_ref()
+        .map(|i| le_bytes(&i.w))
+        .unwrap_or_default();
+    let ext6 = Extension6 {
+        inertia: blob(&inertia),
+    };
+    write_file(&file, &ext, &ext3, &ext4, &ext5, &ext6)
 }
 
 /// A blob whose padding `write_file` fills in.
@@ -433,14 +447,15 @@ fn blob(data: &[u8]) -> WireBlob<'_> {
 /// concatenation of its fields), except that each blob's `pad` is recomputed from the current
 /// offset so that its `data` starts at a multiple of 4; then the version-2 extension (for
 /// `file.version ≥ 2`), the version-3 extension (for `file.version ≥ 3`), the version-4
-/// latent skip (for `file.version ≥ 4`), the version-5 play mix (for `file.version ≥ 5`) and
-/// the CRC-32.
+/// latent skip (for `file.version ≥ 4`), the version-5 play mix (for `file.version ≥ 5`), the
+/// version-6 inertia weights (for `file.version ≥ 6`) and the CRC-32.
 pub(crate) fn write_file(
     file: &ModelFile<'_>,
     ext: &Extension<'_>,
     ext3: &Extension3<'_>,
     ext4: &Extension4<'_>,
     ext5: &Extension5<'_>,
+    ext6: &Extension6<'_>,
 ) -> Result<Vec<u8>, Error> {
     let mut w = Vec::new();
     let put = |w: &mut Vec<u8>, v: &dyn erased::Put| v.put(w);
@@ -501,6 +516,9 @@ pub(crate) fn write_file(
     }
     if file.version >= 5 {
         put_blob(&mut w, ext5.play_mix.data);
+    }
+    if file.version >= 6 {
+        put_blob(&mut w, ext6.inertia.data);
     }
     let crc = crc32(&w);
     w.extend_from_slice(&crc.to_le_bytes());
