@@ -788,12 +788,12 @@ mod tests {
             Error::BadMagic
         );
         let mut v4 = small_file(Precision::F32);
-        v4[4] = 6;
+        v4[4] = 7;
         assert_eq!(
             Small::from_bytes(&v4).unwrap_err(),
             Error::UnsupportedVersion {
-                found: 6,
-                supported: 5
+                found: 7,
+                supported: 6
             }
         );
         v4[4] = 0;
@@ -801,7 +801,7 @@ mod tests {
             Small::from_bytes(&v4).unwrap_err(),
             Error::UnsupportedVersion {
                 found: 0,
-                supported: 5
+                supported: 6
             }
         );
     }
@@ -1631,7 +1631,166 @@ mod tests {
         ));
     }
 
+    /// `bytes` (a version-4 or -5 file) written back as version 6 with the inertia weights
+    /// `inertia` (raw bytes) and a fresh CRC.
+    fn with_inertia(bytes: &[u8], inertia: &[u8]) -> Vec<u8> {
+        let body = &bytes[..bytes.len() - CRC_LEN];
+        let (file, rest) = postcard::take_from_bytes::<ModelFile<'_>>(body).unwrap();
+        let (ext, rest) = postcard::take_from_bytes::<Extension<'_>>(rest).unwrap();
+        let (ext3, rest) = postcard::take_from_bytes::<Extension3<'_>>(rest).unwrap();
+        let (ext4, rest) = postcard::take_from_bytes::<Extension4<'_>>(rest).unwrap();
+        let ext5 = if file.version >= 5 {
+            postcard::take_from_bytes::<Extension5<'_>>(rest).unwrap().0
+        } else {
+            Extension5::default()
+        };
+        let ext6 = Extension6 {
+            inertia: WireBlob {
+                pad: &[],
+                data: inertia,
+            },
+        };
+        crate::spec::writer::write_file(
+            &ModelFile { version: 6, ..file },
+            &ext,
+            &ext3,
+            &ext4,
+            &ext5,
+            &ext6,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn each_inertia_check_fires_behind_a_valid_crc() {
+        // SMALL: 2 outputs × 2 forcing channels = 4 f32 weights, in every precision.
+        let ok: Vec<u8> = [0.5f32, -0.25, 1.0e-3, 2.0]
+            .iter()
+            .flat_map(|v| v.to_le_bytes())
+            .collect();
+        for p in ALL {
+            let f = small_file(p);
+            assert_eq!(f[4], 4);
+            // Version 6 with an empty blob is the version-4 model: same steps, bit for bit.
+            let v6 = with_inertia(&f, &[]);
+            let (a, b) = (
+                Small::from_bytes(&f).unwrap(),
+                Small::from_bytes(&v6).unwrap(),
+            );
+            assert!(!b.has_inertia());
+            let (mut sa, mut sb) = (a.new_state(), b.new_state());
+            for k in 0..20 {
+                let forcing = [k as f32 * 1.0e6, -3.0e7];
+                assert_eq!(a.step(&mut sa, &forcing), b.step(&mut sb, &forcing));
+            }
+            let with = with_inertia(&f, &ok);
+            assert!(Small::from_bytes(&with).unwrap().has_inertia(), "{p:?}");
+            assert_eq!(
+                decode(&with).unwrap().0.inertia.unwrap().w,
+                [0.5, -0.25, 1.0e-3, 2.0]
+            );
+            let mut nan = ok.clone();
+            nan[8..12].copy_from_slice(&f32::NAN.to_le_bytes());
+            let mut inf = ok.clone();
+            inf[12..16].copy_from_slice(&f32::NEG_INFINITY.to_le_bytes());
+            let mut long = ok.clone();
+            long.extend_from_slice(&0.0f32.to_le_bytes());
+            let cases: Vec<(Vec<u8>, Error)> = vec![
+                (
+                    with_inertia(&f, &ok[..12]),
+                    Error::BadLength {
+                        field: "w_inertia",
+                        expected: 16,
+                        found: 12,
+                    },
+                ),
+                (
+                    with_inertia(&f, &long),
+                    Error::BadLength {
+                        field: "w_inertia",
+                        expected: 16,
+                        found: 20,
+                    },
+                ),
+                (
+                    with_inertia(&f, &ok[..15]),
+                    Error::BadLength {
+                        field: "w_inertia",
+                        expected: 16,
+                        found: 15,
+                    },
+                ),
+                (
+                    with_inertia(&f, &nan),
+                    Error::NonFinite {
+                        field: "w_inertia",
+                        index: 2,
+                    },
+                ),
+                (
+                    with_inertia(&f, &inf),
+                    Error::NonFinite {
+                        field: "w_inertia",
+                        index: 3,
+                    },
+                ),
+            ];
+            for (i, (bytes, want)) in cases.into_iter().enumerate() {
+                assert_eq!(
+                    Small::from_bytes(&bytes).unwrap_err(),
+                    want,
+                    "{p:?} case {i}"
+                );
+                assert_eq!(decode(&bytes).unwrap_err(), want, "{p:?} case {i}");
+            }
+        }
+        // A version-5 file cannot carry the field: the blob is trailing bytes there.
+        let mut relabelled = with_inertia(&small_file(Precision::F32), &ok);
+        relabelled[4] = 5;
+        assert!(matches!(
+            Small::from_bytes(&reseal(relabelled)).unwrap_err(),
+            Error::TrailingBytes(_)
+        ));
+        // A newer version than this build reads says so.
+        let mut v7 = small_file(Precision::F32);
+        v7[4] = 7;
+        assert_eq!(
+            Small::from_bytes(&reseal(v7)).unwrap_err(),
+            Error::UnsupportedVersion {
+                found: 7,
+                supported: 6
+            }
+        );
+    }
+
     proptest! {
+        #[test]
+        fn mutated_inertia_files_never_panic(
+            which in 0usize..4,
+            edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..4),
+            tail in any::<bool>(),
+        ) {
+            // Edits anywhere or (half the cases) in the last 40 bytes: the inertia field.
+            let spec = ModelSpec::random(9, SMALL).with_random_inertia(9);
+            let mut bytes = encode(&spec, ALL[which]).unwrap();
+            let body_len = bytes.len() - CRC_LEN;
+            let from = if tail { body_len - 40 } else { 5 };
+            for (at, value) in edits {
+                bytes[from + at % (body_len - from)] = value;
+            }
+            let bytes = reseal(bytes);
+            if let Ok(model) = Small::from_bytes(&bytes) {
+                let mut state = model.new_state();
+                for k in 0..5 {
+                    model.step(&mut state, &[k as f32 * 1.0e6, -2.0e7]);
+                    for z in state.latent() {
+                        prop_assert!(z.is_nan() || (-1.0..=1.0).contains(z));
+                    }
+                }
+            }
+            prop_assert!(decode(&bytes).is_ok() || Small::from_bytes(&bytes).is_err());
+        }
+
         #[test]
         fn random_bytes_are_rejected_without_panicking(bytes in proptest::collection::vec(any::<u8>(), 0..4096)) {
             prop_assert!(Small::from_bytes(&bytes).is_err());

@@ -799,6 +799,8 @@ mod tests {
         c: Vec<f64>,
         z_prev: Vec<f64>,
         z: Vec<f64>,
+        /// Scaled forcing of the last two steps, `(s_{k−1}, s_{k−2})`; `None` after a reset.
+        history: Option<(Vec<f64>, Vec<f64>)>,
     }
 
     // Index loops on purpose: the reference should read like the formulas, not like the runtime.
@@ -819,6 +821,7 @@ mod tests {
                 c: vec![0.0; h],
                 z_prev,
                 z: m.z_init.iter().map(|&v| f64::from(v)).collect(),
+                history: None,
             }
         }
 
@@ -883,7 +886,7 @@ mod tests {
                 }
                 d[r] = s.tanh();
             }
-            (0..no)
+            let mut x: Vec<f64> = (0..no)
                 .map(|r| {
                     let mut s = g(&m.b_dec2, r);
                     for k in 0..nd {
@@ -891,7 +894,19 @@ mod tests {
                     }
                     s * g(&m.output_scale, r) + g(&m.output_offset, r)
                 })
-                .collect()
+                .collect();
+            if let Some(inertia) = &m.inertia {
+                // x += w · (s_k − 2 s_{k−1} + s_{k−2}), warm start s_{−1} = s_{−2} = s_0.
+                let s = v[..nf].to_vec();
+                let (s1, s2) = self.history.get_or_insert_with(|| (s.clone(), s.clone()));
+                for r in 0..no {
+                    for j in 0..nf {
+                        x[r] += g(&inertia.w, r * nf + j) * (s[j] - 2.0 * s1[j] + s2[j]);
+                    }
+                }
+                *s2 = std::mem::replace(s1, s);
+            }
+            x
         }
     }
 
@@ -981,6 +996,167 @@ mod tests {
                 diff > 1e-2,
                 "seed {seed}: skip moves the latent by only {diff:e}"
             );
+        }
+    }
+
+    #[test]
+    fn f32_and_int8_steps_with_an_inertia_correction_match_the_f64_reference() {
+        // The correction adds FORCING = 4 products per output to the reference's f64 sum; the
+        // runtime's f32 scaled forcing differs from the reference's by 2⁻²⁴ relative, its second
+        // difference (|s| ≲ 3) by ~1e-6 absolute, times |w| ≤ 0.005 output scales: far inside
+        // the tolerance. A slip in the rule (order, sign, warm start, history shift) gives
+        // errors of the correction's own size, 1e-3 to 1e-2 output scales (asserted below).
+        for seed in 0..2 {
+            let spec = ModelSpec::random(seed, Dims::STUDY).with_random_inertia(seed);
+            for precision in [Precision::F32, Precision::Int8] {
+                let (x, z) = compare(&spec, precision, 400 + seed, 2000);
+                assert!(
+                    x < F32_VS_F64_TOL,
+                    "seed {seed} {precision:?}: output {x:e}"
+                );
+                assert!(
+                    z < F32_VS_F64_TOL,
+                    "seed {seed} {precision:?}: latent {z:e}"
+                );
+            }
+            // How much the correction moves the output on random_forcing: each DOF's largest
+            // change over its range without the correction.
+            let plain = ModelSpec {
+                inertia: None,
+                ..spec.clone()
+            };
+            let (mut a, mut b) = (Reference::new(&spec), Reference::new(&plain));
+            let no = 62;
+            let (mut lo, mut hi, mut moved) =
+                (vec![f64::MAX; no], vec![f64::MIN; no], vec![0.0; no]);
+            for fk in random_forcing(6, &spec, 2000).chunks_exact(4) {
+                let (xa, xb) = (a.step(fk), b.step(fk));
+                for r in 0..no {
+                    lo[r] = lo[r].min(xb[r]);
+                    hi[r] = hi[r].max(xb[r]);
+                    moved[r] = f64::max(moved[r], (xa[r] - xb[r]).abs());
+                }
+            }
+            let mut rel: Vec<f64> = (0..no).map(|r| moved[r] / (hi[r] - lo[r])).collect();
+            rel.sort_by(f64::total_cmp);
+            let (min, median, max) = (rel[0], rel[no / 2], rel[no - 1]);
+            // `with_random_inertia`'s promise: about 1–5 % of a DOF's range.
+            assert!(
+                min > 1e-3 && (0.01..0.05).contains(&median) && max < 0.15,
+                "seed {seed}: the correction moves a DOF by {min}..{max} of its range, median {median}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_inertia_correction_adds_w_times_the_second_difference_in_closed_form() {
+        // Scaled forcing quadratic in k, s_k[j] = a_j + b_j k + c_j k², all dyadic with few bits
+        // (forcing offsets 0, scales powers of two), so every s, every difference and every
+        // product w · d below is exact in f32: d = 0 at step 0 (warm start), s_1 − s_0 =
+        // b + c at step 1, 2c from step 2 on. The output with the correction must then be,
+        // bit for bit, the output without it plus w · d summed in index order in f32; the
+        // latent, the LSTM state and the envelope status must be those without it.
+        let mut plain = ModelSpec::random_with_play(5, Dims::STUDY, 0, true);
+        plain.forcing_offset = vec![0.0; 4];
+        plain.forcing_scale = vec![4194304.0, 4194304.0, 134217728.0, 134217728.0];
+        let with = plain.clone().with_random_inertia(5);
+        let w = with.inertia.as_ref().unwrap().w.clone();
+        let zero = ModelSpec {
+            inertia: Some(crate::InertiaSpec {
+                w: vec![0.0; 62 * 4],
+            }),
+            ..plain.clone()
+        };
+        let abc = [
+            (0.5, 0.0625, -0.0009765625),
+            (-0.25, -0.03125, 0.001953125),
+            (1.0, 0.015625, 0.00048828125),
+            (0.0, 0.125, -0.00146484375),
+        ];
+        let s_at = |k: usize, j: usize| -> f32 {
+            let (a, b, c) = abc[j];
+            let k = k as f64;
+            (a + b * k + c * k * k) as f32
+        };
+        let forcing = |k: usize| -> [f32; 4] {
+            core::array::from_fn(|j| s_at(k, j) * plain.forcing_scale[j])
+        };
+        let all = [
+            Precision::F32,
+            Precision::Int8,
+            Precision::Fixed16,
+            Precision::Fixed8,
+        ];
+        for precision in all {
+            let files = [&plain, &with, &zero].map(|s| encode(s, precision).unwrap());
+            let [a, b, z] = files.each_ref().map(|f| StudyModel::from_bytes(f).unwrap());
+            assert!(!a.has_inertia() && b.has_inertia() && z.has_inertia());
+            let (mut sa, mut sb, mut sz) = (a.new_state(), b.new_state(), z.new_state());
+            let mut first = Vec::new();
+            for k in 0..40 {
+                let fk = forcing(k);
+                let d: [f32; 4] = core::array::from_fn(|j| match k {
+                    0 => 0.0,
+                    1 => s_at(1, j) - s_at(0, j),
+                    _ => (2.0 * abc[j].2) as f32,
+                });
+                // The forcing is what the closed form says.
+                for j in 0..4 {
+                    assert_eq!(fk[j] / plain.forcing_scale[j], s_at(k, j));
+                }
+                let (xa, xb, xz) = (
+                    *a.step(&mut sa, &fk),
+                    *b.step(&mut sb, &fk),
+                    *z.step(&mut sz, &fk),
+                );
+                for r in 0..62 {
+                    let mut want = xa[r];
+                    for j in 0..4 {
+                        want += w[r * 4 + j] * d[j];
+                    }
+                    assert_eq!(
+                        xb[r].to_bits(),
+                        want.to_bits(),
+                        "{precision:?} step {k} DOF {r}"
+                    );
+                    assert_eq!(
+                        xz[r].to_bits(),
+                        xa[r].to_bits(),
+                        "{precision:?}: zero weights"
+                    );
+                }
+                if k == 0 {
+                    assert_eq!(xa, xb, "{precision:?}: nothing is added at the first step");
+                }
+                for s in [&sb, &sz] {
+                    assert_eq!(s.latent(), sa.latent());
+                    assert_eq!(s.fed_back_latent(), sa.fed_back_latent());
+                    assert_eq!(s.hidden(), sa.hidden());
+                    assert_eq!(s.cell(), sa.cell());
+                    assert_eq!(s.envelope(), sa.envelope());
+                }
+                first.push(xb);
+            }
+            assert!(first[39].iter().zip(&first[0]).any(|(p, q)| p != q));
+            // A reset restores the warm start: the same forcing replays the same bits.
+            b.reset(&mut sb);
+            assert_eq!(sb, b.new_state());
+            for (k, x) in first.iter().enumerate() {
+                assert_eq!(b.step(&mut sb, &forcing(k)), x, "{precision:?} replay {k}");
+            }
+            // A model without the correction never touches the history.
+            let mut rest = a.new_state();
+            a.step(&mut rest, &forcing(3));
+            assert_eq!(rest.s_prev, [0.0; 4]);
+            assert_eq!(rest.history, 0);
+            // Non-finite forcing poisons the output until a reset.
+            b.step(&mut sb, &[f32::NAN, 0.0, 0.0, 0.0]);
+            assert!(
+                b.step(&mut sb, &forcing(0)).iter().all(|x| x.is_nan()),
+                "{precision:?}"
+            );
+            b.reset(&mut sb);
+            assert_eq!(b.step(&mut sb, &forcing(0)), &first[0]);
         }
     }
 
@@ -1182,9 +1358,10 @@ mod tests {
     }
 
     #[test]
-    fn study_state_is_644_bytes_and_772_with_eight_play_operators() {
-        assert_eq!(core::mem::size_of::<StudyState>(), 644);
-        assert_eq!(core::mem::size_of::<StudyPlayState<8>>(), 772);
+    fn study_state_is_680_bytes_and_808_with_eight_play_operators() {
+        // 644 and 772 before format v6 added the inertia history (2 · 4 f32 and a u32).
+        assert_eq!(core::mem::size_of::<StudyState>(), 680);
+        assert_eq!(core::mem::size_of::<StudyPlayState<8>>(), 808);
     }
 
     #[test]

@@ -3,7 +3,7 @@
 
 use std::vec::Vec;
 
-use super::{dof_names_for, EnvelopeSpec, ModelSpec, PlaySpec, SkipSpec};
+use super::{dof_names_for, EnvelopeSpec, InertiaSpec, ModelSpec, PlaySpec, SkipSpec};
 use crate::format::Dims;
 
 impl ModelSpec {
@@ -181,6 +181,33 @@ impl ModelSpec {
             }
             p.mix = Some(mix);
         }
+        self
+    }
+
+    /// This spec with a random inertia correction (format version 6): weights
+    /// `w[r][j] = INERTIA_GAIN · output_scale[r] · U(±1)` metres per scaled unit of second
+    /// difference, `INERTIA_GAIN = 0.005`. [`random_forcing`]'s noise term makes its second
+    /// difference about 0.4 scaled units RMS per channel, so over 2000 steps the correction
+    /// moves a DOF by at most 1–5 % of its range (the median DOF; 0.1–15 % over all, checked
+    /// in the model tests); a smooth forcing (`d` ≈ 1e-2) moves it 40 times less. Everything
+    /// else is unchanged. Seeded like [`ModelSpec::random`].
+    ///
+    /// ```
+    /// use rom_infer::{Dims, ModelSpec};
+    /// let s = ModelSpec::random(3, Dims::STUDY).with_random_inertia(3);
+    /// assert_eq!(s.inertia.as_ref().unwrap().w.len(), 62 * 4);
+    /// ```
+    pub fn with_random_inertia(mut self, seed: u64) -> ModelSpec {
+        const INERTIA_GAIN: f64 = 0.005;
+        let f = self.dims.forcing as usize;
+        let mut rng = SplitMix64(seed ^ 0x1e27_0000_0000_0006);
+        let w = self
+            .output_scale
+            .iter()
+            .flat_map(|&scale| vec![f64::from(scale); f])
+            .map(|scale| (INERTIA_GAIN * scale * rng.symmetric()) as f32)
+            .collect();
+        self.inertia = Some(InertiaSpec { w });
         self
     }
 

@@ -565,7 +565,7 @@ mod erased {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::format::Dims;
+    use crate::format::{Dims, CRC_LEN};
     use crate::spec::{decode, SkipSpec};
 
     /// A non-study shape whose odd sizes exercise every tail path of the writer's padding.
@@ -734,6 +734,85 @@ mod tests {
                 field: "play_mix",
                 expected: 18,
                 found: 17
+            }
+        );
+    }
+
+    #[test]
+    fn an_inertia_correction_round_trips_as_version_6_in_every_precision_and_appends_one_blob() {
+        // Without the correction every file is what this writer wrote before version 6 (4, or 5
+        // with a mix); with it, the same bytes with version 6, then the f32 blob, then the CRC.
+        let dims = ODD;
+        let all = [
+            Precision::F32,
+            Precision::Int8,
+            Precision::Fixed16,
+            Precision::Fixed8,
+        ];
+        let plain = ModelSpec::random_with_play(17, dims, 2, true);
+        for (without, version) in [(plain.clone(), 4), (plain.with_random_play_mix(5), 5)] {
+            let spec = without.clone().with_random_inertia(6);
+            let w = &spec.inertia.as_ref().unwrap().w;
+            assert_eq!(w.len(), 11 * 3);
+            for p in all {
+                let (a, b) = (encode(&without, p).unwrap(), encode(&spec, p).unwrap());
+                assert_eq!((a[4], b[4]), (version, 6), "{p:?}");
+                let n = a.len() - CRC_LEN;
+                assert_eq!(a[..4], b[..4]);
+                assert_eq!(a[5..n], b[5..n], "{p:?}: the version-5 part is unchanged");
+                // From version 4: the version-5 mix field, empty (a pad-length byte, 0–3 pad
+                // bytes, length 0); then a pad-length byte, 0–3 pad bytes, the 2-byte varint
+                // length 132 and the 33 f32.
+                let blob = &b[n..b.len() - CRC_LEN];
+                let mix = if version == 4 { 2..=5 } else { 0..=0 };
+                let lengths = mix.start() + 3 + 132..=mix.end() + 6 + 132;
+                assert!(lengths.contains(&blob.len()), "{p:?}: {}", blob.len());
+                assert_eq!(&blob[blob.len() - 132..], le_bytes(w).as_slice(), "{p:?}");
+                assert_eq!((b.len() - CRC_LEN - 132) % 4, 0, "{p:?}: aligned");
+                // f32 in every precision: the weights come back exactly.
+                let (decoded, precision) = decode(&b).unwrap();
+                assert_eq!(precision, p);
+                assert_eq!(decoded.inertia, spec.inertia, "{p:?}");
+                let (decoded_without, _) = decode(&a).unwrap();
+                assert_eq!(decoded_without.inertia, None);
+                assert_eq!(
+                    ModelSpec {
+                        inertia: None,
+                        ..decoded
+                    },
+                    decoded_without,
+                    "{p:?}: nothing else changes"
+                );
+            }
+            assert_eq!(
+                decode(&encode(&spec, Precision::F32).unwrap()).unwrap(),
+                (spec.clone(), Precision::F32)
+            );
+            assert_eq!(
+                decode(&encode(&spec, Precision::Int8).unwrap()).unwrap(),
+                (spec.quantised(), Precision::Int8)
+            );
+        }
+        // The writer refuses what the loader would, naming the field.
+        let spec = ModelSpec::random(17, dims).with_random_inertia(6);
+        let bad = |edit: &dyn Fn(&mut Vec<f32>)| {
+            let mut s = spec.clone();
+            edit(&mut s.inertia.as_mut().unwrap().w);
+            encode(&s, Precision::Fixed8).unwrap_err()
+        };
+        assert_eq!(
+            bad(&|w| w[20] = f32::INFINITY),
+            Error::NonFinite {
+                field: "w_inertia",
+                index: 20
+            }
+        );
+        assert_eq!(
+            bad(&|w| w.push(0.0)),
+            Error::BadLength {
+                field: "w_inertia",
+                expected: 33,
+                found: 34
             }
         );
     }
@@ -1051,5 +1130,13 @@ mod tests {
             "int8 study file: {q} bytes"
         );
         assert!(q <= 20 * 1024, "int8 study file: {q} bytes");
+        // An inertia correction adds 62 · 4 f32 (992 B), a pad-length byte, 0–3 pad bytes and
+        // a 2-byte varint length, in every precision, after the version-5 mix field (empty
+        // here: 2–5 bytes).
+        let with = spec.clone().with_random_inertia(0);
+        for (p, n) in [(Precision::F32, f), (Precision::Int8, q)] {
+            let m = encode(&with, p).unwrap().len();
+            assert!((n + 997..=n + 1003).contains(&m), "{p:?}: {m} vs {n}");
+        }
     }
 }
