@@ -3,14 +3,16 @@
 #
 #  1. host C test (gcc, x86-64, linked against the host librom_infer_c.a), under
 #     AddressSanitizer + UndefinedBehaviorSanitizer and again under valgrind, built twice (the
-#     default rom_state_t and the 784-byte one of ROM_INFER_STATE_P8): a 500 s run of the f32
-#     and the int8 study model and of two play models (8 and 32 operators per channel, play
-#     mix, envelope; the 32-operator one refused by the small storage) equal to host rom-infer
+#     default rom_state_t and the 816-byte one of ROM_INFER_STATE_P8): a 500 s run of the f32
+#     and the int8 study model and of three play models (8 and 32 operators per channel, play
+#     mix, envelope; the 32-operator one refused by the small storage; the 8-operator one also
+#     with an inertia correction, format v6) equal to host rom-infer
 #     bit for bit, and every bad input giving its own status code (test/host_test.c);
 #  2. the C example firmware (example/main.c, Arm GNU toolchain, newlib) linked against the
 #     Cortex-M4F staticlib, run under QEMU (mps2-an386): every output, latent and envelope bit
 #     of 200 steps equal to host rom-infer for the f32 and int8 study models, the 8-operator
-#     mixed model (also with the ROM_INFER_STATE_P8 storage) and the 32-operator mixed model of
+#     mixed model (also with the ROM_INFER_STATE_P8 storage, and with an inertia correction)
+#     and the 32-operator mixed model of
 #     the hysteretic default's shape (rom-infer's examples/make_model.rs); no panic handler linked;
 #  3. the same run of the Rust firmware (rom-infer/firmware) for comparison where it has the
 #     model (not for 32 operators): instructions per step (QEMU -icount, SysTick, calibrated),
@@ -55,7 +57,8 @@ step "host: seeded random study models (among them the 32-operator mixed model o
 # check.sh from the same seed): copy only what differs, so an up-to-date build stays cached.
 mkdir -p "$FW/models"
 for f in study_f32.postcard study_int8.postcard study_mix8_f32.postcard forcing.bin \
-    expected_f32.txt expected_int8.txt expected_mix8_f32.txt; do
+    expected_f32.txt expected_int8.txt expected_mix8_f32.txt study_inertia8_f32.postcard \
+    expected_inertia8_f32.txt; do
     cmp -s "$OUT/models/$f" "$FW/models/$f" || cp "$OUT/models/$f" "$FW/models/$f"
 done
 
@@ -68,8 +71,9 @@ CFLAGS=(-std=c11 -g -O1 -Wall -Wextra -Werror -pedantic -I"$C")
 M="$OUT/models_500s"
 models=("$M/study_f32.postcard" "$M/study_int8.postcard" "$M/forcing.bin" "$M/expected_f32.txt"
     "$M/expected_int8.txt" "$M/study_mix8_f32.postcard" "$M/expected_mix8_f32.txt"
-    "$M/study_mix32_f32.postcard" "$M/expected_mix32_f32.txt")
-# The default rom_state_t, and the 784-byte one of a firmware that runs at most 8 operators.
+    "$M/study_mix32_f32.postcard" "$M/expected_mix32_f32.txt"
+    "$M/study_inertia8_f32.postcard" "$M/expected_inertia8_f32.txt")
+# The default rom_state_t, and the 816-byte one of a firmware that runs at most 8 operators.
 for storage in full p8; do
     defines=()
     [ "$storage" = p8 ] && defines=(-DROM_INFER_STATE_P8)
@@ -220,16 +224,19 @@ rust_run f32
 c_run int8
 rust_run int8 int8
 # 8 play operators per channel with a play mix, an envelope and a 67-term skip (rom-infer's
-# make_model), also in the 784-byte storage; then the 32-operator model, which the Rust
-# firmware does not embed.
+# make_model), also in the 816-byte storage; the same model with an inertia correction (format
+# v6); then the 32-operator model, which the Rust firmware does not embed.
 c_run mix8_f32
 rust_run mix8_f32 mix8
 c_run mix8_f32 p8
+c_run inertia8_f32
+rust_run inertia8_f32 inertia8
 c_run mix32_f32
 
 step "C API against the Rust firmware (QEMU mps2-an386, Cortex-M4F; bytes)"
 printf '%-18s %10s %9s %9s %7s %11s %12s %12s\n' "" "insn/step" "C/Rust" "flash" "RAM" "rom_state_t" "stack step" "stack total"
-for k in rust_f32 c_f32 rust_int8 c_int8 rust_mix8_f32 c_mix8_f32 c_mix8_f32_p8 c_mix32_f32; do
+for k in rust_f32 c_f32 rust_int8 c_int8 rust_mix8_f32 c_mix8_f32 c_mix8_f32_p8 rust_inertia8_f32 \
+    c_inertia8_f32 c_mix32_f32; do
     ratio=""
     base=${k#c_}
     base=${base%_p8}

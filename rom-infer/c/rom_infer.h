@@ -85,19 +85,20 @@
 
 /**
  * Bytes of a `rom_state_t` that holds the state of every model the API runs: the rom-infer
- * state of the largest play count (32 operators per channel: 1 156 bytes) after a 4-byte
- * reset marker and the 4-byte play count, rounded up to 1 168. The size of `rom_state_t`
- * unless `ROM_INFER_STATE_P8` is defined.
+ * state of the largest play count (32 operators per channel: 1 192 bytes, the inertia
+ * correction's forcing history of format v6 included) after a 4-byte reset marker and the
+ * 4-byte play count: 1 200, a multiple of 16 (1 168 before format v6). The size of
+ * `rom_state_t` unless `ROM_INFER_STATE_P8` is defined.
  */
-#define ROM_STATE_FULL_BYTES 1168
+#define ROM_STATE_FULL_BYTES 1200
 
 /**
  * Bytes of a `rom_state_t` compiled with `ROM_INFER_STATE_P8` defined, for firmware that runs
- * models with at most 8 play operators per channel: the 772-byte state of 8 operators after
- * the same 8 bytes, rounded up to 784 (the size of every `rom_state_t` before the API ran
- * 32 operators). `rom_state_reset` refuses a model whose state does not fit.
+ * models with at most 8 play operators per channel: the 808-byte state of 8 operators after
+ * the same 8 bytes: 816 (784 before format v6). `rom_state_reset` refuses a model whose
+ * state does not fit.
  */
-#define ROM_STATE_P8_BYTES 784
+#define ROM_STATE_P8_BYTES 816
 
 /**
  * Alignment of a `rom_state_t` (`RomState`), in bytes.
@@ -368,8 +369,8 @@ typedef union {
 } rom_model_t;
 
 /**
- * Storage for one ROM state (LSTM hidden and cell state, fed-back latent, last output),
- * owned by the caller.
+ * Storage for one ROM state (LSTM hidden and cell state, fed-back latent, play operators,
+ * last output, the inertia correction's last two scaled forcings), owned by the caller.
  *
  * Opaque: `rom_state_reset` initialises it, `rom_step` advances it. A
  * zero-filled `rom_state_t` reads as "not reset". It holds no pointer: it can be copied with
@@ -416,7 +417,8 @@ rom_status rom_model_init(const uint8_t *file, size_t len, rom_model_t *model);
 
 /**
  * Puts the state storage `state` of `state_bytes` bytes at rest for `model`: LSTM hidden and
- * cell state zero, latent at the model's `z_init`, output zeros. Call it before the first
+ * cell state zero, latent at the model's `z_init`, output zeros, the inertia correction's
+ * forcing history empty (format v6: the next step starts it from its own forcing). Call it before the first
  * `rom_step` and whenever the history should be forgotten (after a sensor outage, say).
  *
  * C calls it as `rom_state_reset(&model, &state)`, a macro of `rom_infer.h` that passes
@@ -434,7 +436,9 @@ rom_status rom_model_init(const uint8_t *file, size_t len, rom_model_t *model);
  * `model` points to `ROM_MODEL_BYTES` readable bytes, `state` to `state_bytes` writable
  * bytes.
  */
-rom_status rom_state_reset_sized(const rom_model_t *model, rom_state_t *state, size_t state_bytes);
+rom_status rom_state_reset_sized(const rom_model_t *model,
+                                 rom_state_t *state,
+                                 size_t state_bytes);
 
 /**
  * Advances `state` by one sample: `forcing` (`ROM_FORCING` floats: fx, fy in N, mx, my in

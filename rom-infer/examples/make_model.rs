@@ -7,9 +7,10 @@
 //! writes `OUT_DIR/study_{f32,int8,fixed16,fixed8}.postcard`, `forcing.bin` (LE f32
 //! `[step][fx, fy, mx, my]`) and `expected_{f32,int8,fixed16,fixed8}.txt` (one `S<k>` line per
 //! step: 62 output and 4 latent f32 bit patterns in hex); the same for the play model
-//! (`study_play8_*`) and for the play model with a play mix (`study_mix8_*`), every precision,
-//! and for a model of the hysteretic default's shape (`study_mix32_*`, 32 operators per channel,
-//! f32 and int8), which the C API's check runs.
+//! (`study_play8_*`), for the play model with a play mix (`study_mix8_*`) and for that model
+//! with an inertia correction (`study_inertia8_*`, format version 6), every precision, and for a
+//! model of the hysteretic default's shape (`study_mix32_*`, 32 operators per channel, f32 and
+//! int8), which the C API's check runs.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -79,6 +80,16 @@ fn run() -> Result<(), String> {
         let text = expected::<8>(&file, &forcing)?;
         write(&format!("expected_mix8_{tag}.txt"), text.as_bytes())?;
         println!("mix8_{tag}: {} bytes, {steps} steps", file.len());
+    }
+    // The mixed play model with an inertia correction (format version 6): the same file plus
+    // 62 × 4 f32 weights on the second difference of the scaled forcing; every precision.
+    let inertia = mixed.with_random_inertia(seed);
+    for (precision, tag) in &precisions {
+        let file = encode(&inertia, *precision).map_err(|e| e.to_string())?;
+        write(&format!("study_inertia8_{tag}.postcard"), &file)?;
+        let text = expected::<8>(&file, &forcing)?;
+        write(&format!("expected_inertia8_{tag}.txt"), text.as_bytes())?;
+        println!("inertia8_{tag}: {} bytes, {steps} steps", file.len());
     }
     // The hysteretic default's shape (rom-train's `configs/hysteretic.toml`): 32 operators per
     // channel (8 thresholds on each of 16 load combinations), a play mix, the envelope and a

@@ -49,7 +49,8 @@ if command -v python3 >/dev/null 2>&1; then
         "$MODELS/study_fixed16.postcard" "$MODELS/study_fixed8.postcard" \
         "$MODELS/study_play8_f32.postcard" "$MODELS/study_play8_fixed16.postcard" \
         "$MODELS/study_mix8_f32.postcard" "$MODELS/study_mix8_fixed16.postcard" \
-        "$MODELS/study_mix8_fixed8.postcard"; then
+        "$MODELS/study_mix8_fixed8.postcard" "$MODELS/study_inertia8_f32.postcard" \
+        "$MODELS/study_inertia8_fixed16.postcard"; then
         passed=$((passed + 1))
     else
         failed=$((failed + 1))
@@ -123,6 +124,11 @@ done
 for precision in f32 int8 fixed16 fixed8; do
     run thumbv7em-none-eabihf mps2-an386 "$precision" mix8
 done
+# The mixed play model with an inertia correction of the output (format version 6: 62 × 4 f32
+# weights on the second difference of the scaled forcing), f32 and fixed16.
+for precision in f32 fixed16; do
+    run thumbv7em-none-eabihf mps2-an386 "$precision" inertia8
+done
 
 step "Cortex-M4F fixed16: the step's code uses SMLAD (two 16-bit multiply-accumulates)"
 # The step is `rom_step` → `Model::step`, whose fixed-point matrix products are the kernel
@@ -151,7 +157,8 @@ for precision in f32 fixed16 fixed8; do
 done
 # The play model without and with its mix in fixed16 on the Cortex-M0, the chip without an FPU
 # that needs the fixed-point files: the mix's cost per step beside the unmixed model's.
-for variant in play8 mix8; do
+# With the inertia correction too: on the Cortex-M0 its f32 stage runs in soft float.
+for variant in play8 mix8 inertia8; do
     run thumbv6m-none-eabi microbit fixed16 "$variant"
 done
 
@@ -199,6 +206,19 @@ for machine in mps2-an386 microbit; do
         echo "$machine fixed16 play model: $plain instructions/step without the mix, $mixed with it ($((mixed - plain)) more)"
     fi
 done
+# inertia_cost MACHINE PRECISION: the mixed play model's instructions per step without and
+# with the inertia correction.
+inertia_cost() {
+    local without with
+    without=$(per_step "$1" "mix8_$2")
+    with=$(per_step "$1" "inertia8_$2")
+    if [ -n "$without" ] && [ -n "$with" ]; then
+        echo "$1 $2 mixed play model: $without instructions/step without the inertia correction, $with with it ($((with - without)) more)"
+    fi
+}
+inertia_cost mps2-an386 f32
+inertia_cost mps2-an386 fixed16
+inertia_cost microbit fixed16
 
 echo "$passed passed, $failed failed"
 exit "$status"

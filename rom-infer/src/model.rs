@@ -478,7 +478,7 @@ impl<
             }
         }
         if let Some(w) = self.p.inertia {
-            add_inertia(w, state, &scaled(&self.p, forcing));
+            add_inertia(&self.p, w, state, forcing);
         }
         &state.x
     }
@@ -604,10 +604,14 @@ impl<
 
 /// The inertia correction (docs/rom-math.md, "Inertia correction"), after either engine's
 /// physical output: `x[r] += w[r][j] · d_j` for j in index order, with
-/// `d_j = (s_k[j] − 2 s_{k−1}[j]) + s_{k−2}[j]` in f32; then the history shifts. The first
-/// step after a reset starts from `s_{k−1} = s_{k−2} = s_k`, so `d = 0`. Separate multiplies
-/// and adds (no fused multiply-add) so that every target computes the host's bits; it never
-/// touches the latent, the LSTM or the envelope status.
+/// `d_j = (s_k[j] − 2 s_{k−1}[j]) + s_{k−2}[j]` in f32 on the scaled forcing `s_k`; then the
+/// history shifts. The first step after a reset starts from `s_{k−1} = s_{k−2} = s_k`, so
+/// `d = 0`. Separate multiplies and adds (no fused multiply-add) so that every target computes
+/// the host's bits; it never touches the latent, the LSTM or the envelope status. A
+/// non-finite `s` stays in `s_{k−2}` until the next reset, so the output stays non-finite as
+/// the f32 engine's does (the fixed-point engine alone maps NaN loads to 0 and recovers).
+/// Out of line, with `s` computed here, so that a model without the correction keeps the
+/// step's stack frame of before.
 #[inline(never)]
 fn add_inertia<
     const FORCING: usize,
@@ -616,10 +620,12 @@ fn add_inertia<
     const OUTPUT: usize,
     const PLAY: usize,
 >(
+    p: &Parsed<'_>,
     w: &[f32],
     state: &mut State<FORCING, LATENT, HIDDEN, OUTPUT, PLAY>,
-    s: &[f32; FORCING],
+    forcing: &[f32; FORCING],
 ) {
+    let s = &scaled(p, forcing);
     if state.history == 0 {
         state.s_prev = *s;
         state.s_prev2 = *s;
@@ -640,7 +646,12 @@ fn add_inertia<
         }
         *x = acc;
     }
-    state.s_prev2 = state.s_prev;
+    for (s2, &s1) in state.s_prev2.iter_mut().zip(&state.s_prev) {
+        // Finite values shift; a non-finite one is kept (poisoned until reset).
+        if s2.is_finite() {
+            *s2 = s1;
+        }
+    }
     state.s_prev = *s;
 }
 
@@ -1101,8 +1112,8 @@ mod tests {
                     _ => (2.0 * abc[j].2) as f32,
                 });
                 // The forcing is what the closed form says.
-                for j in 0..4 {
-                    assert_eq!(fk[j] / plain.forcing_scale[j], s_at(k, j));
+                for (j, (u, scale)) in fk.iter().zip(&plain.forcing_scale).enumerate() {
+                    assert_eq!(u / scale, s_at(k, j));
                 }
                 let (xa, xb, xz) = (
                     *a.step(&mut sa, &fk),
@@ -1149,12 +1160,13 @@ mod tests {
             a.step(&mut rest, &forcing(3));
             assert_eq!(rest.s_prev, [0.0; 4]);
             assert_eq!(rest.history, 0);
-            // Non-finite forcing poisons the output until a reset.
+            // Non-finite forcing poisons the output until a reset, in every precision (the
+            // fixed-point engine alone would map the NaN to 0 and recover).
             b.step(&mut sb, &[f32::NAN, 0.0, 0.0, 0.0]);
-            assert!(
-                b.step(&mut sb, &forcing(0)).iter().all(|x| x.is_nan()),
-                "{precision:?}"
-            );
+            for k in 0..5 {
+                let x = b.step(&mut sb, &forcing(k));
+                assert!(x.iter().all(|x| x.is_nan()), "{precision:?} {k}");
+            }
             b.reset(&mut sb);
             assert_eq!(b.step(&mut sb, &forcing(0)), &first[0]);
         }

@@ -300,7 +300,8 @@ pub unsafe extern "C" fn rom_model_init(
 }
 
 /// Puts the state storage `state` of `state_bytes` bytes at rest for `model`: LSTM hidden and
-/// cell state zero, latent at the model's `z_init`, output zeros. Call it before the first
+/// cell state zero, latent at the model's `z_init`, output zeros, the inertia correction's
+/// forcing history empty (format v6: the next step starts it from its own forcing). Call it before the first
 /// `rom_step` and whenever the history should be forgotten (after a sensor outage, say).
 ///
 /// C calls it as `rom_state_reset(&model, &state)`, a macro of `rom_infer.h` that passes

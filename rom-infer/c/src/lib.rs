@@ -72,15 +72,16 @@ pub const ROM_MAX_PLAY: usize = 32;
 pub const ROM_FILE_ALIGN: usize = 4;
 
 /// Bytes of a `rom_state_t` that holds the state of every model the API runs: the rom-infer
-/// state of the largest play count (32 operators per channel: 1 156 bytes) after a 4-byte
-/// reset marker and the 4-byte play count, rounded up to 1 168. The size of `rom_state_t`
-/// unless `ROM_INFER_STATE_P8` is defined.
-pub const ROM_STATE_FULL_BYTES: usize = 1168;
+/// state of the largest play count (32 operators per channel: 1 192 bytes, the inertia
+/// correction's forcing history of format v6 included) after a 4-byte reset marker and the
+/// 4-byte play count: 1 200, a multiple of 16 (1 168 before format v6). The size of
+/// `rom_state_t` unless `ROM_INFER_STATE_P8` is defined.
+pub const ROM_STATE_FULL_BYTES: usize = 1200;
 /// Bytes of a `rom_state_t` compiled with `ROM_INFER_STATE_P8` defined, for firmware that runs
-/// models with at most 8 play operators per channel: the 772-byte state of 8 operators after
-/// the same 8 bytes, rounded up to 784 (the size of every `rom_state_t` before the API ran
-/// 32 operators). `rom_state_reset` refuses a model whose state does not fit.
-pub const ROM_STATE_P8_BYTES: usize = 784;
+/// models with at most 8 play operators per channel: the 808-byte state of 8 operators after
+/// the same 8 bytes: 816 (784 before format v6). `rom_state_reset` refuses a model whose
+/// state does not fit.
+pub const ROM_STATE_P8_BYTES: usize = 816;
 /// Bytes of a [`RomState`]: [`ROM_STATE_FULL_BYTES`]. In C, `ROM_STATE_BYTES` is defined by
 /// `rom_infer.h` as `ROM_STATE_FULL_BYTES` or, with `ROM_INFER_STATE_P8`, `ROM_STATE_P8_BYTES`.
 pub const ROM_STATE_BYTES: usize = ROM_STATE_FULL_BYTES;
@@ -117,8 +118,8 @@ pub union RomModel {
     pub bytes: [u8; ROM_MODEL_BYTES],
 }
 
-/// Storage for one ROM state (LSTM hidden and cell state, fed-back latent, last output),
-/// owned by the caller.
+/// Storage for one ROM state (LSTM hidden and cell state, fed-back latent, play operators,
+/// last output, the inertia correction's last two scaled forcings), owned by the caller.
 ///
 /// Opaque: `rom_state_reset` initialises it, `rom_step` advances it. A
 /// zero-filled `rom_state_t` reads as "not reset". It holds no pointer: it can be copied with

@@ -6,8 +6,9 @@
  *     a reset replays the same bits; two states driven by one model stay independent;
  *     the same 500 s of two play models with an envelope and a play mix, 8 and 32 operators per
  *     channel (rom-infer's examples/make_model.rs; the 32-operator one has the hysteretic
- *     default's shape), outputs, latents and envelope flags, in a heap state of exactly
- *     sizeof(rom_state_t) bytes; built with ROM_INFER_STATE_P8 (784-byte rom_state_t) the
+ *     default's shape), and of the 8-operator one with an inertia correction (format v6, whose
+ *     forcing history lives in the state), outputs, latents and envelope flags, in a heap state
+ *     of exactly sizeof(rom_state_t) bytes; built with ROM_INFER_STATE_P8 (816-byte rom_state_t) the
  *     32-operator model is refused at reset with the storage untouched;
  *  2. every bad input gives its own status code: NULL, misaligned and overlapping pointers,
  *     uninitialised model, state never reset, non-finite forcing (state left unchanged), DOF
@@ -18,6 +19,7 @@
  *
  * Usage: host_test MODEL_F32 MODEL_INT8 FORCING EXPECTED_F32 EXPECTED_INT8
  *                  MODEL_MIX8 EXPECTED_MIX8 MODEL_MIX32 EXPECTED_MIX32
+ *                  MODEL_INERTIA8 EXPECTED_INERTIA8
  * Prints one line per failed check and "N passed, N failed"; exit status 0 only if none failed. */
 #include <math.h>
 #include <stdint.h>
@@ -743,9 +745,10 @@ static void status_texts(void)
 
 int main(int argc, char **argv)
 {
-    if (argc != 10) {
+    if (argc != 12) {
         fprintf(stderr, "usage: host_test MODEL_F32 MODEL_INT8 FORCING EXPECTED_F32 EXPECTED_INT8 "
-                        "MODEL_MIX8 EXPECTED_MIX8 MODEL_MIX32 EXPECTED_MIX32\n");
+                        "MODEL_MIX8 EXPECTED_MIX8 MODEL_MIX32 EXPECTED_MIX32 "
+                        "MODEL_INERTIA8 EXPECTED_INERTIA8\n");
         return 2;
     }
     const buffer forcing = read_file(argv[3]);
@@ -754,10 +757,10 @@ int main(int argc, char **argv)
     CHECK(sizeof(rom_state_t) == ROM_STATE_BYTES && _Alignof(rom_state_t) == ROM_STATE_ALIGN,
           "rom_state_t is %zu bytes, aligned %zu", sizeof(rom_state_t), _Alignof(rom_state_t));
 #if defined(ROM_INFER_STATE_P8)
-    CHECK(ROM_STATE_BYTES == ROM_STATE_P8_BYTES && ROM_STATE_P8_BYTES == 784,
+    CHECK(ROM_STATE_BYTES == ROM_STATE_P8_BYTES && ROM_STATE_P8_BYTES == 816,
           "ROM_INFER_STATE_P8: rom_state_t is %zu bytes", sizeof(rom_state_t));
 #else
-    CHECK(ROM_STATE_BYTES == ROM_STATE_FULL_BYTES && ROM_STATE_FULL_BYTES == 1168,
+    CHECK(ROM_STATE_BYTES == ROM_STATE_FULL_BYTES && ROM_STATE_FULL_BYTES == 1200,
           "rom_state_t is %zu bytes", sizeof(rom_state_t));
 #endif
     printf("host_test: rom_state_t %zu bytes, rom_model_t %zu bytes\n", sizeof(rom_state_t),
@@ -766,6 +769,7 @@ int main(int argc, char **argv)
     long_run(argv[2], argv[5], &forcing, ROM_PRECISION_INT8, "int8 500 s");
     play_run(argv[6], argv[7], &forcing, 8, "play 8 (mix, envelope) f32 500 s");
     play_run(argv[8], argv[9], &forcing, 32, "play 32 (mix, envelope, 163-term skip) f32 500 s");
+    play_run(argv[10], argv[11], &forcing, 8, "play 8 (mix, envelope, inertia) f32 500 s");
     bad_files(argv[1]);
     bad_files(argv[2]);
     bad_calls(argv[1]);

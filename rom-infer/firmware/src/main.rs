@@ -22,22 +22,23 @@ use cortex_m_semihosting::{debug, hio};
 use rom_infer::{Aligned, StudyPlayModel, StudyPlayState};
 
 /// Play operators per forcing channel of the embedded model: 8 with feature `play8` (the model
-/// with play operators and a training envelope) or `mix8` (the same with a play mix), else the
-/// study's 0.
-#[cfg(any(feature = "play8", feature = "mix8"))]
+/// with play operators and a training envelope), `mix8` (the same with a play mix) or
+/// `inertia8` (that with an inertia correction), else the study's 0.
+#[cfg(any(feature = "play8", feature = "mix8", feature = "inertia8"))]
 const PLAY: usize = 8;
-#[cfg(not(any(feature = "play8", feature = "mix8")))]
+#[cfg(not(any(feature = "play8", feature = "mix8", feature = "inertia8")))]
 const PLAY: usize = 0;
 type Model<'a> = StudyPlayModel<'a, PLAY>;
 type State = StudyPlayState<PLAY>;
 
 /// The embedded model file (`Aligned`: it is used in place, and its f32 arrays need 4-byte
 /// alignment): `models/study_<precision>.postcard`, with feature `play8`
-/// `models/study_play8_<precision>.postcard`, with `mix8` `models/study_mix8_<precision>.postcard`.
+/// `models/study_play8_<precision>.postcard`, with `mix8` `models/study_mix8_<precision>.postcard`,
+/// with `inertia8` `models/study_inertia8_<precision>.postcard`.
 /// Only the selected file is read, so the others need not exist.
 macro_rules! model {
     ($($precision:literal if $cfg:meta;)*) => {$(
-        #[cfg(all($cfg, not(any(feature = "play8", feature = "mix8"))))]
+        #[cfg(all($cfg, not(any(feature = "play8", feature = "mix8", feature = "inertia8"))))]
         static MODEL: &Aligned<[u8]> =
             &Aligned(*include_bytes!(concat!("../models/study_", $precision, ".postcard")));
         #[cfg(all($cfg, feature = "play8"))]
@@ -46,6 +47,12 @@ macro_rules! model {
         #[cfg(all($cfg, feature = "mix8", not(feature = "play8")))]
         static MODEL: &Aligned<[u8]> =
             &Aligned(*include_bytes!(concat!("../models/study_mix8_", $precision, ".postcard")));
+        #[cfg(all($cfg, feature = "inertia8", not(any(feature = "play8", feature = "mix8"))))]
+        static MODEL: &Aligned<[u8]> = &Aligned(*include_bytes!(concat!(
+            "../models/study_inertia8_",
+            $precision,
+            ".postcard"
+        )));
     )*};
 }
 model! {

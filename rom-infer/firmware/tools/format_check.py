@@ -58,8 +58,8 @@ def read(path):
         return list(struct.unpack("<%df" % (len(d) // 4), d))
 
     version, precision = varint(), varint()
-    if version not in (4, 5) or precision not in (0, 2, 3):
-        sys.exit("%s: expected version 4 or 5, precision f32 or fixed point" % path)
+    if version not in (4, 5, 6) or precision not in (0, 2, 3):
+        sys.exit("%s: expected version 4, 5 or 6, precision f32 or fixed point" % path)
     dims = [varint() for _ in range(5)]
     if [varint(), varint()] != [1, 0]:
         sys.exit("%s: activations are not tanh, identity" % path)
@@ -150,6 +150,16 @@ def read(path):
                 path.split("/")[-1], len(rows), min(sum(abs(q) for q in r) for r in rows),
                 max(sum(abs(q) for q in r) for r in rows)))
         m["play"]["mix"] = rows
+    # Field 26f (version 6), the inertia correction: O rows of F finite f32, or empty; f32 in
+    # every precision.
+    raw_inertia = blob() if version >= 6 else b""
+    if raw_inertia:
+        inertia = floats(raw_inertia)
+        o = dims[4]
+        if len(inertia) != o * f or not all(abs(v) < float("inf") for v in inertia):
+            sys.exit("%s: inertia weights of the wrong length or not finite" % path)
+        m["inertia"] = [inertia[r * f:(r + 1) * f] for r in range(o)]
+        print("%s: inertia correction, %d x %d f32 weights" % (path.split("/")[-1], o, f))
     cols = f * (1 + p) + l
     flat = [v for row in w_ih for v in row]
     m["w_ih"] = [flat[i:i + cols] for i in range(0, len(flat), cols)]
@@ -197,11 +207,12 @@ def main():
             same = w["write_model"](model, w["F32"]) == want
             ok &= same
             print("%s: FORMAT.md writer %s (%d bytes, %d play operators per channel, envelope %s, "
-                  "%d skip terms, play mix %s)" % (
+                  "%d skip terms, play mix %s, inertia %s)" % (
                 path.split("/")[-1], "reproduces rom-infer byte for byte" if same else "DIFFERS",
                 len(want), len(model.get("play", {"thresholds": [[]]})["thresholds"][0]),
                 "yes" if "envelope" in model else "no", len(model.get("skip", {"factors": []})["factors"]),
-                "yes" if "mix" in model.get("play", {}) else "no"))
+                "yes" if "mix" in model.get("play", {}) else "no",
+                "yes" if "inertia" in model else "no"))
             continue
         _, fixed = read(path)
         worst = max(max(abs(q) for q in row) for row in fixed["w_hh"])
