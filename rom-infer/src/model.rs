@@ -456,8 +456,7 @@ impl<
             Weights::Float(w) => self.step_float(w, state, forcing),
             Weights::Fixed(w) => {
                 if let Some(env) = &self.p.envelope {
-                    let s = scaled(&self.p, forcing);
-                    state.envelope = classify(env, &s).code();
+                    state.envelope = classify_forcing(&self.p, env, forcing);
                 }
                 let st = StateMut {
                     h: &mut state.h,
@@ -754,6 +753,19 @@ fn classify<const FORCING: usize>(env: &EnvelopeView<'_>, s: &[f32; FORCING]) ->
     } else {
         EnvelopeStatus::Inside
     }
+}
+
+/// [`classify`] of the scaled `forcing`, as the state stores it: for the integer engine, which
+/// needs the f32 scaled forcing for this test only. Out of line, so that the scaled forcing is
+/// not in the step's own stack frame, under the integer engine's (4 · FORCING bytes of the
+/// 2 KB budget of a Cortex-M0).
+#[inline(never)]
+fn classify_forcing<const FORCING: usize>(
+    p: &Parsed<'_>,
+    env: &EnvelopeView<'_>,
+    forcing: &[f32; FORCING],
+) -> u32 {
+    classify(env, &scaled(p, forcing)).code()
 }
 
 /// Dimensions above u32 cannot come from a file; saturating keeps the comparison honest.
