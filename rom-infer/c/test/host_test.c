@@ -435,8 +435,8 @@ static void bad_files(const char *model_path)
     free(b.bytes);
 
     b = copy_of(&good, good.len);
-    b.bytes[4] = 6; /* one past the newest version this build reads */
-    expect_file_status(&b, ROM_STATUS_FILE_UNSUPPORTED_VERSION, "version 6");
+    b.bytes[4] = 7; /* one past the newest version this build reads */
+    expect_file_status(&b, ROM_STATUS_FILE_UNSUPPORTED_VERSION, "version 7");
     free(b.bytes);
 
     b = copy_of(&good, good.len);
