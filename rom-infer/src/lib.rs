@@ -17,7 +17,7 @@
 //! - `activation`: σ and tanh from one branch-free, bit-reproducible f32 exponential.
 //! - `fixed`: the integer engine of the fixed-point precisions (Q15 activations, i16/i8
 //!   weights, i32 accumulators, table σ/tanh) and its kernels.
-//! - [`model`]: [`Model`] (immutable, borrows the file), [`State`] (mutable, 640 B for the study),
+//! - [`model`]: [`Model`] (immutable, borrows the file), [`State`] (mutable, 680 B for the study),
 //!   `step`, and the study aliases [`StudyModel`] / [`StudyState`].
 //! - [`error`]: the one [`Error`] type.
 //! - `spec` (feature `std`): `ModelSpec`; its `writer` (`encode`), `reader` (`decode`) and
