@@ -17,7 +17,7 @@
 //! - `activation`: σ and tanh from one branch-free, bit-reproducible f32 exponential.
 //! - `fixed`: the integer engine of the fixed-point precisions (Q15 activations, i16/i8
 //!   weights, i32 accumulators, table σ/tanh) and its kernels.
-//! - [`model`]: [`Model`] (immutable, borrows the file), [`State`] (mutable, 640 B for the study),
+//! - [`model`]: [`Model`] (immutable, borrows the file), [`State`] (mutable, 680 B for the study),
 //!   `step`, and the study aliases [`StudyModel`] / [`StudyState`].
 //! - [`error`]: the one [`Error`] type.
 //! - `spec` (feature `std`): `ModelSpec`; its `writer` (`encode`), `reader` (`decode`) and
@@ -74,8 +74,8 @@ mod tensor;
 pub use error::Error;
 pub use format::Aligned;
 pub use format::{
-    crc32, Activation, Dims, Precision, FORMAT_VERSION, MAGIC, MAX_SKIP_TERMS, MIX_VERSION,
-    OLDEST_VERSION, SKIP_FACTORS, SKIP_NO_FACTOR,
+    crc32, Activation, Dims, Precision, FORMAT_VERSION, INERTIA_VERSION, MAGIC, MAX_SKIP_TERMS,
+    MIX_VERSION, OLDEST_VERSION, SKIP_FACTORS, SKIP_NO_FACTOR,
 };
 pub use model::{
     EnvelopeStatus, Model, State, StudyModel, StudyPlayModel, StudyPlayState, StudyState,
