@@ -1,5 +1,5 @@
 //! A plain f64 implementation of docs/rom-math.md's step, play operators (with or without the
-//! play mix of FORMAT.md's field 26e) and latent skip included, written from the document with index loops and sharing nothing with rom-infer
+//! play mix of FORMAT.md's field 26e), latent skip and inertia correction (field 26f) included, written from the document with index loops and sharing nothing with rom-infer
 //! but the [`ModelSpec`] it reads: the reference of the latent-skip equivalence tests.
 //!
 //! rom-train's `Rom::predict` is the reference of the other equivalence tests; this one
@@ -48,6 +48,9 @@ pub fn run_reference(spec: &ModelSpec, forcing: &[f32]) -> Run {
         outside: None,
     };
     let sig = |x: f64| 1.0 / (1.0 + (-x).exp());
+    // The scaled forcing of the two steps before (the inertia correction's history; from rest
+    // both equal the first step's).
+    let mut past: Option<[Vec<f64>; 2]> = None;
     for k in 0..steps {
         // 1. v = [s ; y ; ẑ_prev], the play update first.
         let s: Vec<f64> = (0..nf)
@@ -109,14 +112,21 @@ pub fn run_reference(spec: &ModelSpec, forcing: &[f32]) -> Run {
                 acc.tanh()
             })
             .collect();
+        // 8. The inertia correction w · (s_k − 2 s_{k−1} + s_{k−2}).
+        let [s1, s2] = past.take().unwrap_or_else(|| [s.clone(), s.clone()]);
+        let d: Vec<f64> = (0..nf).map(|j| s[j] - 2.0 * s1[j] + s2[j]).collect();
         for r in 0..no {
             let mut acc = g(&spec.b_dec2, r);
             for q in 0..nd {
                 acc += g(&spec.w_dec2, r * nd + q) * dh[q];
             }
-            run.x
-                .push(acc * g(&spec.output_scale, r) + g(&spec.output_offset, r));
+            let mut x = acc * g(&spec.output_scale, r) + g(&spec.output_offset, r);
+            if let Some(i) = &spec.inertia {
+                x += (0..nf).map(|j| g(&i.w, r * nf + j) * d[j]).sum::<f64>();
+            }
+            run.x.push(x);
         }
+        past = Some([s, s1]);
         run.z.extend_from_slice(&z);
     }
     run
