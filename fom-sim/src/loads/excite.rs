@@ -24,7 +24,7 @@
 //! | shape | share | length | content |
 //! |---|---|---|---|
 //! | broadband | 20 % | 20–80 s | mean + Gaussian noise, PSD ∝ 1/(1 + (f/f_c)⁴), f_c 0.3–2 Hz |
-//! | narrow-band | 20 % | 80–160 s | mean + Gaussian band, centre 0.03–1 Hz, σ_f 3–15 % of it |
+//! | narrow-band | 20 % | 80–160 s | mean + Gaussian band, centre 0.03–2 Hz, σ_f 3–15 % of it |
 //! | slow mean | 10 % | 60–200 s | mean + Gaussian noise with f_c 0.005–0.03 Hz |
 //! | reversals | 25 % | 40–120 s | half-cosine moves between alternating extrema along a random 4-D direction, amplitudes 3–100 % of the segment's peak, moves 0.5–10 s, rests 0–10 s |
 //! | rotation | 10 % | 40–160 s | a resultant shear and moment whose direction turns by 60–360° over the segment, the moment 90° ± 60° from the shear (90° is a thrust), plus a narrow band |
@@ -349,7 +349,7 @@ pub fn plan(seed: u64, duration_s: f64, base: &CaseParams) -> Vec<Segment> {
                 (shape, length)
             } else if pick < 0.40 {
                 let length = uniform(&mut r, 80.0, 160.0);
-                let centre = log_uniform(&mut sr, 0.03_f64.max(6.0 / length), 1.0);
+                let centre = log_uniform(&mut sr, 0.03_f64.max(6.0 / length), 2.0);
                 let width = (centre * uniform(&mut sr, 0.03, 0.15)).max(min_band_width_hz(length));
                 let shape = Shape::NarrowBand {
                     mean: random_mean(&mut sr),
