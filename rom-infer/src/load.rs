@@ -683,6 +683,37 @@ mod tests {
         bytes
     }
 
+    /// `bytes` with `edits` (offset, value) written into the body after the magic and version,
+    /// or, with `tail`, into its last `tail` bytes (offsets taken modulo that span), resealed.
+    fn mutated(mut bytes: Vec<u8>, tail: Option<usize>, edits: &[(usize, u8)]) -> Vec<u8> {
+        let body_len = bytes.len() - CRC_LEN;
+        let from = tail.map_or(5, |t| body_len.saturating_sub(t).max(5));
+        for &(at, value) in edits {
+            bytes[from + at % (body_len - from)] = value;
+        }
+        reseal(bytes)
+    }
+
+    /// Five steps of `model` on a ramp of the first load keep every latent in [−1, 1] (or NaN).
+    fn latent_stays_clamped<
+        const L: usize,
+        const H: usize,
+        const D: usize,
+        const O: usize,
+        const P: usize,
+    >(
+        model: &Model<'_, 2, L, H, D, O, P>,
+    ) -> Result<(), proptest::test_runner::TestCaseError> {
+        let mut state = model.new_state();
+        for k in 0..5 {
+            model.step(&mut state, &[k as f32 * 1.0e6, -2.0e7]);
+            for z in state.latent() {
+                proptest::prop_assert!(z.is_nan() || (-1.0..=1.0).contains(z));
+            }
+        }
+        Ok(())
+    }
+
     /// Serialises a hand-built body (with alignment padding, empty gains) and a correct CRC.
     fn write(file: &ModelFile<'_>) -> Vec<u8> {
         crate::spec::writer::write_file(
@@ -1772,21 +1803,9 @@ mod tests {
         ) {
             // Edits anywhere or (half the cases) in the last 40 bytes: the inertia field.
             let spec = ModelSpec::random(9, SMALL).with_random_inertia(9);
-            let mut bytes = encode(&spec, ALL[which]).unwrap();
-            let body_len = bytes.len() - CRC_LEN;
-            let from = if tail { body_len - 40 } else { 5 };
-            for (at, value) in edits {
-                bytes[from + at % (body_len - from)] = value;
-            }
-            let bytes = reseal(bytes);
+            let bytes = mutated(encode(&spec, ALL[which]).unwrap(), tail.then_some(40), &edits);
             if let Ok(model) = Small::from_bytes(&bytes) {
-                let mut state = model.new_state();
-                for k in 0..5 {
-                    model.step(&mut state, &[k as f32 * 1.0e6, -2.0e7]);
-                    for z in state.latent() {
-                        prop_assert!(z.is_nan() || (-1.0..=1.0).contains(z));
-                    }
-                }
+                latent_stays_clamped(&model)?;
             }
             prop_assert!(decode(&bytes).is_ok() || Small::from_bytes(&bytes).is_err());
         }
@@ -1822,12 +1841,7 @@ mod tests {
             if which >= 4 {
                 spec = spec.with_random_play_mix(9);
             }
-            let mut bytes = encode(&spec, ALL[which % 4]).unwrap();
-            let body_len = bytes.len() - CRC_LEN;
-            for (at, value) in edits {
-                bytes[5 + at % (body_len - 5)] = value;
-            }
-            let bytes = reseal(bytes);
+            let bytes = mutated(encode(&spec, ALL[which % 4]).unwrap(), None, &edits);
             if let Ok(model) = Model::<2, 2, 3, 3, 2, 2>::from_bytes(&bytes) {
                 let mut state = model.new_state();
                 for k in 0..5 {
@@ -1847,21 +1861,9 @@ mod tests {
             // Edits anywhere, or (half the cases) in the last 400 bytes: the skip field (and,
             // cases 4 to 7, the play mix after it, in every precision).
             let spec = if which >= 4 { skip_spec().with_random_play_mix(9) } else { skip_spec() };
-            let mut bytes = encode(&spec, ALL[which % 4]).unwrap();
-            let body_len = bytes.len() - CRC_LEN;
-            let from = if tail { body_len.saturating_sub(400).max(5) } else { 5 };
-            for (at, value) in edits {
-                bytes[from + at % (body_len - from)] = value;
-            }
-            let bytes = reseal(bytes);
+            let bytes = mutated(encode(&spec, ALL[which % 4]).unwrap(), tail.then_some(400), &edits);
             if let Ok(model) = SmallPlay::from_bytes(&bytes) {
-                let mut state = model.new_state();
-                for k in 0..5 {
-                    model.step(&mut state, &[k as f32 * 1.0e6, -2.0e7]);
-                    for z in state.latent() {
-                        prop_assert!(z.is_nan() || (-1.0..=1.0).contains(z));
-                    }
-                }
+                latent_stays_clamped(&model)?;
             }
             prop_assert!(decode(&bytes).is_ok() || SmallPlay::from_bytes(&bytes).is_err());
         }
@@ -1872,20 +1874,9 @@ mod tests {
             edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..4),
         ) {
             let precision = ALL[which];
-            let mut bytes = small_file(precision);
-            let body_len = bytes.len() - CRC_LEN;
-            for (at, value) in edits {
-                bytes[5 + at % (body_len - 5)] = value;
-            }
-            let bytes = reseal(bytes);
+            let bytes = mutated(small_file(precision), None, &edits);
             if let Ok(model) = Small::from_bytes(&bytes) {
-                let mut state = model.new_state();
-                for k in 0..5 {
-                    model.step(&mut state, &[k as f32 * 1.0e6, -2.0e7]);
-                    for z in state.latent() {
-                        prop_assert!(z.is_nan() || (-1.0..=1.0).contains(z));
-                    }
-                }
+                latent_stays_clamped(&model)?;
             }
         }
     }
