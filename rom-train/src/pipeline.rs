@@ -283,6 +283,7 @@ pub fn run(cfg: &Config, ds: &Dataset, out: &Path, opts: &Options) -> Result<Met
         fom_seconds: opts.fom_seconds,
         pipeline_seconds: t0.elapsed().as_secs_f64(),
         dof_names: rom.dof_names.clone(),
+        inertia_correction: rom.inertia.is_some(),
     };
     let json = serde_json::to_string_pretty(&metrics).map_err(|e| Error::Model(e.to_string()))?;
     write_atomic(&out.join(files::METRICS), json.as_bytes())?;

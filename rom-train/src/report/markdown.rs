@@ -80,6 +80,14 @@ pub fn markdown(m: &Metrics, figures: &[Figure]) -> String {
         "\nLowest steady-state NMSE among the ROM (host f64) and the baselines: **{best}** ({}).",
         pct(best_v)
     );
+    if m.inertia_correction {
+        let _ = writeln!(
+            s,
+            "\nThe ROM adds the pile's quasi-static inertia, `−K0⁻¹ M K0⁻¹ B · F̈` from the \
+             dataset's FOM model (not fitted); its autoencoder and LSTM model the responses less \
+             it. `static cubic … + inertia` is the static map with the same correction."
+        );
+    }
     if let Some(f) = h.outside_envelope {
         let _ = writeln!(
             s,

@@ -105,4 +105,8 @@ pub struct Metrics {
     /// `metrics.json` written before they were recorded).
     #[serde(default)]
     pub dof_names: Vec<String>,
+    /// True when the model adds the quasi-static inertia correction from the dataset's FOM
+    /// model (`inertia` in the configuration; false in a `metrics.json` written before it).
+    #[serde(default)]
+    pub inertia_correction: bool,
 }
