@@ -72,6 +72,11 @@ pub const PRESET_RANGE: [[f64; 2]; 4] = [
 /// Largest normalised resultant shear or moment of a synthetic segment: 1.2 times the
 /// presets' largest.
 pub const PEAK_CAP: f64 = 1.2;
+/// Version of the recipe this build generates, recorded with every `excite` case
+/// ([`crate::loads::CaseParams::recipe`]) so that a dataset made by another version is
+/// regenerated instead of reused: 1, narrow bands centred at 0.03–1 Hz; 2 (this build),
+/// 0.03–2 Hz.
+pub const RECIPE_VERSION: u32 = 2;
 /// Seed of `gen-001` when a generated case is named rather than listed (`fom-sim loads --case
 /// gen-007` uses seed `GENERATED_FIRST_SEED + 6`).
 pub const GENERATED_FIRST_SEED: u64 = 1001;

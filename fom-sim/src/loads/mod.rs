@@ -177,6 +177,12 @@ pub struct CaseParams {
     pub turbine: Turbine,
     /// Site overrides (`[site]`).
     pub site: Site,
+    /// The `excite` recipe's version ([`excite::RECIPE_VERSION`]), which
+    /// [`CaseParams::resolved`] records for an `excite` case so that a dataset case made by
+    /// another version does not match and is made anew; absent otherwise. A case may name
+    /// only this build's version.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recipe: Option<u32>,
 }
 
 impl Default for CaseParams {
@@ -197,6 +203,7 @@ impl Default for CaseParams {
             ramp: 0.0,
             turbine: Turbine::default(),
             site: Site::default(),
+            recipe: None,
         }
     }
 }
@@ -240,6 +247,7 @@ impl CaseParams {
         CaseParams {
             turbulence_intensity: Some(self.turbulence_intensity()),
             wave_gamma: Some(self.wave_gamma()),
+            recipe: (self.kind == LoadKind::Excite).then_some(excite::RECIPE_VERSION),
             ..self.clone()
         }
     }
@@ -254,6 +262,18 @@ impl CaseParams {
     pub fn validate(&self) -> Result<()> {
         self.turbine.validate()?;
         self.site.validate()?;
+        if let Some(r) = self.recipe {
+            if self.kind != LoadKind::Excite || r != excite::RECIPE_VERSION {
+                return Err(Error::invalid(
+                    "recipe",
+                    format!(
+                        "{r}: only a kind = \"excite\" case names a recipe, and this build \
+                         generates version {} only",
+                        excite::RECIPE_VERSION
+                    ),
+                ));
+            }
+        }
         let finite = |name: &str, v: f64| {
             if v.is_finite() {
                 Ok(())
@@ -673,6 +693,41 @@ pub fn read_any(path: &Path) -> Result<LoadHistory> {
 mod tests {
     use super::*;
     use crate::loads::synth::mean_std;
+
+    #[test]
+    fn the_record_of_an_excite_case_names_the_recipe_and_no_other_version_is_accepted() {
+        let excite = CaseParams {
+            kind: LoadKind::Excite,
+            ..Default::default()
+        };
+        let rec = excite.resolved();
+        assert_eq!(rec.recipe, Some(excite::RECIPE_VERSION));
+        rec.validate().unwrap();
+        // A record read back equals the resolved parameters (what the dataset compares); one
+        // written by the previous recipe, without the field, does not.
+        let json = serde_json::to_string(&rec).unwrap();
+        assert!(json.contains("\"recipe\":2"), "{json}");
+        assert_eq!(serde_json::from_str::<CaseParams>(&json).unwrap(), rec);
+        let old: CaseParams = serde_json::from_str(&json.replace(",\"recipe\":2", "")).unwrap();
+        assert_ne!(old, rec);
+        // Physical cases record none, so their files are as before.
+        let physical = CaseParams::default().resolved();
+        assert_eq!(physical.recipe, None);
+        assert!(!serde_json::to_string(&physical).unwrap().contains("recipe"));
+        for bad in [
+            CaseParams {
+                recipe: Some(1),
+                ..excite.clone()
+            },
+            CaseParams {
+                recipe: Some(excite::RECIPE_VERSION),
+                ..CaseParams::default()
+            },
+        ] {
+            let e = bad.validate().unwrap_err().to_string();
+            assert!(e.contains("recipe"), "{e}");
+        }
+    }
 
     fn short(p: CaseParams) -> CaseParams {
         CaseParams {
